@@ -1,0 +1,51 @@
+# pedplan — the two commands of the README are `make run` and `make test`.
+# Everything they need is fetched here from package registries only.
+
+SHELL := /bin/bash
+ORT_VERSION := 1.31.1
+ORT_DIR := .ort
+ORT_LIB := $(ORT_DIR)/libonnxruntime.so.$(ORT_VERSION)
+PYTHON ?= python3
+CARGO ?= cargo
+
+export ORT_DYLIB_PATH ?= $(abspath $(ORT_LIB))
+
+.PHONY: run test ort build lint fmt clippy unit bench clean-ort
+
+## The ONNX Runtime shared library, from the PyPI wheel (no other download).
+ort: $(ORT_LIB)
+
+$(ORT_LIB):
+	@mkdir -p $(ORT_DIR)/wheel
+	$(PYTHON) -m pip download --quiet --no-deps --only-binary=:all: \
+	    --platform manylinux_2_28_x86_64 --python-version 311 \
+	    onnxruntime==$(ORT_VERSION) -d $(ORT_DIR)/wheel
+	cd $(ORT_DIR) && $(PYTHON) -c "import zipfile,glob; \
+	    z=zipfile.ZipFile(glob.glob('wheel/onnxruntime-$(ORT_VERSION)-*.whl')[0]); \
+	    open('libonnxruntime.so.$(ORT_VERSION)','wb').write(z.read('onnxruntime/capi/libonnxruntime.so.$(ORT_VERSION)'))"
+	@test -s $(ORT_LIB) && echo "ONNX Runtime $(ORT_VERSION) at $(ORT_LIB)"
+
+build: ort
+	$(CARGO) build --release
+
+## Run the service on the bundled model.
+run: build
+	./target/release/pedplan serve
+
+## Everything CI checks.
+test: ort fmt clippy unit
+
+fmt:
+	$(CARGO) fmt --all -- --check
+
+clippy:
+	$(CARGO) clippy --all-targets -- -D warnings
+
+unit:
+	$(CARGO) test
+
+bench: ort
+	$(CARGO) bench
+
+clean-ort:
+	rm -rf $(ORT_DIR)

@@ -1,0 +1,532 @@
+//! The JSON of SPEC §9: request and response types shared, unchanged, by the
+//! CLI and the HTTP server, and their parsing into validated domain types.
+//!
+//! Parse, don't validate: a raw request (`*Request`) becomes a [`PlanQuery`] or
+//! an [`EvaluateQuery`] through `TryFrom`, which collects *every* problem with a
+//! JSON pointer and a message that says how to fix it. Unknown fields are
+//! rejected, so nothing a user sent is silently ignored.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::error::ValidationError;
+use crate::path::{NODE_COUNT, Path};
+use crate::personality::{COMPONENT_KEYS, Personality, Preset, WalkingSide, Weights};
+use crate::reward::{Evaluation, Metrics, Reward};
+use crate::scene::{GOAL_Y_M, Obstacle, Point, START_Y_M, Scene};
+
+/// Most queries one `/v1/plan/batch` request may carry by default.
+pub const DEFAULT_BATCH_LIMIT: usize = 10_000;
+
+/// A start or goal: `y` may be left out (it is -12 for the start, 10 for the goal).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EndPoint {
+    /// Metres across the corridor, in `[-5, 5]`.
+    #[schema(example = -1.0)]
+    pub x: f64,
+    /// Must be -12 for the start and 10 for the goal when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y: Option<f64>,
+}
+
+/// A point of the corridor frame, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PointDto {
+    #[schema(example = -1.0)]
+    pub x: f64,
+    #[schema(example = -12.0)]
+    pub y: f64,
+}
+
+impl From<Point> for PointDto {
+    fn from(p: Point) -> Self {
+        PointDto { x: p.x, y: p.y }
+    }
+}
+
+/// A point of a simulated trajectory with its time stamp.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TimedPoint {
+    pub x: f64,
+    pub y: f64,
+    /// Seconds since the start.
+    pub t: f64,
+}
+
+/// The obstacle of a request.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleDto {
+    /// Centre, metres across, in `[-5, 5]`.
+    #[schema(example = -1.2)]
+    pub x: f64,
+    /// Centre, metres along, in `[-12, 10]`.
+    #[schema(example = 0.0)]
+    pub y: f64,
+    /// Radius of the felt spatial effect, metres, in `[0.5, 2]`.
+    #[schema(example = 1.0)]
+    pub radius: f64,
+    /// Danger level in `[0, 1]`.
+    #[schema(example = 0.8)]
+    pub danger: f64,
+}
+
+/// Single weights to override on top of the preset; left-out keys keep the preset's value.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WeightsPatch {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shortest_path: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction_change: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parallel: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walking_side: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacle: Option<f64>,
+}
+
+/// A personality: a preset (default `default`) with optional overrides.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PersonalityDto {
+    /// One of the presets of `GET /v1/personalities`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = "default")]
+    pub preset: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights: Option<WeightsPatch>,
+    /// The bias `b` of R1 (default 40).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 40.0)]
+    pub bias: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walking_side: Option<WalkingSide>,
+}
+
+/// Which planner produces `path`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum PlannerKind {
+    /// The PPO-trained policy (one ONNX forward pass).
+    #[default]
+    Policy,
+    /// A per-request numerical optimiser of the reward (the reference optimum).
+    Optimizer,
+}
+
+/// `POST /v1/plan`: plan one walker's path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PlanRequest {
+    pub start: EndPoint,
+    pub goal: EndPoint,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacle: Option<ObstacleDto>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub personality: Option<PersonalityDto>,
+    /// `policy` (default) or `optimizer`.
+    #[serde(default)]
+    pub planner: PlannerKind,
+    /// Also run the Social Force Model baseline and return it under `sfm`.
+    #[serde(default)]
+    pub sfm: bool,
+    /// A model id from `GET /v1/models` (policy planner only); default: the server's default model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+}
+
+/// `POST /v1/evaluate`: score a given 12-point path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EvaluateRequest {
+    pub start: EndPoint,
+    pub goal: EndPoint,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obstacle: Option<ObstacleDto>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub personality: Option<PersonalityDto>,
+    /// 12 points: the start, one on each node line y = -10, -8, …, 8, the goal.
+    pub path: Vec<PointDto>,
+}
+
+/// `POST /v1/plan/batch`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct BatchRequest {
+    pub queries: Vec<PlanRequest>,
+}
+
+/// The model that planned a path.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+pub struct ModelRef {
+    pub id: String,
+    pub sha256: String,
+}
+
+/// The SFM baseline's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct SfmResultDto {
+    /// The simulated trajectory, one point per step of 0.05 s.
+    pub trajectory: Vec<TimedPoint>,
+    /// The trajectory resampled onto the 12-point form (x where it crosses each node line).
+    pub path: Vec<PointDto>,
+    pub reward: Reward,
+    pub metrics: Metrics,
+    /// Whether the walker got within 0.25 m of the goal or to the goal line before 60 s.
+    pub reached_goal: bool,
+}
+
+/// The answer to `POST /v1/plan`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PlanResponse {
+    pub planner: PlannerKind,
+    /// The model used (policy planner, or the optimiser's seed), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelRef>,
+    /// 12 points: start, ten nodes, goal.
+    pub path: Vec<PointDto>,
+    pub reward: Reward,
+    pub metrics: Metrics,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sfm: Option<SfmResultDto>,
+}
+
+/// The answer to `POST /v1/plan/batch`, in the order of the queries.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct BatchResponse {
+    pub results: Vec<PlanResponse>,
+}
+
+/// The answer to `POST /v1/evaluate`.
+pub type EvaluateResponse = Evaluation;
+
+/// One preset as served at `GET /v1/personalities`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PresetDto {
+    #[schema(example = "default")]
+    pub name: String,
+    pub description: String,
+    pub weights: Weights,
+    pub bias: f64,
+    pub walking_side: WalkingSide,
+}
+
+/// `GET /v1/personalities`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PersonalitiesResponse {
+    pub presets: Vec<PresetDto>,
+}
+
+impl PersonalitiesResponse {
+    pub fn all() -> Self {
+        PersonalitiesResponse {
+            presets: Preset::ALL
+                .iter()
+                .map(|&p| {
+                    let q = p.personality();
+                    PresetDto {
+                        name: p.name().to_string(),
+                        description: p.description().to_string(),
+                        weights: q.weights,
+                        bias: q.bias,
+                        walking_side: q.walking_side,
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Parsing into domain types.
+
+/// A validated plan request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanQuery {
+    pub scene: Scene,
+    pub personality: Personality,
+    pub planner: PlannerKind,
+    pub sfm: bool,
+    pub model: Option<String>,
+}
+
+/// A validated evaluate request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvaluateQuery {
+    pub scene: Scene,
+    pub personality: Personality,
+    pub path: Path,
+}
+
+fn check_end_y(e: &mut ValidationError, name: &str, p: &EndPoint, want: f64) {
+    if let Some(y) = p.y {
+        if y != want {
+            e.push(
+                format!("/{name}/y"),
+                format!("the {name} lies on the line y = {want}; leave y out or set it to {want} (got {y})"),
+            );
+        }
+    }
+}
+
+fn parse_scene(
+    start: &EndPoint,
+    goal: &EndPoint,
+    obstacle: Option<&ObstacleDto>,
+) -> Result<Scene, ValidationError> {
+    let mut e = ValidationError::new();
+    check_end_y(&mut e, "start", start, START_Y_M);
+    check_end_y(&mut e, "goal", goal, GOAL_Y_M);
+    let obstacle = match obstacle {
+        None => None,
+        Some(o) => match Obstacle::new(o.x, o.y, o.radius, o.danger) {
+            Ok(o) => Some(o),
+            Err(oe) => {
+                e.extend(oe.prefixed("/obstacle"));
+                None
+            }
+        },
+    };
+    match Scene::new(start.x, goal.x, obstacle) {
+        Ok(scene) => e.into_result(scene),
+        Err(se) => {
+            e.extend(se);
+            Err(e)
+        }
+    }
+}
+
+/// The personality of a request: the preset (default `default`) with overrides.
+pub fn parse_personality(dto: Option<&PersonalityDto>) -> Result<Personality, ValidationError> {
+    let Some(dto) = dto else {
+        return Ok(Personality::default());
+    };
+    let preset = match dto.preset.as_deref() {
+        None => Preset::Default,
+        Some(name) => Preset::from_name(name).ok_or_else(|| {
+            let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+            ValidationError::single(
+                "/personality/preset",
+                format!(
+                    "unknown preset {name:?}; use one of {} (see GET /v1/personalities)",
+                    names.join(", ")
+                ),
+            )
+        })?,
+    };
+    let base = preset.personality();
+    let mut w = base.weights.as_array();
+    if let Some(patch) = &dto.weights {
+        let patch = [
+            patch.shortest_path,
+            patch.direction_change,
+            patch.parallel,
+            patch.walking_side,
+            patch.boundary,
+            patch.obstacle,
+        ];
+        for (slot, value) in w.iter_mut().zip(patch) {
+            if let Some(v) = value {
+                *slot = v;
+            }
+        }
+    }
+    debug_assert_eq!(COMPONENT_KEYS.len(), w.len());
+    Personality::new(
+        Weights::from_array(w),
+        dto.bias.unwrap_or(base.bias),
+        dto.walking_side.unwrap_or(base.walking_side),
+    )
+}
+
+impl TryFrom<&PlanRequest> for PlanQuery {
+    type Error = ValidationError;
+
+    fn try_from(r: &PlanRequest) -> Result<Self, ValidationError> {
+        let scene = parse_scene(&r.start, &r.goal, r.obstacle.as_ref());
+        let personality = parse_personality(r.personality.as_ref());
+        let mut e = ValidationError::new();
+        if let Some(m) = &r.model {
+            if m.is_empty() || m.len() > 128 {
+                e.push(
+                    "/model",
+                    "must be a model id of 1 to 128 characters (see GET /v1/models)",
+                );
+            }
+        }
+        match (scene, personality) {
+            (Ok(scene), Ok(personality)) => e.into_result(PlanQuery {
+                scene,
+                personality,
+                planner: r.planner,
+                sfm: r.sfm,
+                model: r.model.clone(),
+            }),
+            (s, p) => {
+                if let Err(se) = s {
+                    e.extend(se);
+                }
+                if let Err(pe) = p {
+                    e.extend(pe);
+                }
+                Err(e)
+            }
+        }
+    }
+}
+
+impl TryFrom<&EvaluateRequest> for EvaluateQuery {
+    type Error = ValidationError;
+
+    fn try_from(r: &EvaluateRequest) -> Result<Self, ValidationError> {
+        let scene = parse_scene(&r.start, &r.goal, r.obstacle.as_ref());
+        let personality = parse_personality(r.personality.as_ref());
+        let mut e = ValidationError::new();
+        let path = match &scene {
+            Ok(scene) => {
+                let pts: Vec<(f64, f64)> = r.path.iter().map(|p| (p.x, p.y)).collect();
+                Path::from_points(scene, &pts)
+                    .map_err(|pe| e.extend(pe))
+                    .ok()
+            }
+            Err(_) => {
+                if r.path.len() != NODE_COUNT {
+                    e.push(
+                        "/path",
+                        format!(
+                            "must have exactly {NODE_COUNT} points; got {}",
+                            r.path.len()
+                        ),
+                    );
+                }
+                None
+            }
+        };
+        match (scene, personality, path) {
+            (Ok(scene), Ok(personality), Some(path)) if e.is_empty() => Ok(EvaluateQuery {
+                scene,
+                personality,
+                path,
+            }),
+            (s, p, _) => {
+                let mut all = ValidationError::new();
+                if let Err(se) = s {
+                    all.extend(se);
+                }
+                if let Err(pe) = p {
+                    all.extend(pe);
+                }
+                all.extend(e);
+                Err(all)
+            }
+        }
+    }
+}
+
+/// Validates every query of a batch; all or nothing. Pointers are
+/// `/queries/<i>/...`.
+pub fn parse_batch(r: &BatchRequest, limit: usize) -> Result<Vec<PlanQuery>, ValidationError> {
+    if r.queries.is_empty() {
+        return Err(ValidationError::single(
+            "/queries",
+            "must hold at least one plan request",
+        ));
+    }
+    if r.queries.len() > limit {
+        return Err(ValidationError::single(
+            "/queries",
+            format!(
+                "holds {} queries; at most {limit} are allowed per batch: split it into several requests",
+                r.queries.len()
+            ),
+        ));
+    }
+    let mut e = ValidationError::new();
+    let mut out = Vec::with_capacity(r.queries.len());
+    for (i, q) in r.queries.iter().enumerate() {
+        match PlanQuery::try_from(q) {
+            Ok(q) => out.push(q),
+            Err(qe) => e.extend(qe.prefixed(&format!("/queries/{i}"))),
+        }
+    }
+    e.into_result(out)
+}
+
+/// Points of a path as the API returns them.
+pub fn path_points(path: &Path) -> Vec<PointDto> {
+    path.nodes().iter().map(|&p| p.into()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn req(json: &str) -> PlanRequest {
+        serde_json::from_str(json).unwrap()
+    }
+
+    #[test]
+    fn the_minimal_request_uses_the_default_personality_and_the_policy() {
+        let q = PlanQuery::try_from(&req(r#"{"start":{"x":-1},"goal":{"x":-2}}"#)).unwrap();
+        assert_eq!(q.planner, PlannerKind::Policy);
+        assert_eq!(q.personality, Personality::default());
+        assert!(!q.sfm);
+    }
+
+    #[test]
+    fn overrides_apply_on_top_of_the_preset() {
+        let q = PlanQuery::try_from(&req(
+            r#"{"start":{"x":-1},"goal":{"x":-2},"personality":{"preset":"cautious","weights":{"obstacle":0.2},"walking_side":"right"}}"#,
+        ))
+        .unwrap();
+        assert_eq!(q.personality.weights.obstacle, 0.2);
+        assert_eq!(q.personality.weights.boundary, 0.0015);
+        assert_eq!(q.personality.walking_side, WalkingSide::Right);
+    }
+
+    #[test]
+    fn every_bad_field_is_named() {
+        let err = PlanQuery::try_from(&req(
+            r#"{"start":{"x":-7,"y":3},"goal":{"x":0},"obstacle":{"x":0,"y":0,"radius":9,"danger":0.5},"personality":{"preset":"nope"}}"#,
+        ))
+        .unwrap_err();
+        let pointers: Vec<_> = err.errors.iter().map(|e| e.pointer.as_str()).collect();
+        assert_eq!(
+            pointers,
+            [
+                "/start/y",
+                "/obstacle/radius",
+                "/start/x",
+                "/personality/preset"
+            ]
+        );
+    }
+
+    #[test]
+    fn unknown_fields_are_refused_rather_than_ignored() {
+        let r: Result<PlanRequest, _> =
+            serde_json::from_str(r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[]}"#);
+        assert!(r.unwrap_err().to_string().contains("unknown field"));
+    }
+
+    #[test]
+    fn batch_errors_carry_the_query_index() {
+        let b: BatchRequest = serde_json::from_str(
+            r#"{"queries":[{"start":{"x":0},"goal":{"x":0}},{"start":{"x":9},"goal":{"x":0}}]}"#,
+        )
+        .unwrap();
+        let err = parse_batch(&b, 10).unwrap_err();
+        assert_eq!(err.errors[0].pointer, "/queries/1/start/x");
+        assert!(
+            parse_batch(&b, 1).unwrap_err().errors[0]
+                .message
+                .contains("at most 1")
+        );
+    }
+}

@@ -1,0 +1,31 @@
+//! # pedplan
+//!
+//! Plans a pedestrian's path through a corridor around an obstacle, in
+//! accordance with how dangerous the obstacle feels and with the walker's
+//! personality (Trinh, Vu & Kimura; see `SPEC.md`).
+//!
+//! Module map:
+//! - [`scene`] — the corridor frame, the obstacle and the validated scene (SPEC §1).
+//! - [`path`] — the 12-point path and its 221 index-based samples (SPEC §2–§3).
+//! - [`reward`] — the six reward components, their breakdown and the metrics (SPEC §4, §9).
+//! - [`personality`] — weights, bias, walking side and the named presets (SPEC §5).
+//! - [`api`] — the JSON of SPEC §9 and its parsing into the types above.
+//! - [`sfm`] — the Social Force Model baseline (SPEC §6).
+//! - [`optimizer`] — the per-request reward optimiser, the reference optimum (SPEC §6).
+//! - [`plan`] — requests to responses for every planner; the policy behind a trait.
+//! - [`policy`] — the trained policy: observation, ONNX graph, ONNX Runtime (SPEC §6, §8).
+//! - [`error`] — field-level validation errors shared by the CLI and the server.
+//!
+//! The planning core (everything above) is pure, synchronous and does no IO.
+
+pub mod api;
+pub mod cli;
+pub mod error;
+pub mod optimizer;
+pub mod path;
+pub mod personality;
+pub mod plan;
+pub mod policy;
+pub mod reward;
+pub mod scene;
+pub mod sfm;

@@ -1,0 +1,288 @@
+//! Personalities: the reward weights `κ1..κ6`, the bias `b` and the walking
+//! side (SPEC §5), with the named presets users pick from.
+//!
+//! Only the *ratios* of the weights decide which path is best (scaling every
+//! `κ` by one factor, or shifting `b`, never changes the optimum), which is what
+//! lets one trained policy serve every personality inside its declared ranges.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::error::ValidationError;
+
+/// The six reward weights, keyed as in the API.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Weights {
+    /// κ1, on R1 (shortest path, including the bias).
+    pub shortest_path: f64,
+    /// κ2, on R2 (direction changes over 30°).
+    pub direction_change: f64,
+    /// κ3, on R3 (lateral movement).
+    pub parallel: f64,
+    /// κ4, on R4 (samples on the wrong side).
+    pub walking_side: f64,
+    /// κ5, on R5 (samples within 0.5 m of a wall).
+    pub boundary: f64,
+    /// κ6, on R6 (obstacle).
+    pub obstacle: f64,
+}
+
+/// The API keys of the six components, in the order of SPEC §4.
+pub const COMPONENT_KEYS: [&str; 6] = [
+    "shortest_path",
+    "direction_change",
+    "parallel",
+    "walking_side",
+    "boundary",
+    "obstacle",
+];
+
+impl Weights {
+    /// The authors' published weights, mapped onto SPEC §4.
+    pub const DEFAULT: Weights = Weights {
+        shortest_path: 0.004,
+        direction_change: 0.03,
+        parallel: 0.01,
+        walking_side: 0.002,
+        boundary: 0.0005,
+        obstacle: 0.1,
+    };
+
+    pub fn as_array(&self) -> [f64; 6] {
+        [
+            self.shortest_path,
+            self.direction_change,
+            self.parallel,
+            self.walking_side,
+            self.boundary,
+            self.obstacle,
+        ]
+    }
+
+    pub fn from_array(a: [f64; 6]) -> Self {
+        Weights {
+            shortest_path: a[0],
+            direction_change: a[1],
+            parallel: a[2],
+            walking_side: a[3],
+            boundary: a[4],
+            obstacle: a[5],
+        }
+    }
+
+    /// Every weight multiplied by `factor` (the optimum does not move).
+    pub fn scaled(&self, factor: f64) -> Self {
+        Self::from_array(self.as_array().map(|w| w * factor))
+    }
+}
+
+/// Which half of the corridor the walker prefers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum WalkingSide {
+    /// Keep left: samples at `x ≥ 0` are penalised.
+    #[default]
+    Left,
+    /// Keep right: samples at `x ≤ 0` are penalised.
+    Right,
+}
+
+impl WalkingSide {
+    pub fn opposite(self) -> Self {
+        match self {
+            WalkingSide::Left => WalkingSide::Right,
+            WalkingSide::Right => WalkingSide::Left,
+        }
+    }
+}
+
+/// A complete personality: what the reward of SPEC §4 is weighted by.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Personality {
+    pub weights: Weights,
+    /// The bias `b` inside R1 (multiplied by κ1); it only shifts the reward.
+    pub bias: f64,
+    pub walking_side: WalkingSide,
+}
+
+impl Default for Personality {
+    fn default() -> Self {
+        Preset::Default.personality()
+    }
+}
+
+impl Personality {
+    /// Validates weights (finite, ≥ 0) and bias (finite). Pointers are those
+    /// of the API request (`/personality/...`).
+    pub fn new(
+        weights: Weights,
+        bias: f64,
+        walking_side: WalkingSide,
+    ) -> Result<Self, ValidationError> {
+        let mut e = ValidationError::new();
+        for (key, w) in COMPONENT_KEYS.iter().zip(weights.as_array()) {
+            if !w.is_finite() || w < 0.0 {
+                e.push(
+                    format!("/personality/weights/{key}"),
+                    format!("must be a finite number ≥ 0; got {w}"),
+                );
+            } else if w > 1e6 {
+                e.push(
+                    format!("/personality/weights/{key}"),
+                    format!("must be at most 1e6 (only ratios of weights matter; scale them all down); got {w}"),
+                );
+            }
+        }
+        if !bias.is_finite() || bias.abs() > 1e9 {
+            e.push(
+                "/personality/bias",
+                format!("must be a finite number of magnitude ≤ 1e9; got {bias}"),
+            );
+        }
+        e.into_result(Personality {
+            weights,
+            bias,
+            walking_side,
+        })
+    }
+
+    /// The same personality with the other walking side (used with mirroring).
+    pub fn with_side(&self, walking_side: WalkingSide) -> Self {
+        Personality {
+            walking_side,
+            ..*self
+        }
+    }
+}
+
+/// The named presets served at `GET /v1/personalities`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// The authors' published weights (SPEC §5), keep-left.
+    Default,
+    /// Follows the rules: 3× walking-side and 3× boundary weight.
+    LawAbiding,
+    /// Wary of danger and of walls: 3× obstacle and 3× boundary weight.
+    Cautious,
+    /// In a rush: 2× shortest-path weight, half the side, smoothness and
+    /// parallel weights.
+    Hurried,
+    /// The default weights for right-hand-traffic places: keep right.
+    KeepRight,
+}
+
+impl Preset {
+    pub const ALL: [Preset; 5] = [
+        Preset::Default,
+        Preset::LawAbiding,
+        Preset::Cautious,
+        Preset::Hurried,
+        Preset::KeepRight,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Default => "default",
+            Preset::LawAbiding => "law_abiding",
+            Preset::Cautious => "cautious",
+            Preset::Hurried => "hurried",
+            Preset::KeepRight => "keep_right",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    pub fn description(self) -> &'static str {
+        match self {
+            Preset::Default => "The authors' published weights (SPEC §5), keeping left.",
+            Preset::LawAbiding => {
+                "Keeps to its side and away from walls: 3x walking_side and 3x boundary."
+            }
+            Preset::Cautious => "Gives danger and walls a wide berth: 3x obstacle and 3x boundary.",
+            Preset::Hurried => {
+                "Takes the short way: 2x shortest_path; half direction_change, parallel and walking_side."
+            }
+            Preset::KeepRight => "The default weights, keeping right (right-hand-traffic places).",
+        }
+    }
+
+    pub fn personality(self) -> Personality {
+        let d = Weights::DEFAULT;
+        let (weights, walking_side) = match self {
+            Preset::Default => (d, WalkingSide::Left),
+            Preset::LawAbiding => (
+                Weights {
+                    walking_side: 3.0 * d.walking_side,
+                    boundary: 3.0 * d.boundary,
+                    ..d
+                },
+                WalkingSide::Left,
+            ),
+            Preset::Cautious => (
+                Weights {
+                    obstacle: 3.0 * d.obstacle,
+                    boundary: 3.0 * d.boundary,
+                    ..d
+                },
+                WalkingSide::Left,
+            ),
+            Preset::Hurried => (
+                Weights {
+                    shortest_path: 2.0 * d.shortest_path,
+                    direction_change: 0.5 * d.direction_change,
+                    parallel: 0.5 * d.parallel,
+                    walking_side: 0.5 * d.walking_side,
+                    ..d
+                },
+                WalkingSide::Left,
+            ),
+            Preset::KeepRight => (d, WalkingSide::Right),
+        };
+        Personality {
+            weights,
+            bias: 40.0,
+            walking_side,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_preset_is_the_authors_weights() {
+        let p = Preset::Default.personality();
+        assert_eq!(
+            p.weights.as_array(),
+            [0.004, 0.03, 0.01, 0.002, 0.0005, 0.1]
+        );
+        assert_eq!(p.bias, 40.0);
+        assert_eq!(p.walking_side, WalkingSide::Left);
+    }
+
+    #[test]
+    fn preset_names_round_trip() {
+        for p in Preset::ALL {
+            assert_eq!(Preset::from_name(p.name()), Some(p));
+        }
+        assert_eq!(Preset::from_name("reckless"), None);
+    }
+
+    #[test]
+    fn negative_weights_and_infinite_bias_are_rejected() {
+        let w = Weights {
+            obstacle: -1.0,
+            ..Weights::DEFAULT
+        };
+        let err = Personality::new(w, f64::INFINITY, WalkingSide::Left).unwrap_err();
+        let pointers: Vec<_> = err.errors.iter().map(|e| e.pointer.as_str()).collect();
+        assert_eq!(
+            pointers,
+            ["/personality/weights/obstacle", "/personality/bias"]
+        );
+    }
+}

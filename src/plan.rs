@@ -1,0 +1,221 @@
+//! Planning requests end to end: a validated [`PlanQuery`] in, a
+//! [`PlanResponse`] out, for every planner. Shared by the CLI and the server, so
+//! both give the same JSON for the same request.
+//!
+//! The policy is reached through the [`PolicyPlanner`] trait, so this module
+//! (and the rest of the core) knows nothing of ONNX Runtime.
+
+use crate::api::{
+    ModelRef, PlanQuery, PlanResponse, PlannerKind, PointDto, SfmResultDto, TimedPoint, path_points,
+};
+use crate::error::ValidationError;
+use crate::optimizer::{OptimizerConfig, optimize};
+use crate::path::{FREE_NODES, Path};
+use crate::personality::Personality;
+use crate::reward::evaluate;
+use crate::scene::Scene;
+use crate::sfm::{SfmParams, simulate};
+
+/// Why the policy could not plan.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PolicyError {
+    /// The request named a model that is not loaded.
+    #[error("unknown model {requested:?}; loaded models: {available:?} (see GET /v1/models)")]
+    UnknownModel {
+        requested: String,
+        available: Vec<String>,
+    },
+    /// No policy model is available at all.
+    #[error(
+        "no policy model is loaded; use \"planner\": \"optimizer\", or start with a models folder that holds a model (see README)"
+    )]
+    NoModel,
+    /// The query lies outside what the model was trained for (pointers relative to the query).
+    #[error("{0}")]
+    OutOfRange(ValidationError),
+    /// ONNX Runtime failed (a server fault, not the client's).
+    #[error("policy inference failed: {0}")]
+    Runtime(String),
+}
+
+/// Something that plans keep-left or keep-right scenes with a trained policy.
+pub trait PolicyPlanner: Send + Sync {
+    /// Checks that `personality` lies in the model's declared ranges and names
+    /// the model that would serve it.
+    fn check(
+        &self,
+        model: Option<&str>,
+        personality: &Personality,
+    ) -> Result<ModelRef, PolicyError>;
+
+    /// Plans all `queries` with one model in one batched inference; returns
+    /// the free nodes `u_1..u_10` of each.
+    fn plan(
+        &self,
+        model: Option<&str>,
+        queries: &[(Scene, Personality)],
+    ) -> Result<(ModelRef, Vec<[f64; FREE_NODES]>), PolicyError>;
+}
+
+/// Why a query could not be planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// The client's fault: fix the named fields.
+    #[error("{0}")]
+    Invalid(ValidationError),
+    /// A model was asked for that is not loaded, or none is.
+    #[error("{0}")]
+    Policy(PolicyError),
+}
+
+/// The SFM baseline for a scene, scored with the personality.
+pub fn sfm_result(scene: &Scene, personality: &Personality) -> SfmResultDto {
+    let outcome = simulate(scene, personality.walking_side, &SfmParams::default());
+    let eval = evaluate(scene, personality, &outcome.path);
+    SfmResultDto {
+        trajectory: outcome
+            .trajectory
+            .iter()
+            .map(|(p, t)| TimedPoint {
+                x: p.x,
+                y: p.y,
+                t: *t,
+            })
+            .collect(),
+        path: path_points(&outcome.path),
+        reward: eval.reward,
+        metrics: eval.metrics,
+        reached_goal: outcome.reached_goal,
+    }
+}
+
+fn respond(q: &PlanQuery, u: &[f64; FREE_NODES], model: Option<ModelRef>) -> PlanResponse {
+    let u = u.map(|x| x.clamp(-crate::scene::WALL_X_M, crate::scene::WALL_X_M));
+    let path = Path::from_free_nodes_unchecked(&q.scene, &u);
+    let eval = evaluate(&q.scene, &q.personality, &path);
+    PlanResponse {
+        planner: q.planner,
+        model,
+        path: path_points(&path),
+        reward: eval.reward,
+        metrics: eval.metrics,
+        sfm: q.sfm.then(|| sfm_result(&q.scene, &q.personality)),
+    }
+}
+
+/// The optimiser's answer to one query, seeded by `seed` (e.g. the policy's path).
+pub fn optimizer_response(
+    q: &PlanQuery,
+    seed: Option<&[f64; FREE_NODES]>,
+    model: Option<ModelRef>,
+) -> PlanResponse {
+    let seeds: Vec<[f64; FREE_NODES]> = seed.into_iter().copied().collect();
+    let best = optimize(
+        &q.scene,
+        &q.personality,
+        &seeds,
+        &OptimizerConfig::default(),
+    );
+    respond(q, &best.free_nodes, model)
+}
+
+/// Plans every query (all or nothing): policy queries are grouped by model and
+/// run as one batched inference each. Errors of the policy's range checks name
+/// `/queries/<i>/...` when `batch` is set.
+pub fn plan_batch(
+    queries: &[PlanQuery],
+    policy: Option<&dyn PolicyPlanner>,
+    batch: bool,
+) -> Result<Vec<PlanResponse>, PlanError> {
+    let prefix = |i: usize| {
+        if batch {
+            format!("/queries/{i}")
+        } else {
+            String::new()
+        }
+    };
+    // 1. Check every policy query first, collecting every problem.
+    let mut invalid = ValidationError::new();
+    let mut refs: Vec<Option<ModelRef>> = vec![None; queries.len()];
+    for (i, q) in queries.iter().enumerate() {
+        let wants_policy = q.planner == PlannerKind::Policy;
+        let Some(policy) = policy else {
+            if wants_policy {
+                return Err(PlanError::Policy(PolicyError::NoModel));
+            }
+            if q.model.is_some() {
+                invalid.push(
+                    format!("{}/model", prefix(i)),
+                    "no policy models are loaded, so none can seed the optimiser; leave model out",
+                );
+            }
+            continue;
+        };
+        match policy.check(q.model.as_deref(), &q.personality) {
+            Ok(r) => refs[i] = Some(r),
+            Err(e @ PolicyError::UnknownModel { .. }) => {
+                invalid.push(format!("{}/model", prefix(i)), e.to_string())
+            }
+            Err(PolicyError::OutOfRange(v)) if wants_policy => {
+                invalid.extend(v.prefixed(&prefix(i)))
+            }
+            // The optimiser only uses the policy as a seed: without one it still plans.
+            Err(PolicyError::OutOfRange(_)) | Err(PolicyError::NoModel) if !wants_policy => {}
+            Err(other) => return Err(PlanError::Policy(other)),
+        }
+    }
+    if !invalid.is_empty() {
+        return Err(PlanError::Invalid(invalid));
+    }
+    // 2. One batched inference per model, for policy queries and optimiser seeds.
+    let mut seeds: Vec<Option<[f64; FREE_NODES]>> = vec![None; queries.len()];
+    if let Some(policy) = policy {
+        let mut by_model: Vec<(String, Vec<usize>)> = Vec::new();
+        for (i, r) in refs.iter().enumerate() {
+            if let Some(r) = r {
+                match by_model.iter_mut().find(|(id, _)| *id == r.id) {
+                    Some((_, idx)) => idx.push(i),
+                    None => by_model.push((r.id.clone(), vec![i])),
+                }
+            }
+        }
+        for (id, idx) in by_model {
+            let batch: Vec<(Scene, Personality)> = idx
+                .iter()
+                .map(|&i| (queries[i].scene, queries[i].personality))
+                .collect();
+            let (_, out) = policy.plan(Some(&id), &batch).map_err(PlanError::Policy)?;
+            for (&i, u) in idx.iter().zip(out) {
+                seeds[i] = Some(u);
+            }
+        }
+    }
+    // 3. Answer each query.
+    Ok(queries
+        .iter()
+        .enumerate()
+        .map(|(i, q)| match q.planner {
+            PlannerKind::Policy => respond(
+                q,
+                seeds[i]
+                    .as_ref()
+                    .expect("policy output for every policy query"),
+                refs[i].clone(),
+            ),
+            PlannerKind::Optimizer => optimizer_response(q, seeds[i].as_ref(), refs[i].clone()),
+        })
+        .collect())
+}
+
+/// Plans one query.
+pub fn plan_one(
+    q: &PlanQuery,
+    policy: Option<&dyn PolicyPlanner>,
+) -> Result<PlanResponse, PlanError> {
+    plan_batch(std::slice::from_ref(q), policy, false).map(|mut v| v.remove(0))
+}
+
+/// Points of the straight line S→G as the API returns them (for plots and docs).
+pub fn straight_points(scene: &Scene) -> Vec<PointDto> {
+    path_points(&Path::straight(scene))
+}

@@ -1,0 +1,71 @@
+//! The policy network as plain numbers: what the trainer hands to the ONNX
+//! exporter, and what the exporter turns into a graph.
+//!
+//! The deterministic action of SPEC §8 is computed in the graph itself:
+//!
+//! ```text
+//! h_0  = obs                                   (float32[N, D])
+//! h_l  = relu(h_{l-1} · W_lᵀ + b_l)            hidden layers
+//! m    = h_L · W_outᵀ + b_out                  (float32[N, 10]) the Gaussian mean
+//! u    = clip(obs · A + c + s ⊙ tanh(m), -5, 5) node positions in metres
+//! ```
+//!
+//! `A` (D×10) and `c` let the action be parameterised around a prior path
+//! computed from the observation (e.g. the straight line S→G), and `s` scales
+//! the squashed offset. Keep-right mirroring happens outside the graph.
+
+/// One dense layer, `y = x · Wᵀ + b`, with `W` row-major `[out][in]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dense {
+    pub in_dim: usize,
+    pub out_dim: usize,
+    /// Row-major, `out_dim × in_dim`.
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+}
+
+/// The whole deterministic policy: an MLP (ReLU between layers, none after the
+/// last) followed by the action map of the module docs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyGraph {
+    /// Observation width `D`.
+    pub obs_dim: usize,
+    /// Hidden layers then the output layer (its `out_dim` is 10).
+    pub layers: Vec<Dense>,
+    /// Row-major `obs_dim × 10`.
+    pub prior_matrix: Vec<f32>,
+    /// Length 10.
+    pub prior_offset: Vec<f32>,
+    /// Length 10.
+    pub offset_scale: Vec<f32>,
+}
+
+impl PolicyGraph {
+    /// The graph's output for one observation, in plain Rust (f32, the same
+    /// operation order as the ONNX graph): the reference for parity tests.
+    pub fn forward(&self, obs: &[f32]) -> Vec<f32> {
+        assert_eq!(obs.len(), self.obs_dim);
+        let mut h = obs.to_vec();
+        let last = self.layers.len() - 1;
+        for (l, layer) in self.layers.iter().enumerate() {
+            let mut y = layer.bias.clone();
+            for (o, yo) in y.iter_mut().enumerate() {
+                let row = &layer.weight[o * layer.in_dim..(o + 1) * layer.in_dim];
+                *yo += row.iter().zip(&h).map(|(w, x)| w * x).sum::<f32>();
+            }
+            if l != last {
+                y.iter_mut().for_each(|v| *v = v.max(0.0));
+            }
+            h = y;
+        }
+        (0..10)
+            .map(|k| {
+                let prior: f32 = (0..self.obs_dim)
+                    .map(|i| obs[i] * self.prior_matrix[i * 10 + k])
+                    .sum::<f32>()
+                    + self.prior_offset[k];
+                (prior + self.offset_scale[k] * h[k].tanh()).clamp(-5.0, 5.0)
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,414 @@
+//! The reward of SPEC §4 (paper §6), broken down per component, and the
+//! metrics of SPEC §9.
+//!
+//! This module is the project's ground truth: it follows SPEC §4 literally,
+//! Heaviside edges included (`θ(0) = 1`), with samples computed by index. The
+//! optimiser and the trainer call [`total_reward`], which computes the same
+//! sums in the same order without building the breakdown.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SEGMENT_COUNT, sample_of};
+use crate::personality::{Personality, WalkingSide};
+use crate::scene::{Obstacle, Point, Scene};
+
+/// Direction changes above this many degrees are penalised (R2).
+pub const DIRECTION_CHANGE_DEG: f64 = 30.0;
+/// Samples with `|x| ≥` this are "near the boundary" (R5).
+pub const BOUNDARY_X_M: f64 = 4.5;
+/// The reward per sample outside the obstacle, times `d²` (R6).
+pub const OUTSIDE_OBSTACLE_REWARD: f64 = 0.01;
+
+/// Heaviside step, `θ(n) = 1` for `n ≥ 0`, as in the paper.
+#[inline]
+pub fn heaviside(n: f64) -> f64 {
+    if n >= 0.0 { 1.0 } else { 0.0 }
+}
+
+/// Unsigned angle between two vectors, degrees in `[0, 180]`.
+#[inline]
+pub fn angle_deg(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let cross = a.0 * b.1 - a.1 * b.0;
+    let dot = a.0 * b.0 + a.1 * b.1;
+    cross.abs().atan2(dot).to_degrees()
+}
+
+/// One component: its raw value `R_i`, its weight `κ_i` and `κ_i·R_i`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Component {
+    #[schema(example = -4.2)]
+    pub raw: f64,
+    #[schema(example = 0.004)]
+    pub weight: f64,
+    #[schema(example = -0.0168)]
+    pub weighted: f64,
+}
+
+impl Component {
+    fn new(raw: f64, weight: f64) -> Self {
+        Component {
+            raw,
+            weight,
+            weighted: raw * weight,
+        }
+    }
+}
+
+/// The six components, keyed as in the API.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Components {
+    pub shortest_path: Component,
+    pub direction_change: Component,
+    pub parallel: Component,
+    pub walking_side: Component,
+    pub boundary: Component,
+    pub obstacle: Component,
+}
+
+/// The total reward `R = Σ κ_i R_i` with its breakdown.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Reward {
+    #[schema(example = -0.31)]
+    pub total: f64,
+    pub components: Components,
+}
+
+/// Plain-language measures of a path (SPEC §9).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Metrics {
+    /// `Σ‖p_i‖`, metres.
+    #[schema(example = 22.1)]
+    pub length_m: f64,
+    /// Smallest `‖s_j - o‖ - r` over the samples (negative inside); `null`
+    /// without an obstacle.
+    #[schema(example = 0.4)]
+    pub min_clearance_m: Option<f64>,
+    /// `-R2`.
+    pub direction_changes: u32,
+    /// `-R4`.
+    pub wrong_side_samples: u32,
+    /// `-R5`.
+    pub boundary_samples: u32,
+}
+
+/// Reward and metrics of one path.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Evaluation {
+    pub reward: Reward,
+    pub metrics: Metrics,
+}
+
+/// The raw `R1..R6` of a path (unweighted; `R1` includes the bias).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawRewards {
+    pub shortest_path: f64,
+    pub direction_change: f64,
+    pub parallel: f64,
+    pub walking_side: f64,
+    pub boundary: f64,
+    pub obstacle: f64,
+}
+
+#[inline]
+fn wrong_side(x: f64, side: WalkingSide) -> f64 {
+    match side {
+        WalkingSide::Left => heaviside(x),
+        WalkingSide::Right => heaviside(-x),
+    }
+}
+
+#[inline]
+fn obstacle_term(s: &Point, o: &Obstacle) -> f64 {
+    let dx = s.x - o.center.x;
+    let dy = s.y - o.center.y;
+    let r2 = o.radius_m * o.radius_m;
+    let delta = dx * dx + dy * dy - r2;
+    let d2 = o.danger * o.danger;
+    if delta < 0.0 {
+        delta / r2 * d2
+    } else if delta > 0.0 {
+        OUTSIDE_OBSTACLE_REWARD * d2
+    } else {
+        0.0
+    }
+}
+
+/// `R1..R6` of the 12-point polyline `nodes`, exactly as SPEC §4 defines them.
+pub fn raw_rewards(
+    nodes: &[Point; NODE_COUNT],
+    obstacle: Option<&Obstacle>,
+    bias: f64,
+    side: WalkingSide,
+) -> RawRewards {
+    let seg: [(f64, f64); SEGMENT_COUNT] = std::array::from_fn(|i| {
+        let p = nodes[i + 1] - nodes[i];
+        (p.x, p.y)
+    });
+    let mut r1 = 0.0;
+    for p in &seg {
+        r1 -= p.0 * p.0 + p.1 * p.1;
+    }
+    r1 += bias;
+    let mut r2 = 0.0;
+    for i in 0..SEGMENT_COUNT - 1 {
+        r2 -= heaviside(angle_deg(seg[i], seg[i + 1]) - DIRECTION_CHANGE_DEG);
+    }
+    let (mut r3, mut r4, mut r5, mut r6) = (0.0, 0.0, 0.0, 0.0);
+    let mut prev_x = 0.0;
+    for j in 0..=N {
+        let s = sample_of(nodes, j);
+        if j > 0 {
+            r3 -= (s.x - prev_x).abs();
+        }
+        prev_x = s.x;
+        r4 -= wrong_side(s.x, side);
+        r5 -= heaviside(s.x.abs() - BOUNDARY_X_M);
+        if let Some(o) = obstacle {
+            r6 += obstacle_term(&s, o);
+        }
+    }
+    RawRewards {
+        shortest_path: r1,
+        direction_change: r2,
+        parallel: r3,
+        walking_side: r4,
+        boundary: r5,
+        obstacle: r6,
+    }
+}
+
+fn weighted_total(raw: &RawRewards, p: &Personality) -> f64 {
+    let w = &p.weights;
+    w.shortest_path * raw.shortest_path
+        + w.direction_change * raw.direction_change
+        + w.parallel * raw.parallel
+        + w.walking_side * raw.walking_side
+        + w.boundary * raw.boundary
+        + w.obstacle * raw.obstacle
+}
+
+/// The total reward of the path with free nodes `u` in `scene`: the optimiser's
+/// and trainer's objective. Equal to `evaluate(..).reward.total`.
+pub fn total_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NODES]) -> f64 {
+    let path = Path::from_free_nodes_unchecked(scene, u);
+    let raw = raw_rewards(
+        path.nodes(),
+        scene.obstacle(),
+        personality.bias,
+        personality.walking_side,
+    );
+    weighted_total(&raw, personality)
+}
+
+/// The breakdown and metrics of `path` in `scene` for `personality`.
+pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evaluation {
+    let nodes = path.nodes();
+    let raw = raw_rewards(
+        nodes,
+        scene.obstacle(),
+        personality.bias,
+        personality.walking_side,
+    );
+    let w = &personality.weights;
+    let components = Components {
+        shortest_path: Component::new(raw.shortest_path, w.shortest_path),
+        direction_change: Component::new(raw.direction_change, w.direction_change),
+        parallel: Component::new(raw.parallel, w.parallel),
+        walking_side: Component::new(raw.walking_side, w.walking_side),
+        boundary: Component::new(raw.boundary, w.boundary),
+        obstacle: Component::new(raw.obstacle, w.obstacle),
+    };
+    let length_m = (0..SEGMENT_COUNT)
+        .map(|i| (nodes[i + 1] - nodes[i]).norm())
+        .sum();
+    let min_clearance_m = scene.obstacle().map(|o| {
+        (0..=N)
+            .map(|j| o.clearance_m(&sample_of(nodes, j)))
+            .fold(f64::INFINITY, f64::min)
+    });
+    Evaluation {
+        reward: Reward {
+            total: weighted_total(&raw, personality),
+            components,
+        },
+        metrics: Metrics {
+            length_m,
+            min_clearance_m,
+            direction_changes: (-raw.direction_change).round() as u32,
+            wrong_side_samples: (-raw.walking_side).round() as u32,
+            boundary_samples: (-raw.boundary).round() as u32,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::personality::{Preset, Weights};
+
+    const EPS: f64 = 1e-12;
+
+    fn default() -> Personality {
+        Preset::Default.personality()
+    }
+
+    fn eval(
+        start: f64,
+        goal: f64,
+        obs: Option<Obstacle>,
+        u: [f64; 10],
+        p: &Personality,
+    ) -> Evaluation {
+        let scene = Scene::new(start, goal, obs).unwrap();
+        let path = Path::from_free_nodes(&scene, &u).unwrap();
+        evaluate(&scene, p, &path)
+    }
+
+    #[test]
+    fn a_straight_centre_path_counts_every_sample_as_wrong_side_for_keep_left() {
+        let e = eval(0.0, 0.0, None, [0.0; 10], &default());
+        let c = e.reward.components;
+        // R1 = -11·4 + 40 = -4.
+        assert!((c.shortest_path.raw - -4.0).abs() < EPS);
+        assert_eq!(c.direction_change.raw, 0.0);
+        assert_eq!(c.parallel.raw, 0.0);
+        // θ(0) = 1: all 221 samples on the centre line are on the wrong side.
+        assert_eq!(c.walking_side.raw, -221.0);
+        assert_eq!(c.boundary.raw, 0.0);
+        assert_eq!(c.obstacle.raw, 0.0);
+        let total = 0.004 * -4.0 + 0.002 * -221.0;
+        assert!((e.reward.total - total).abs() < EPS);
+        assert!((e.metrics.length_m - 22.0).abs() < EPS);
+        assert_eq!(e.metrics.min_clearance_m, None);
+    }
+
+    #[test]
+    fn keep_right_counts_the_centre_line_as_wrong_too_and_the_left_half_as_wrong() {
+        let right = default().with_side(WalkingSide::Right);
+        let e = eval(0.0, 0.0, None, [0.0; 10], &right);
+        assert_eq!(e.reward.components.walking_side.raw, -221.0);
+        let e = eval(-1.0, -1.0, None, [-1.0; 10], &right);
+        assert_eq!(e.reward.components.walking_side.raw, -221.0);
+        let e = eval(-1.0, -1.0, None, [-1.0; 10], &default());
+        assert_eq!(e.reward.components.walking_side.raw, 0.0);
+    }
+
+    #[test]
+    fn a_path_hugging_the_wall_counts_every_sample_near_the_boundary() {
+        let e = eval(-5.0, -5.0, None, [-5.0; 10], &default());
+        assert_eq!(e.reward.components.boundary.raw, -221.0);
+        assert_eq!(e.metrics.boundary_samples, 221);
+        // Exactly at 4.5 counts (θ(0) = 1); just inside does not.
+        let e = eval(-4.5, -4.5, None, [-4.5; 10], &default());
+        assert_eq!(e.reward.components.boundary.raw, -221.0);
+        let e = eval(-4.49, -4.49, None, [-4.49; 10], &default());
+        assert_eq!(e.reward.components.boundary.raw, 0.0);
+    }
+
+    #[test]
+    fn a_zig_zag_triggers_direction_changes_and_lateral_movement() {
+        // Nodes alternate -2, -4: each segment has |dx| = 2 after the first.
+        let u = [-2.0, -4.0, -2.0, -4.0, -2.0, -4.0, -2.0, -4.0, -2.0, -4.0];
+        let e = eval(-2.0, -4.0, None, u, &default());
+        let c = e.reward.components;
+        // Segments: (0,2), then (-2,2),(2,2) alternating ×9, then (0,2) to the goal.
+        // Angle (0,2)->(-2,2) = 45°; (-2,2)->(2,2) = 90°; last (-2,2)->(0,2) = 45°.
+        assert_eq!(c.direction_change.raw, -10.0);
+        assert_eq!(e.metrics.direction_changes, 10);
+        // R3 = Σ|dx| over segments = 9·2 = 18.
+        assert!((c.parallel.raw - -18.0).abs() < 1e-9);
+        // R1 = -(2·4 + 9·8) + 40 = -40.
+        assert!((c.shortest_path.raw - -40.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_angle_of_exactly_ninety_degrees_or_a_straight_continuation_are_handled() {
+        assert!((angle_deg((1.0, 0.0), (0.0, 2.0)) - 90.0).abs() < 1e-12);
+        assert_eq!(angle_deg((0.0, 2.0), (0.0, 2.0)), 0.0);
+        assert!((angle_deg((1.0, 1.0), (-1.0, -1.0)) - 180.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_obstacle_crossed_at_its_centre_costs_the_hand_computed_sum() {
+        // Straight path x = -1 through an obstacle centred at (-1, 0), r = 1, d = 0.5.
+        let o = Obstacle::new(-1.0, 0.0, 1.0, 0.5).unwrap();
+        let e = eval(-1.0, -1.0, Some(o), [-1.0; 10], &default());
+        // Samples at y = -12 + 0.1 j; inside when |y| < 1 (j = 111..=129), on the
+        // edge (δ = 0) at y = ±1 (j = 110, 130: exactly ±1 only up to rounding).
+        let mut expect = 0.0;
+        for j in 0..=220 {
+            let s = Path::from_free_nodes(&Scene::new(-1.0, -1.0, None).unwrap(), &[-1.0; 10])
+                .unwrap()
+                .sample(j);
+            let delta = s.y * s.y - 1.0;
+            expect += if delta < 0.0 {
+                delta * 0.25
+            } else if delta > 0.0 {
+                0.01 * 0.25
+            } else {
+                0.0
+            };
+        }
+        assert!((e.reward.components.obstacle.raw - expect).abs() < 1e-12);
+        // Some 19 samples inside, the deepest (y = 0) worth -1·d² = -0.25.
+        assert!(expect < -2.0 && expect > -5.0, "{expect}");
+        assert!((e.metrics.min_clearance_m.unwrap() - -1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_obstacle_touched_at_its_edge_adds_nothing_for_that_sample() {
+        // Obstacle at (0, -2), r = 1: the straight path x = -1 touches it at
+        // sample j = 100 (y = -2), where δ = 0 exactly.
+        let o = Obstacle::new(0.0, -2.0, 1.0, 1.0).unwrap();
+        let e = eval(-1.0, -1.0, Some(o), [-1.0; 10], &default());
+        let mut outside = 0;
+        let scene = Scene::new(-1.0, -1.0, None).unwrap();
+        let path = Path::from_free_nodes(&scene, &[-1.0; 10]).unwrap();
+        for j in 0..=220 {
+            let s = path.sample(j);
+            let delta = s.x * s.x + (s.y + 2.0).powi(2) - 1.0;
+            assert!(delta >= 0.0);
+            if delta > 0.0 {
+                outside += 1;
+            }
+        }
+        assert_eq!(outside, 220);
+        assert!((e.reward.components.obstacle.raw - 220.0 * 0.01).abs() < 1e-12);
+        assert!(e.metrics.min_clearance_m.unwrap().abs() < 1e-12);
+    }
+
+    #[test]
+    fn danger_zero_makes_the_obstacle_worth_nothing() {
+        let o = Obstacle::new(-1.0, 0.0, 2.0, 0.0).unwrap();
+        let e = eval(-1.0, -1.0, Some(o), [-1.0; 10], &default());
+        assert_eq!(e.reward.components.obstacle.raw, 0.0);
+    }
+
+    #[test]
+    fn total_reward_equals_the_breakdown_total() {
+        let o = Obstacle::new(0.5, 1.0, 1.5, 0.7).unwrap();
+        let scene = Scene::new(2.0, -3.0, Some(o)).unwrap();
+        let u = [1.0, 0.5, -0.2, -1.5, -2.5, -3.0, -3.1, -2.0, -4.7, -3.3];
+        let p = Personality::new(
+            Weights {
+                obstacle: 0.3,
+                ..Weights::DEFAULT
+            },
+            12.0,
+            WalkingSide::Right,
+        )
+        .unwrap();
+        let path = Path::from_free_nodes(&scene, &u).unwrap();
+        let e = evaluate(&scene, &p, &path);
+        assert_eq!(total_reward(&scene, &p, &u), e.reward.total);
+        let c = e.reward.components;
+        let sum = c.shortest_path.weighted
+            + c.direction_change.weighted
+            + c.parallel.weighted
+            + c.walking_side.weighted
+            + c.boundary.weighted
+            + c.obstacle.weighted;
+        assert!((sum - e.reward.total).abs() < 1e-12);
+    }
+}

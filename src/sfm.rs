@@ -1,0 +1,188 @@
+//! The Social Force Model baseline (SPEC §6; Helbing & Molnár 1995, paper §2).
+//!
+//! One walker starts at rest at S and heads for G. Each force is its own small
+//! function returning a vector; [`simulate`] sums them and integrates with a
+//! fixed step (semi-implicit Euler). The SFM knows no danger level: the
+//! obstacle repels by its geometry alone, so the path is the same for every
+//! danger.
+
+use nalgebra::{Rotation2, Vector2};
+
+use crate::path::{FREE_NODES, Path, node_y};
+use crate::personality::WalkingSide;
+use crate::scene::{GOAL_Y_M, Obstacle, Point, Scene, WALL_X_M};
+
+/// The model's parameters, named after Helbing & Molnár (1995).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SfmParams {
+    /// Desired speed `v0`, m/s.
+    pub desired_speed_mps: f64,
+    /// Relaxation time `τ`, s.
+    pub relaxation_time_s: f64,
+    /// Repulsion strength `U0`, m²/s².
+    pub repulsion_strength_m2ps2: f64,
+    /// Repulsion range `R`, m.
+    pub repulsion_range_m: f64,
+    /// Speed cap as a multiple of `v0`.
+    pub max_speed_factor: f64,
+    /// Integration step, s.
+    pub dt_s: f64,
+    /// Stop when this close to G, m.
+    pub goal_radius_m: f64,
+    /// Stop at `y ≥` this (the goal line less the goal radius), m.
+    pub goal_line_y_m: f64,
+    /// Give up at this time, s.
+    pub max_time_s: f64,
+    /// A head-on obstacle push within this angle of straight against the
+    /// desired direction counts as a balance, degrees.
+    pub head_on_tolerance_deg: f64,
+    /// How far such a push is turned towards the preferred side, degrees.
+    pub head_on_turn_deg: f64,
+}
+
+impl Default for SfmParams {
+    fn default() -> Self {
+        SfmParams {
+            desired_speed_mps: 1.34,
+            relaxation_time_s: 0.5,
+            repulsion_strength_m2ps2: 10.0,
+            repulsion_range_m: 0.2,
+            max_speed_factor: 1.3,
+            dt_s: 0.05,
+            goal_radius_m: 0.25,
+            goal_line_y_m: GOAL_Y_M - 0.25,
+            max_time_s: 60.0,
+            head_on_tolerance_deg: 1.0,
+            head_on_turn_deg: 5.0,
+        }
+    }
+}
+
+/// What the simulation produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SfmOutcome {
+    /// Positions and time stamps, from `(S, 0)`, one per step.
+    pub trajectory: Vec<(Point, f64)>,
+    /// The trajectory resampled onto the 12-point form.
+    pub path: Path,
+    /// Whether it stopped at the goal (not at the time limit).
+    pub reached_goal: bool,
+}
+
+/// The driving force `(v0·ê − v)/τ` towards `goal`.
+pub fn driving_force(pos: &Point, vel: &Vector2<f64>, goal: &Point, p: &SfmParams) -> Vector2<f64> {
+    let to_goal = goal - pos;
+    let dist = to_goal.norm();
+    let e = if dist > 0.0 {
+        to_goal / dist
+    } else {
+        Vector2::zeros()
+    };
+    (e * p.desired_speed_mps - vel) / p.relaxation_time_s
+}
+
+/// Exponential repulsion `(U0/R)·exp(−dist/R)` along `normal`.
+fn repulsion(dist_m: f64, normal: Vector2<f64>, p: &SfmParams) -> Vector2<f64> {
+    normal
+        * (p.repulsion_strength_m2ps2 / p.repulsion_range_m * (-dist_m / p.repulsion_range_m).exp())
+}
+
+/// The push of both walls, along their inward normals.
+pub fn wall_force(pos: &Point, p: &SfmParams) -> Vector2<f64> {
+    repulsion(pos.x + WALL_X_M, Vector2::new(1.0, 0.0), p)
+        + repulsion(WALL_X_M - pos.x, Vector2::new(-1.0, 0.0), p)
+}
+
+/// The obstacle's push, from its edge, along the outward normal. A push within
+/// `head_on_tolerance_deg` of straight against `desired` is turned
+/// `head_on_turn_deg` towards the preferred side, so the walker does not stall
+/// in front of the obstacle.
+pub fn obstacle_force(
+    pos: &Point,
+    desired: &Vector2<f64>,
+    o: &Obstacle,
+    side: WalkingSide,
+    p: &SfmParams,
+) -> Vector2<f64> {
+    let away = pos - o.center;
+    let centre_dist = away.norm();
+    let normal = if centre_dist > 0.0 {
+        away / centre_dist
+    } else {
+        // At the very centre: push straight back against the desired direction.
+        -desired.try_normalize(0.0).unwrap_or(Vector2::new(0.0, 1.0))
+    };
+    let mut f = repulsion(centre_dist - o.radius_m, normal, p);
+    if let Some(e) = desired.try_normalize(1e-12) {
+        let against = (-e).dot(&normal).clamp(-1.0, 1.0).acos().to_degrees();
+        if against < p.head_on_tolerance_deg {
+            // Keep left = pass with the obstacle on the right = drift towards -x.
+            let sign = match side {
+                WalkingSide::Left => -1.0,
+                WalkingSide::Right => 1.0,
+            };
+            let turn = p.head_on_turn_deg.to_radians();
+            let a = Rotation2::new(turn) * f;
+            let b = Rotation2::new(-turn) * f;
+            f = if a.x * sign >= b.x * sign { a } else { b };
+        }
+    }
+    f
+}
+
+/// Runs the SFM from S to G in `scene`.
+pub fn simulate(scene: &Scene, side: WalkingSide, p: &SfmParams) -> SfmOutcome {
+    let goal = scene.goal();
+    let mut pos = scene.start();
+    let mut vel = Vector2::zeros();
+    let max_speed = p.max_speed_factor * p.desired_speed_mps;
+    let max_steps = (p.max_time_s / p.dt_s).round() as usize;
+    let mut trajectory = Vec::with_capacity(400);
+    trajectory.push((pos, 0.0));
+    let mut reached_goal = false;
+    for step in 1..=max_steps {
+        let to_goal = goal - pos;
+        let mut a = driving_force(&pos, &vel, &goal, p) + wall_force(&pos, p);
+        if let Some(o) = scene.obstacle() {
+            a += obstacle_force(&pos, &to_goal, o, side, p);
+        }
+        vel += a * p.dt_s;
+        let speed = vel.norm();
+        if speed > max_speed {
+            vel *= max_speed / speed;
+        }
+        pos += vel * p.dt_s;
+        trajectory.push((pos, step as f64 * p.dt_s));
+        if (goal - pos).norm() <= p.goal_radius_m || pos.y >= p.goal_line_y_m {
+            reached_goal = true;
+            break;
+        }
+    }
+    let path = resample(scene, &trajectory);
+    SfmOutcome {
+        trajectory,
+        path,
+        reached_goal,
+    }
+}
+
+/// `x` where the trajectory first crosses each node line (linear between
+/// steps); a line it never reaches takes the last position's `x`.
+fn resample(scene: &Scene, trajectory: &[(Point, f64)]) -> Path {
+    let mut u = [0.0; FREE_NODES];
+    let last = trajectory.last().map(|t| t.0).unwrap_or(scene.start());
+    for (k, slot) in u.iter_mut().enumerate() {
+        let y = node_y(k + 1);
+        let mut x = last.x;
+        for w in trajectory.windows(2) {
+            let (a, b) = (w[0].0, w[1].0);
+            if a.y < y && b.y >= y {
+                let t = (y - a.y) / (b.y - a.y);
+                x = a.x + t * (b.x - a.x);
+                break;
+            }
+        }
+        *slot = x.clamp(-WALL_X_M, WALL_X_M);
+    }
+    Path::from_free_nodes(scene, &u).expect("clamped into the corridor")
+}
