@@ -2,3 +2,4 @@
 //! ([`graph`]), exported to ONNX and served through ONNX Runtime.
 
 pub mod graph;
+pub mod observation;
