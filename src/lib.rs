@@ -15,6 +15,7 @@
 //! - [`plan`] — requests to responses for every planner; the policy behind a trait.
 //! - [`policy`] — the trained policy: observation, ONNX graph, ONNX Runtime (SPEC §6, §8).
 //! - [`error`] — field-level validation errors shared by the CLI and the server.
+//! - [`server`] — the HTTP service (`pedplan serve`) around all of the above.
 //!
 //! The planning core (everything above) is pure, synchronous and does no IO.
 
@@ -28,4 +29,5 @@ pub mod plan;
 pub mod policy;
 pub mod reward;
 pub mod scene;
+pub mod server;
 pub mod sfm;

@@ -1,0 +1,154 @@
+//! Prometheus metrics: what `GET /metrics` shows and where the numbers come from.
+//!
+//! - `http_requests_total{method,route,status}` and
+//!   `http_request_duration_seconds{method,route,status}` (histogram), from the
+//!   [`track`] middleware around every request. `route` is the matched route
+//!   template (`/v1/plan`), never the raw path, so unknown paths cannot blow up
+//!   the label set: they all count as `unmatched`.
+//! - `pedplan_planner_duration_seconds{endpoint,planner}` (histogram): time spent
+//!   planning in the blocking pool, per endpoint and planner.
+//! - `pedplan_batch_queries` (histogram): queries per batch.
+//! - `pedplan_models_loaded` (gauge).
+//!
+//! The recorder is process-global (the `metrics` facade is), installed once;
+//! several servers in one process (the tests) share it. Histograms buffer raw
+//! samples until they are rendered or upkept, so [`spawn_upkeep`] drains them
+//! every few seconds to keep memory flat when nobody scrapes.
+
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use axum::extract::{MatchedPath, Request};
+use axum::middleware::Next;
+use axum::response::Response;
+use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
+
+/// Latency buckets, seconds: 50 µs to 30 s.
+const SECONDS_BUCKETS: &[f64] = &[
+    0.00005, 0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0,
+    2.5, 5.0, 10.0, 30.0,
+];
+/// Batch-size buckets, queries.
+const BATCH_BUCKETS: &[f64] = &[1.0, 10.0, 100.0, 1000.0, 10000.0];
+
+/// The route label of requests that matched no route.
+const UNMATCHED: &str = "unmatched";
+
+/// The process's Prometheus recorder, installed on first use.
+pub fn handle() -> PrometheusHandle {
+    static HANDLE: OnceLock<PrometheusHandle> = OnceLock::new();
+    HANDLE
+        .get_or_init(|| {
+            let recorder = PrometheusBuilder::new()
+                .set_buckets_for_metric(Matcher::Suffix("_seconds".into()), SECONDS_BUCKETS)
+                .and_then(|b| {
+                    b.set_buckets_for_metric(
+                        Matcher::Full("pedplan_batch_queries".into()),
+                        BATCH_BUCKETS,
+                    )
+                })
+                .expect("bucket lists are non-empty")
+                .build_recorder();
+            let handle = recorder.handle();
+            // Another recorder may already be global (e.g. a host program's);
+            // then our handle renders only what reaches ours, which is nothing,
+            // rather than failing the server.
+            if metrics::set_global_recorder(recorder).is_err() {
+                tracing::warn!("a metrics recorder was already installed; /metrics will be empty");
+            }
+            describe();
+            handle
+        })
+        .clone()
+}
+
+fn describe() {
+    metrics::describe_counter!(
+        "http_requests_total",
+        "HTTP requests answered, by route and status"
+    );
+    metrics::describe_histogram!(
+        "http_request_duration_seconds",
+        metrics::Unit::Seconds,
+        "Time to answer an HTTP request, by route and status"
+    );
+    metrics::describe_histogram!(
+        "pedplan_planner_duration_seconds",
+        metrics::Unit::Seconds,
+        "Time spent planning (in the blocking pool), by endpoint and planner"
+    );
+    metrics::describe_histogram!(
+        "pedplan_batch_queries",
+        "Queries per /v1/plan/batch request"
+    );
+    metrics::describe_gauge!("pedplan_models_loaded", "Policy models loaded at start");
+}
+
+/// Drains histogram buffers every 5 s while the server runs.
+pub fn spawn_upkeep(handle: PrometheusHandle) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(Duration::from_secs(5));
+        loop {
+            tick.tick().await;
+            handle.run_upkeep();
+        }
+    })
+}
+
+/// The matched route of a request, carried on its response so that [`track`],
+/// which runs outside the router, can label by route.
+#[derive(Debug, Clone)]
+struct RouteLabel(String);
+
+/// Route-level middleware: copies the matched route onto the response.
+pub async fn tag_route(req: Request, next: Next) -> Response {
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| m.as_str().to_string());
+    let mut response = next.run(req).await;
+    if let Some(route) = route {
+        response.extensions_mut().insert(RouteLabel(route));
+    }
+    response
+}
+
+/// Outer middleware: counts and times every request by method, route and status.
+pub async fn track(req: Request, next: Next) -> Response {
+    let started = Instant::now();
+    let method = req.method().as_str().to_string();
+    let response = next.run(req).await;
+    let route = response
+        .extensions()
+        .get::<RouteLabel>()
+        .map_or_else(|| UNMATCHED.to_string(), |r| r.0.clone());
+    let labels = [
+        ("method", method),
+        ("route", route),
+        ("status", response.status().as_u16().to_string()),
+    ];
+    metrics::counter!("http_requests_total", &labels).increment(1);
+    metrics::histogram!("http_request_duration_seconds", &labels)
+        .record(started.elapsed().as_secs_f64());
+    response
+}
+
+/// Records the time one planning call took.
+pub fn record_planner(endpoint: &'static str, planner: &'static str, elapsed: Duration) {
+    metrics::histogram!(
+        "pedplan_planner_duration_seconds",
+        "endpoint" => endpoint,
+        "planner" => planner
+    )
+    .record(elapsed.as_secs_f64());
+}
+
+/// Records the size of one batch.
+pub fn record_batch_size(queries: usize) {
+    metrics::histogram!("pedplan_batch_queries").record(queries as f64);
+}
+
+/// Records how many models the server loaded.
+pub fn set_models_loaded(n: usize) {
+    metrics::gauge!("pedplan_models_loaded").set(n as f64);
+}

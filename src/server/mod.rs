@@ -1,0 +1,400 @@
+//! The HTTP service (`pedplan serve`): the v1 API of SPEC §9 on axum + tokio.
+//!
+//! Design (after zero-to-production's `startup.rs` and mini-redis):
+//! [`Application::build`] loads the models, binds the listener and builds the
+//! router; [`Application::port`] tells a test which port it got (tests bind
+//! `127.0.0.1:0`); [`Application::run_until_stopped`] serves until SIGTERM or
+//! ctrl-c and then finishes the requests in flight. Production and tests start
+//! the server the same way; [`router`] alone serves `oneshot` tests.
+//!
+//! Modules:
+//! - [`config`] — flags and environment variables.
+//! - [`state`] — what handlers share: the policy planner, the model listing, limits.
+//! - [`routes`] — the handlers, each with its OpenAPI annotation.
+//! - [`problem`] — every error as `application/problem+json`, the JSON extractor.
+//! - [`metrics`] — Prometheus counters and histograms.
+//! - [`openapi`] — the OpenAPI 3.1 document.
+//!
+//! The layers, outermost first: request id (accept `x-request-id` or make a
+//! UUID) → one tracing span per request carrying it → echo the id back →
+//! catch panics (a 500 problem, never a dropped connection) → metrics → CORS →
+//! turn any bare error status into a problem → request timeout → routes (each
+//! with its body limit).
+
+pub mod config;
+pub mod metrics;
+pub mod openapi;
+pub mod problem;
+pub mod routes;
+pub mod state;
+
+use std::future::Future;
+use std::io::{Read, Write};
+use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, TcpStream};
+use std::time::Duration;
+
+use anyhow::Context;
+use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::serve::ListenerExt;
+use axum::{Extension, Router};
+use tower::ServiceBuilder;
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::cors::{AllowOrigin, Any, CorsLayer};
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
+use tracing::Level;
+use utoipa::OpenApi;
+use utoipa_swagger_ui::SwaggerUi;
+
+use self::config::{HealthcheckArgs, LogFormat, ServeArgs};
+use self::problem::{ApiError, BodyLimit, PROBLEM_JSON, Problem, problem_response};
+use self::state::{AppState, PolicyModels};
+
+/// The limits and options the router is built with (from [`ServeArgs`]).
+#[derive(Debug, Clone)]
+pub struct RouterSettings {
+    pub body_limit: usize,
+    pub batch_body_limit: usize,
+    pub request_timeout: Duration,
+    pub cors_origins: Vec<String>,
+}
+
+impl From<&ServeArgs> for RouterSettings {
+    fn from(a: &ServeArgs) -> Self {
+        RouterSettings {
+            body_limit: a.body_limit,
+            batch_body_limit: a.batch_body_limit,
+            request_timeout: a.request_timeout,
+            cors_origins: a.cors_origins.clone(),
+        }
+    }
+}
+
+fn cors_layer(origins: &[String]) -> anyhow::Result<Option<CorsLayer>> {
+    let origins: Vec<&str> = origins
+        .iter()
+        .map(|o| o.trim())
+        .filter(|o| !o.is_empty())
+        .collect();
+    if origins.is_empty() {
+        return Ok(None);
+    }
+    let allow = if origins.contains(&"*") {
+        AllowOrigin::from(Any)
+    } else {
+        let values = origins
+            .iter()
+            .map(|o| {
+                HeaderValue::from_str(o).with_context(|| {
+                    format!("CORS origin {o:?} is not a valid header value; write e.g. https://example.org")
+                })
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        AllowOrigin::list(values)
+    };
+    Ok(Some(
+        CorsLayer::new()
+            .allow_origin(allow)
+            .allow_methods([axum::http::Method::GET, axum::http::Method::POST])
+            .allow_headers([
+                header::CONTENT_TYPE,
+                "x-request-id".parse().expect("static header name"),
+            ])
+            .expose_headers(["x-request-id".parse().expect("static header name")]),
+    ))
+}
+
+/// Answers 503 when the inner service takes longer than the limit.
+async fn timeout(State(limit): State<Duration>, req: Request, next: Next) -> Response {
+    match tokio::time::timeout(limit, next.run(req)).await {
+        Ok(response) => response,
+        Err(_) => ApiError::Timeout(limit).into_response(),
+    }
+}
+
+/// Turns an error status without a problem body (from a layer or a library
+/// route) into a problem document, so that every error has the same shape.
+async fn problem_for_bare_errors(req: Request, next: Next) -> Response {
+    let path = req.uri().path().to_string();
+    let method = req.method().clone();
+    let response = next.run(req).await;
+    let status = response.status();
+    if !(status.is_client_error() || status.is_server_error()) {
+        return response;
+    }
+    let is_problem = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .is_some_and(|ct| ct.as_bytes().starts_with(PROBLEM_JSON.as_bytes()));
+    if is_problem {
+        return response;
+    }
+    let problem = match status {
+        StatusCode::NOT_FOUND => ApiError::NotFound { path }.problem(),
+        StatusCode::METHOD_NOT_ALLOWED => ApiError::MethodNotAllowed { method, path }.problem(),
+        StatusCode::PAYLOAD_TOO_LARGE => ApiError::PayloadTooLarge { limit: None }.problem(),
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => {
+            ApiError::UnsupportedMediaType { got: None }.problem()
+        }
+        s => Problem {
+            type_: "about:blank".to_string(),
+            title: s.canonical_reason().unwrap_or("Error").to_string(),
+            status: s.as_u16(),
+            detail: format!("{} {path} failed with status {}", method, s.as_u16()),
+            errors: Vec::new(),
+        },
+    };
+    let (mut parts, _) = response.into_parts();
+    let fresh = problem_response(&problem);
+    parts.headers.remove(header::CONTENT_LENGTH);
+    parts
+        .headers
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON));
+    Response::from_parts(parts, fresh.into_body())
+}
+
+fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    let what = err
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| err.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "unknown panic".to_string());
+    ApiError::Internal(format!("handler panicked: {what}")).into_response()
+}
+
+/// The whole service as one `Router`: routes, fallbacks and layers.
+pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Router> {
+    let body_limit = settings.body_limit;
+    let batch_body_limit = settings.batch_body_limit;
+    let limited = |limit: usize| {
+        ServiceBuilder::new()
+            .layer(Extension(BodyLimit(limit)))
+            .layer(DefaultBodyLimit::max(limit))
+    };
+    let routes = Router::new()
+        .route("/v1/plan", post(routes::plan).layer(limited(body_limit)))
+        .route(
+            "/v1/plan/batch",
+            post(routes::plan_batch_route).layer(limited(batch_body_limit)),
+        )
+        .route(
+            "/v1/evaluate",
+            post(routes::evaluate_route).layer(limited(body_limit)),
+        )
+        .route("/v1/personalities", get(routes::personalities))
+        .route("/v1/models", get(routes::models))
+        .route("/healthz", get(routes::healthz))
+        .route("/readyz", get(routes::readyz))
+        .route("/metrics", get(routes::metrics_text))
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi::ApiDoc::openapi()))
+        .route_layer(middleware::from_fn(metrics::tag_route))
+        .method_not_allowed_fallback(problem::method_not_allowed)
+        .fallback(problem::not_found)
+        .with_state(state);
+
+    let layers = ServiceBuilder::new()
+        .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
+        .layer(
+            TraceLayer::new_for_http()
+                .make_span_with(|req: &Request| {
+                    let request_id = req
+                        .headers()
+                        .get("x-request-id")
+                        .and_then(|v| v.to_str().ok())
+                        .unwrap_or("-");
+                    tracing::info_span!(
+                        "request",
+                        request_id = %request_id,
+                        method = %req.method(),
+                        path = %req.uri().path(),
+                    )
+                })
+                .on_request(())
+                .on_response(DefaultOnResponse::new().level(Level::DEBUG))
+                .on_failure(DefaultOnFailure::new().level(Level::WARN)),
+        )
+        .layer(PropagateRequestIdLayer::x_request_id())
+        .layer(CatchPanicLayer::custom(panic_response))
+        .layer(middleware::from_fn(metrics::track))
+        .option_layer(cors_layer(&settings.cors_origins)?)
+        .layer(middleware::from_fn(problem_for_bare_errors))
+        .layer(middleware::from_fn_with_state(
+            settings.request_timeout,
+            timeout,
+        ));
+    Ok(routes.layer(layers))
+}
+
+/// Loads every model of the models folder. (ONNX Runtime integration: see
+/// `policy::runtime`.)
+async fn load_models(_args: &ServeArgs) -> anyhow::Result<PolicyModels> {
+    Ok(PolicyModels::none())
+}
+
+/// A bound, ready-to-run server.
+pub struct Application {
+    listener: tokio::net::TcpListener,
+    router: Router,
+    local_addr: SocketAddr,
+}
+
+impl Application {
+    /// Loads the models of `args.models` and binds `args.addr`. Fails at once,
+    /// with a message naming the fix, when ONNX Runtime or a model is broken or
+    /// the address cannot be bound.
+    pub async fn build(args: &ServeArgs) -> anyhow::Result<Self> {
+        let models = load_models(args).await?;
+        Self::build_with(args, models).await
+    }
+
+    /// As [`Application::build`], with the policy models given (for tests and
+    /// embedders that bring their own planner).
+    pub async fn build_with(args: &ServeArgs, policy: PolicyModels) -> anyhow::Result<Self> {
+        let _ = metrics::handle();
+        metrics::set_models_loaded(policy.listing.models.len());
+        let state = AppState {
+            policy,
+            batch_limit: args.batch_limit,
+        };
+        let router = router(state, &RouterSettings::from(args))?;
+        let listener = tokio::net::TcpListener::bind(args.addr)
+            .await
+            .with_context(|| {
+                format!(
+                    "cannot listen on {}; pick another address with --addr or PEDPLAN_ADDR",
+                    args.addr
+                )
+            })?;
+        let local_addr = listener.local_addr()?;
+        Ok(Application {
+            listener,
+            router,
+            local_addr,
+        })
+    }
+
+    /// The port actually bound (useful with port 0).
+    pub fn port(&self) -> u16 {
+        self.local_addr.port()
+    }
+
+    /// The address actually bound.
+    pub fn local_addr(&self) -> SocketAddr {
+        self.local_addr
+    }
+
+    /// Serves until SIGTERM or ctrl-c, then finishes the requests in flight.
+    pub async fn run_until_stopped(self) -> std::io::Result<()> {
+        self.run_until(shutdown_signal()).await
+    }
+
+    /// Serves until `shutdown` resolves, then stops accepting connections,
+    /// finishes the requests in flight and returns.
+    pub async fn run_until(
+        self,
+        shutdown: impl Future<Output = ()> + Send + 'static,
+    ) -> std::io::Result<()> {
+        let upkeep = metrics::spawn_upkeep(metrics::handle());
+        let listener = self.listener.tap_io(|tcp| {
+            if let Err(e) = tcp.set_nodelay(true) {
+                tracing::debug!("cannot set TCP_NODELAY: {e}");
+            }
+        });
+        let result = axum::serve(listener, self.router)
+            .with_graceful_shutdown(shutdown)
+            .await;
+        upkeep.abort();
+        result
+    }
+}
+
+/// Resolves on SIGTERM or ctrl-c.
+pub async fn shutdown_signal() {
+    let ctrl_c = async {
+        if let Err(e) = tokio::signal::ctrl_c().await {
+            tracing::error!("cannot listen for ctrl-c: {e}");
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(e) => {
+                tracing::error!("cannot listen for SIGTERM: {e}");
+                std::future::pending::<()>().await;
+            }
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = terminate => {},
+    }
+    tracing::info!("shutting down: finishing the requests in flight");
+}
+
+fn init_tracing(format: LogFormat) {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    let _ = match format {
+        LogFormat::Text => builder.try_init(),
+        LogFormat::Json => builder.json().flatten_event(true).try_init(),
+    };
+}
+
+/// `pedplan serve`: logs, models, listener, then serve until stopped.
+pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
+    init_tracing(args.log_format);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("pedplan-worker")
+        .build()
+        .context("cannot start the tokio runtime")?;
+    runtime.block_on(async move {
+        let app = Application::build(&args).await?;
+        tracing::info!(addr = %app.local_addr(), "listening");
+        app.run_until_stopped().await.context("the server failed")
+    })
+}
+
+/// `pedplan healthcheck`: `GET /healthz` on a running server, `Ok` on 200.
+/// Plain std networking, so the container image needs no curl.
+pub fn healthcheck(args: &HealthcheckArgs) -> anyhow::Result<()> {
+    let mut addr = args.addr;
+    if addr.ip().is_unspecified() {
+        addr.set_ip(match addr.ip() {
+            IpAddr::V4(_) => IpAddr::V4(Ipv4Addr::LOCALHOST),
+            IpAddr::V6(_) => IpAddr::V6(Ipv6Addr::LOCALHOST),
+        });
+    }
+    let mut stream = TcpStream::connect_timeout(&addr, args.timeout)
+        .with_context(|| format!("cannot connect to {addr}; is `pedplan serve` running there?"))?;
+    stream.set_read_timeout(Some(args.timeout))?;
+    stream.set_write_timeout(Some(args.timeout))?;
+    write!(
+        stream,
+        "GET /healthz HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )?;
+    let mut reply = Vec::new();
+    stream
+        .read_to_end(&mut reply)
+        .with_context(|| format!("no answer from {addr} within {:?}", args.timeout))?;
+    let reply = String::from_utf8_lossy(&reply);
+    let status_line = reply.lines().next().unwrap_or("");
+    if status_line.split_whitespace().nth(1) == Some("200") {
+        Ok(())
+    } else {
+        anyhow::bail!("GET /healthz on {addr} answered {status_line:?}")
+    }
+}

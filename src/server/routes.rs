@@ -1,0 +1,276 @@
+//! The handlers of SPEC §9, each with its OpenAPI description.
+//!
+//! Handlers are thin: read the body with [`ApiJson`], parse it into a validated
+//! query (`api`), hand the work to the planning core, answer with the core's
+//! DTO. Planning (policy inference, the optimiser, the SFM, batches) runs on
+//! tokio's blocking pool so that it cannot stall the async workers; scoring one
+//! given path (`/v1/evaluate`) takes microseconds and runs inline.
+
+use std::time::Instant;
+
+use axum::Json;
+use axum::extract::State;
+use axum::http::{StatusCode, header};
+use axum::response::IntoResponse;
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::metrics;
+use super::problem::{ApiError, ApiJson, Problem};
+use super::state::{AppState, ModelsResponse};
+use crate::api::{
+    BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, PersonalitiesResponse, PlanQuery,
+    PlanRequest, PlanResponse, PlannerKind, parse_batch,
+};
+use crate::plan::{plan_batch, plan_one};
+use crate::reward::{Evaluation, evaluate};
+
+/// `GET /healthz`: the process is up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Health {
+    #[schema(example = "ok")]
+    pub status: String,
+}
+
+/// `GET /readyz`: a policy model is loaded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Readiness {
+    #[schema(example = "ready")]
+    pub status: String,
+    /// Number of loaded models.
+    #[schema(example = 1)]
+    pub models: usize,
+    #[schema(example = "default")]
+    pub default_model: Option<String>,
+}
+
+/// Runs CPU-heavy work on the blocking pool; a panic there is a 500, not a
+/// dropped connection.
+async fn blocking<T, F>(work: F) -> Result<T, ApiError>
+where
+    F: FnOnce() -> T + Send + 'static,
+    T: Send + 'static,
+{
+    tokio::task::spawn_blocking(work)
+        .await
+        .map_err(|e| ApiError::Internal(format!("planning task failed: {e}")))
+}
+
+fn planner_label(q: &PlanQuery) -> &'static str {
+    match (q.planner, q.sfm) {
+        (PlannerKind::Policy, false) => "policy",
+        (PlannerKind::Policy, true) => "policy+sfm",
+        (PlannerKind::Optimizer, false) => "optimizer",
+        (PlannerKind::Optimizer, true) => "optimizer+sfm",
+    }
+}
+
+/// Plan one walker's path.
+///
+/// `planner: policy` (the default) runs the trained policy, one ONNX forward
+/// pass; `planner: optimizer` optimises the reward for this request (slower,
+/// the reference optimum). `sfm: true` adds the Social Force Model baseline.
+#[utoipa::path(
+    post,
+    path = "/v1/plan",
+    tag = "planning",
+    request_body(
+        content = PlanRequest,
+        description = "The scene and the walker. Only `start` and `goal` are required.",
+        example = json!({
+            "start": {"x": -1.0, "y": -12.0},
+            "goal": {"x": -2.0, "y": 10.0},
+            "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+            "personality": {"preset": "default", "weights": {"obstacle": 0.2}, "bias": 40.0, "walking_side": "left"},
+            "planner": "policy",
+            "sfm": false
+        })
+    ),
+    responses(
+        (status = 200, description = "The path, its reward breakdown and metrics", body = PlanResponse),
+        (status = 400, description = "The body is not valid JSON (including numbers too large for a 64-bit float)", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid fields: wrong types, unknown or missing fields, out-of-range values, start or goal inside the obstacle, unknown preset or model, a personality outside the model's trained ranges", body = Problem, content_type = "application/problem+json",
+            example = json!({
+                "type": "urn:pedplan:problem:validation",
+                "title": "The request has invalid fields",
+                "status": 422,
+                "detail": "/obstacle/radius: must be between 0.5 and 2 (metres); got 3",
+                "errors": [{"pointer": "/obstacle/radius", "message": "must be between 0.5 and 2 (metres); got 3"}]
+            })),
+        (status = 503, description = "A policy request while no policy model is loaded (use `planner: optimizer`), or the request took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "A server fault; its cause is logged under the request's x-request-id", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn plan(
+    State(state): State<AppState>,
+    ApiJson(request): ApiJson<PlanRequest>,
+) -> Result<Json<PlanResponse>, ApiError> {
+    let query = PlanQuery::try_from(&request)?;
+    let planner = state.planner();
+    let label = planner_label(&query);
+    let started = Instant::now();
+    let response = blocking(move || plan_one(&query, planner.as_deref())).await??;
+    metrics::record_planner("plan", label, started.elapsed());
+    Ok(Json(response))
+}
+
+/// Plan many walkers' paths at once, all or nothing.
+///
+/// Policy queries run as one batched ONNX call per model. If any query is
+/// invalid, nothing is planned and the 422 lists every bad field as
+/// `/queries/<index>/...`.
+#[utoipa::path(
+    post,
+    path = "/v1/plan/batch",
+    tag = "planning",
+    request_body(
+        content = BatchRequest,
+        description = "Up to the batch limit (10 000 by default) plan requests.",
+        example = json!({"queries": [
+            {"start": {"x": -1.0}, "goal": {"x": -2.0}},
+            {"start": {"x": -1.0}, "goal": {"x": -2.0}, "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8}}
+        ]})
+    ),
+    responses(
+        (status = 200, description = "One result per query, in order", body = BatchResponse),
+        (status = 400, description = "The body is not valid JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is larger than the batch body limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid queries (each listed with its index), or more queries than the batch limit", body = Problem, content_type = "application/problem+json",
+            example = json!({
+                "type": "urn:pedplan:problem:validation",
+                "title": "The request has invalid fields",
+                "status": 422,
+                "detail": "2 fields are invalid; fix each one listed under `errors`",
+                "errors": [
+                    {"pointer": "/queries/1/start/x", "message": "must be between -5 and 5 (metres across the corridor); got 9"},
+                    {"pointer": "/queries/4/personality/preset", "message": "unknown preset \"brave\"; use one of default, law_abiding, cautious, hurried, keep_right (see GET /v1/personalities)"}
+                ]
+            })),
+        (status = 503, description = "Policy queries while no policy model is loaded, or the batch took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
+        (status = 500, description = "A server fault", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn plan_batch_route(
+    State(state): State<AppState>,
+    ApiJson(request): ApiJson<BatchRequest>,
+) -> Result<Json<BatchResponse>, ApiError> {
+    let queries = parse_batch(&request, state.batch_limit)?;
+    drop(request);
+    metrics::record_batch_size(queries.len());
+    let planner = state.planner();
+    let started = Instant::now();
+    let results = blocking(move || plan_batch(&queries, planner.as_deref(), true)).await??;
+    metrics::record_planner("batch", "batch", started.elapsed());
+    Ok(Json(BatchResponse { results }))
+}
+
+/// Score a given path: the reward breakdown and metrics of any 12-point path.
+#[utoipa::path(
+    post,
+    path = "/v1/evaluate",
+    tag = "planning",
+    request_body(
+        content = EvaluateRequest,
+        description = "The scene, the personality and the path to score (12 points: start, one on each node line y = -10, -8, …, 8, goal).",
+        example = json!({
+            "start": {"x": -1.0},
+            "goal": {"x": -2.0},
+            "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+            "path": [
+                {"x": -1.0, "y": -12.0}, {"x": -1.0, "y": -10.0}, {"x": -1.0, "y": -8.0}, {"x": -1.5, "y": -6.0},
+                {"x": -2.5, "y": -4.0}, {"x": -3.0, "y": -2.0}, {"x": -3.0, "y": 0.0}, {"x": -3.0, "y": 2.0},
+                {"x": -2.5, "y": 4.0}, {"x": -2.0, "y": 6.0}, {"x": -2.0, "y": 8.0}, {"x": -2.0, "y": 10.0}
+            ]
+        })
+    ),
+    responses(
+        (status = 200, description = "Reward breakdown and metrics of the path", body = Evaluation),
+        (status = 400, description = "The body is not valid JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid fields, e.g. a path point off its node line or outside the corridor", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn evaluate_route(
+    ApiJson(request): ApiJson<EvaluateRequest>,
+) -> Result<Json<Evaluation>, ApiError> {
+    let q = EvaluateQuery::try_from(&request)?;
+    Ok(Json(evaluate(&q.scene, &q.personality, &q.path)))
+}
+
+/// The personality presets with their weights, bias and walking side.
+#[utoipa::path(
+    get,
+    path = "/v1/personalities",
+    tag = "reference",
+    responses((status = 200, description = "Every preset a request may name", body = PersonalitiesResponse))
+)]
+pub async fn personalities() -> Json<PersonalitiesResponse> {
+    Json(PersonalitiesResponse::all())
+}
+
+/// The loaded policy models with their model cards.
+#[utoipa::path(
+    get,
+    path = "/v1/models",
+    tag = "reference",
+    responses((status = 200, description = "The loaded models and the default one", body = ModelsResponse))
+)]
+pub async fn models(State(state): State<AppState>) -> Json<ModelsResponse> {
+    Json(state.policy.listing.clone())
+}
+
+/// Liveness: the process is up and answering.
+#[utoipa::path(
+    get,
+    path = "/healthz",
+    tag = "operations",
+    responses((status = 200, description = "Alive", body = Health))
+)]
+pub async fn healthz() -> Json<Health> {
+    Json(Health {
+        status: "ok".to_string(),
+    })
+}
+
+/// Readiness: at least one policy model is loaded.
+#[utoipa::path(
+    get,
+    path = "/readyz",
+    tag = "operations",
+    responses(
+        (status = 200, description = "Ready to serve policy requests", body = Readiness),
+        (status = 503, description = "No policy model is loaded", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn readyz(State(state): State<AppState>) -> Result<Json<Readiness>, ApiError> {
+    if !state.policy.is_ready() {
+        return Err(ApiError::NoModel);
+    }
+    Ok(Json(Readiness {
+        status: "ready".to_string(),
+        models: state.policy.listing.models.len(),
+        default_model: state.policy.listing.default_model.clone(),
+    }))
+}
+
+/// Prometheus metrics in the text exposition format.
+#[utoipa::path(
+    get,
+    path = "/metrics",
+    tag = "operations",
+    responses((status = 200, description = "Request counts and latency histograms per route and status, planner timings, models loaded", body = String, content_type = "text/plain"))
+)]
+pub async fn metrics_text() -> impl IntoResponse {
+    (
+        StatusCode::OK,
+        [(
+            header::CONTENT_TYPE,
+            "text/plain; version=0.0.4; charset=utf-8",
+        )],
+        metrics::handle().render(),
+    )
+}

@@ -1,0 +1,61 @@
+//! What every handler shares: the policy planner (if any model is loaded), the
+//! listing of the loaded models, and the request limits.
+//!
+//! The planner is a `dyn PolicyPlanner` behind an `Arc`, cloned into the
+//! blocking pool for each request; the runtime behind it shares its ONNX
+//! Runtime sessions between concurrent requests itself. Models are loaded once
+//! at start and never change, so their listing is computed once.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::plan::PolicyPlanner;
+
+/// One loaded model as `GET /v1/models` lists it.
+pub type ModelEntry = serde_json::Value;
+
+/// `GET /v1/models`: the loaded policy models with their cards.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, ToSchema)]
+pub struct ModelsResponse {
+    /// The model that serves requests which name none; `null` when no model is loaded.
+    #[schema(example = "default")]
+    pub default_model: Option<String>,
+    /// Every loaded model, in id order.
+    #[schema(value_type = Vec<Object>)]
+    pub models: Vec<ModelEntry>,
+}
+
+/// The server's policy models: the planner that runs them and their listing.
+#[derive(Clone, Default)]
+pub struct PolicyModels {
+    pub planner: Option<Arc<dyn PolicyPlanner>>,
+    pub listing: ModelsResponse,
+}
+
+impl PolicyModels {
+    /// No model: the optimizer and the SFM still work, policy requests get 503.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Ready means at least one model can serve policy requests.
+    pub fn is_ready(&self) -> bool {
+        self.planner.is_some() && !self.listing.models.is_empty()
+    }
+}
+
+/// Shared by every handler (cheap to clone).
+#[derive(Clone)]
+pub struct AppState {
+    pub policy: PolicyModels,
+    /// Most queries one batch may hold.
+    pub batch_limit: usize,
+}
+
+impl AppState {
+    pub fn planner(&self) -> Option<Arc<dyn PolicyPlanner>> {
+        self.policy.planner.clone()
+    }
+}
