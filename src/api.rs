@@ -265,13 +265,15 @@ pub struct EvaluateQuery {
 }
 
 fn check_end_y(e: &mut ValidationError, name: &str, p: &EndPoint, want: f64) {
-    if let Some(y) = p.y {
-        if y != want {
-            e.push(
-                format!("/{name}/y"),
-                format!("the {name} lies on the line y = {want}; leave y out or set it to {want} (got {y})"),
-            );
-        }
+    if let Some(y) = p.y
+        && y != want
+    {
+        e.push(
+            format!("/{name}/y"),
+            format!(
+                "the {name} lies on the line y = {want}; leave y out or set it to {want} (got {y})"
+            ),
+        );
     }
 }
 
@@ -352,13 +354,13 @@ impl TryFrom<&PlanRequest> for PlanQuery {
         let scene = parse_scene(&r.start, &r.goal, r.obstacle.as_ref());
         let personality = parse_personality(r.personality.as_ref());
         let mut e = ValidationError::new();
-        if let Some(m) = &r.model {
-            if m.is_empty() || m.len() > 128 {
-                e.push(
-                    "/model",
-                    "must be a model id of 1 to 128 characters (see GET /v1/models)",
-                );
-            }
+        if let Some(m) = &r.model
+            && (m.is_empty() || m.len() > 128)
+        {
+            e.push(
+                "/model",
+                "must be a model id of 1 to 128 characters (see GET /v1/models)",
+            );
         }
         match (scene, personality) {
             (Ok(scene), Ok(personality)) => e.into_result(PlanQuery {

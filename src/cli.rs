@@ -1,9 +1,18 @@
 //! The command-line interface: one subcommand, one library call. Subcommands
-//! read and write the same JSON as the HTTP API (SPEC §9).
+//! read and write the same JSON as the HTTP API (SPEC §9), and report errors
+//! on stderr as the same problem documents, with a non-zero exit.
 
+use std::io::Read;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
+
+use crate::api::{EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, PlannerKind};
+use crate::error::{Problem, from_json_slice};
+use crate::plan::{PlanError, PolicyError, PolicyPlanner, plan_one};
+use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR, PlotPath, SFM_COLOR, STRAIGHT_COLOR, draw_scene};
+use crate::reward::evaluate;
 
 /// Pedestrian path planning around a dangerous obstacle.
 #[derive(Debug, Parser)]
@@ -14,9 +23,216 @@ pub struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Score a 12-point path: an evaluate request (JSON) in, reward breakdown and metrics out.
+    Evaluate(InputArgs),
+    /// Plan a path: a plan request (JSON) in, the plan response out.
+    Plan(PlanArgs),
+    /// Draw a plan request's scene with the paths of every planner (SVG or PNG).
+    Plot(PlotArgs),
+}
+
+/// Where a JSON request comes from.
+#[derive(Debug, Args)]
+pub struct InputArgs {
+    /// A JSON file, or `-` (the default) for standard input.
+    #[arg(default_value = "-")]
+    pub input: String,
+}
+
+/// Where the policy models are.
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// Folder of policy models (`<id>.onnx` + `<id>.json`).
+    #[arg(long = "models", env = "PEDPLAN_MODELS", default_value = "models")]
+    pub models_dir: PathBuf,
+    /// The ONNX Runtime shared library (default: ORT_DYLIB_PATH, the Makefile's
+    /// `.ort/` copy, beside the executable, then the system path).
+    #[arg(long = "ort-library", env = "ORT_DYLIB_PATH")]
+    pub ort_library: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    pub input: InputArgs,
+    #[command(flatten)]
+    pub models: ModelArgs,
+    /// Print the JSON on one line rather than indented.
+    #[arg(long)]
+    pub compact: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    #[command(flatten)]
+    pub input: InputArgs,
+    /// The image to write: `*.svg` or `*.png`.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub models: ModelArgs,
+}
+
+/// A failure of a subcommand: a problem document (the request's fault) or any
+/// other error (the environment's).
+enum CliError {
+    Problem(Problem),
+    Other(anyhow::Error),
+}
+
+impl From<anyhow::Error> for CliError {
+    fn from(e: anyhow::Error) -> Self {
+        CliError::Other(e)
+    }
+}
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {}
+    let result = match cli.command {
+        Command::Evaluate(args) => run_evaluate(&args),
+        Command::Plan(args) => run_plan(&args),
+        Command::Plot(args) => run_plot(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(CliError::Problem(p)) => {
+            eprintln!(
+                "{}",
+                serde_json::to_string_pretty(&p).expect("problems serialise")
+            );
+            ExitCode::from(2)
+        }
+        Err(CliError::Other(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn read_input(args: &InputArgs) -> Result<Vec<u8>, CliError> {
+    let mut buf = Vec::new();
+    if args.input == "-" {
+        std::io::stdin()
+            .read_to_end(&mut buf)
+            .map_err(|e| CliError::Other(anyhow::anyhow!("reading standard input: {e}")))?;
+    } else {
+        buf = std::fs::read(&args.input)
+            .map_err(|e| CliError::Other(anyhow::anyhow!("reading {}: {e}", args.input)))?;
+    }
+    Ok(buf)
+}
+
+fn parse<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, CliError> {
+    from_json_slice(bytes).map_err(|e| CliError::Problem(Problem::bad_json(&e)))
+}
+
+fn print_json<T: serde::Serialize>(v: &T, compact: bool) -> Result<(), CliError> {
+    let s = if compact {
+        serde_json::to_string(v)
+    } else {
+        serde_json::to_string_pretty(v)
+    }
+    .map_err(|e| CliError::Other(e.into()))?;
+    println!("{s}");
+    Ok(())
+}
+
+fn run_evaluate(args: &InputArgs) -> Result<(), CliError> {
+    let req: EvaluateRequest = parse(&read_input(args)?)?;
+    let q =
+        EvaluateQuery::try_from(&req).map_err(|e| CliError::Problem(Problem::validation(&e)))?;
+    print_json(&evaluate(&q.scene, &q.personality, &q.path), false)
+}
+
+/// The policy models of `args`, or why there are none.
+fn load_policy(args: &ModelArgs) -> Result<Box<dyn PolicyPlanner>, anyhow::Error> {
+    let _ = args;
+    anyhow::bail!(
+        "the policy planner is not built into this version yet; use \"planner\": \"optimizer\""
+    )
+}
+
+fn plan_error(e: PlanError) -> CliError {
+    match e {
+        PlanError::Invalid(v) => CliError::Problem(Problem::validation(&v)),
+        PlanError::Policy(p @ PolicyError::Runtime(_)) => CliError::Other(anyhow::anyhow!("{p}")),
+        PlanError::Policy(p) => CliError::Problem(Problem::other(
+            503,
+            "/problems/no-model",
+            "No policy model",
+            p.to_string(),
+        )),
+    }
+}
+
+fn run_plan(args: &PlanArgs) -> Result<(), CliError> {
+    let req: PlanRequest = parse(&read_input(&args.input)?)?;
+    let q = PlanQuery::try_from(&req).map_err(|e| CliError::Problem(Problem::validation(&e)))?;
+    let policy = if q.planner == PlannerKind::Policy || q.model.is_some() {
+        Some(load_policy(&args.models)?)
+    } else {
+        load_policy(&args.models).ok()
+    };
+    let resp = plan_one(&q, policy.as_deref()).map_err(plan_error)?;
+    print_json(&resp, args.compact)
+}
+
+fn run_plot(args: &PlotArgs) -> Result<(), CliError> {
+    let req: PlanRequest = parse(&read_input(&args.input)?)?;
+    let mut q =
+        PlanQuery::try_from(&req).map_err(|e| CliError::Problem(Problem::validation(&e)))?;
+    let policy = load_policy(&args.models);
+    let mut paths = vec![PlotPath {
+        label: "straight line".into(),
+        color: STRAIGHT_COLOR,
+        points: vec![
+            (q.scene.start().x, q.scene.start().y),
+            (q.scene.goal().x, q.scene.goal().y),
+        ],
+        dashed: true,
+        markers: false,
+    }];
+    let xy = |pts: &[crate::api::PointDto]| pts.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>();
+    match &policy {
+        Ok(policy) => {
+            q.planner = PlannerKind::Policy;
+            q.sfm = false;
+            let r = plan_one(&q, Some(policy.as_ref())).map_err(plan_error)?;
+            paths.push(PlotPath {
+                label: format!("policy (R = {:.4})", r.reward.total),
+                color: POLICY_COLOR,
+                points: xy(&r.path),
+                dashed: false,
+                markers: true,
+            });
+        }
+        Err(e) => eprintln!("note: not drawing the policy's path: {e:#}"),
+    }
+    q.planner = PlannerKind::Optimizer;
+    q.sfm = true;
+    let r = plan_one(&q, policy.as_ref().ok().map(|p| p.as_ref())).map_err(plan_error)?;
+    paths.push(PlotPath {
+        label: format!("optimiser (R = {:.4})", r.reward.total),
+        color: OPTIMIZER_COLOR,
+        points: xy(&r.path),
+        dashed: false,
+        markers: true,
+    });
+    if let Some(sfm) = &r.sfm {
+        paths.push(PlotPath {
+            label: format!("SFM (R = {:.4})", sfm.reward.total),
+            color: SFM_COLOR,
+            points: sfm.trajectory.iter().map(|p| (p.x, p.y)).collect(),
+            dashed: true,
+            markers: false,
+        });
+    }
+    let title = match q.scene.obstacle() {
+        Some(o) => format!("danger {:.2}, radius {:.2} m", o.danger, o.radius_m),
+        None => "no obstacle".to_string(),
+    };
+    draw_scene(&args.output, &q.scene, &paths, &title)?;
+    eprintln!("wrote {}", args.output.display());
+    Ok(())
 }

@@ -102,3 +102,193 @@ pub(crate) fn check_range(
         );
     }
 }
+
+/// An RFC 9457 problem document: the one error shape of the API and the CLI.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, ToSchema)]
+pub struct Problem {
+    /// A URI reference naming the kind of problem.
+    #[serde(rename = "type")]
+    #[schema(example = "/problems/validation")]
+    pub type_: String,
+    #[schema(example = "Invalid request")]
+    pub title: String,
+    #[schema(example = 422)]
+    pub status: u16,
+    #[schema(example = "/obstacle/radius: must be between 0.5 and 2 (metres); got 3")]
+    pub detail: String,
+    /// Every field that is wrong (validation problems only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub errors: Vec<FieldErrorDto>,
+}
+
+/// A field error as it appears in a problem document.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, ToSchema)]
+pub struct FieldErrorDto {
+    #[schema(example = "/obstacle/radius")]
+    pub pointer: String,
+    #[schema(example = "must be between 0.5 and 2 (metres); got 3")]
+    pub message: String,
+}
+
+impl Problem {
+    /// A validation problem (422) listing every bad field.
+    pub fn validation(e: &ValidationError) -> Self {
+        Problem {
+            type_: "/problems/validation".into(),
+            title: "Invalid request".into(),
+            status: 422,
+            detail: e.to_string(),
+            errors: e
+                .errors
+                .iter()
+                .map(|f| FieldErrorDto {
+                    pointer: f.pointer.clone(),
+                    message: f.message.clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// A JSON body that could not be read as the request type (400 when the
+    /// body is not JSON at all, 422 when a field has the wrong type).
+    pub fn bad_json(e: &JsonError) -> Self {
+        match e {
+            JsonError::Syntax(msg) => Problem {
+                type_: "/problems/malformed-json".into(),
+                title: "Malformed JSON".into(),
+                status: 400,
+                detail: format!("the body is not valid JSON: {msg}"),
+                errors: vec![],
+            },
+            JsonError::Field(v) => {
+                let mut p = Problem::validation(v);
+                p.type_ = "/problems/invalid-field".into();
+                p
+            }
+        }
+    }
+
+    /// Any other problem.
+    pub fn other(status: u16, type_: &str, title: &str, detail: impl Into<String>) -> Self {
+        Problem {
+            type_: type_.into(),
+            title: title.into(),
+            status,
+            detail: detail.into(),
+            errors: vec![],
+        }
+    }
+}
+
+/// Why a JSON body could not be read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum JsonError {
+    /// Not JSON (or truncated).
+    Syntax(String),
+    /// JSON, but a field is missing, unknown, or of the wrong type or range.
+    Field(ValidationError),
+}
+
+/// Escapes one JSON-pointer segment (RFC 6901).
+fn escape_pointer(s: &str) -> String {
+    s.replace('~', "~0").replace('/', "~1")
+}
+
+/// Reads `bytes` as a `T`, naming the field (as a JSON pointer) when a value
+/// has the wrong type, is missing or unknown. Shared by the CLI and the server.
+pub fn from_json_slice<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
+    let de = &mut serde_json::Deserializer::from_slice(bytes);
+    match serde_path_to_error::deserialize::<_, T>(de) {
+        Ok(v) => {
+            // Trailing characters after the document.
+            let mut rest =
+                serde_json::Deserializer::from_slice(bytes).into_iter::<serde_json::Value>();
+            let _ = rest.next();
+            if rest.next().is_some() {
+                return Err(JsonError::Syntax(
+                    "trailing characters after the JSON document".into(),
+                ));
+            }
+            Ok(v)
+        }
+        Err(e) => {
+            let inner = e.inner();
+            use serde_json::error::Category;
+            match inner.classify() {
+                Category::Syntax | Category::Eof | Category::Io => {
+                    Err(JsonError::Syntax(inner.to_string()))
+                }
+                Category::Data => {
+                    let mut pointer = String::new();
+                    for seg in e.path().iter() {
+                        use serde_path_to_error::Segment;
+                        match seg {
+                            Segment::Seq { index } => pointer.push_str(&format!("/{index}")),
+                            Segment::Map { key } => {
+                                pointer.push('/');
+                                pointer.push_str(&escape_pointer(key));
+                            }
+                            Segment::Enum { variant } => {
+                                pointer.push('/');
+                                pointer.push_str(&escape_pointer(variant));
+                            }
+                            Segment::Unknown => {}
+                        }
+                    }
+                    let msg = inner.to_string();
+                    let msg = match msg.rfind(" at line ") {
+                        Some(i) => msg[..i].to_string(),
+                        None => msg,
+                    };
+                    let hint = if msg.contains("number out of range") {
+                        " (numbers must be finite)"
+                    } else {
+                        ""
+                    };
+                    Err(JsonError::Field(ValidationError::single(
+                        if pointer.is_empty() {
+                            "/".to_string()
+                        } else {
+                            pointer
+                        },
+                        format!("{msg}{hint}"),
+                    )))
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::api::PlanRequest;
+
+    #[test]
+    fn a_wrong_type_names_the_field_as_a_pointer() {
+        let e = from_json_slice::<PlanRequest>(br#"{"start":{"x":"left"},"goal":{"x":0}}"#)
+            .unwrap_err();
+        let JsonError::Field(v) = e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(v.errors[0].pointer, "/start/x");
+    }
+
+    #[test]
+    fn an_overflowing_number_names_the_field() {
+        let e =
+            from_json_slice::<PlanRequest>(br#"{"start":{"x":1e999},"goal":{"x":0}}"#).unwrap_err();
+        match e {
+            JsonError::Field(v) => assert_eq!(v.errors[0].pointer, "/start/x"),
+            JsonError::Syntax(s) => assert!(s.contains("out of range"), "{s}"),
+        }
+    }
+
+    #[test]
+    fn a_missing_field_and_garbage_are_told_apart() {
+        let e = from_json_slice::<PlanRequest>(br#"{"start":{"x":0}}"#).unwrap_err();
+        assert!(matches!(e, JsonError::Field(_)));
+        let e = from_json_slice::<PlanRequest>(b"{\"start\":").unwrap_err();
+        assert!(matches!(e, JsonError::Syntax(_)));
+    }
+}

@@ -25,6 +25,7 @@ pub mod optimizer;
 pub mod path;
 pub mod personality;
 pub mod plan;
+pub mod plot;
 pub mod policy;
 pub mod reward;
 pub mod scene;
