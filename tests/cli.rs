@@ -1,0 +1,105 @@
+//! The `pedplan` binary's JSON subcommands, run as a user runs them.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn pedplan(args: &[&str], stdin: &str) -> (i32, String, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pedplan"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("pedplan runs");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn evaluate_prints_the_breakdown_of_a_straight_centre_path() {
+    let path: Vec<String> = (0..12)
+        .map(|k| {
+            format!(
+                r#"{{"x":0,"y":{}}}"#,
+                if k == 11 { 10 } else { -12 + 2 * k }
+            )
+        })
+        .collect();
+    let req = format!(
+        r#"{{"start":{{"x":0}},"goal":{{"x":0}},"path":[{}]}}"#,
+        path.join(",")
+    );
+    let (code, out, err) = pedplan(&["evaluate", "-"], &req);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["reward"]["components"]["walking_side"]["raw"], -221.0);
+    assert_eq!(v["reward"]["components"]["shortest_path"]["raw"], -4.0);
+    let total = v["reward"]["total"].as_f64().unwrap();
+    assert!((total - (0.004 * -4.0 + 0.002 * -221.0)).abs() < 1e-12);
+    assert_eq!(v["metrics"]["wrong_side_samples"], 221);
+}
+
+#[test]
+fn plan_with_the_optimizer_and_sfm_returns_both_paths_around_a_dangerous_obstacle() {
+    let req = r#"{"start":{"x":-1},"goal":{"x":-1},"obstacle":{"x":-1,"y":0,"radius":1,"danger":1},"planner":"optimizer","sfm":true}"#;
+    let (code, out, err) = pedplan(&["plan", "-", "--compact"], req);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["planner"], "optimizer");
+    assert_eq!(v["path"].as_array().unwrap().len(), 12);
+    assert!(v["metrics"]["min_clearance_m"].as_f64().unwrap() >= 0.0);
+    assert_eq!(v["sfm"]["path"].as_array().unwrap().len(), 12);
+    assert_eq!(v["sfm"]["reached_goal"], true);
+    assert!(v["sfm"]["metrics"]["min_clearance_m"].as_f64().unwrap() >= 0.0);
+}
+
+#[test]
+fn a_bad_request_exits_non_zero_with_a_problem_naming_each_field() {
+    let req =
+        r#"{"start":{"x":7},"goal":{"x":0},"obstacle":{"x":0,"y":0,"radius":5,"danger":0.5}}"#;
+    let (code, out, err) = pedplan(&["plan", "-"], req);
+    assert_eq!(code, 2);
+    assert!(out.is_empty());
+    let p: serde_json::Value = serde_json::from_str(&err).unwrap();
+    assert_eq!(p["status"], 422);
+    let pointers: Vec<&str> = p["errors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["pointer"].as_str().unwrap())
+        .collect();
+    assert_eq!(pointers, ["/obstacle/radius", "/start/x"]);
+}
+
+#[test]
+fn malformed_json_is_a_400_problem() {
+    let (code, _, err) = pedplan(&["evaluate", "-"], "{\"start\":");
+    assert_eq!(code, 2);
+    let p: serde_json::Value = serde_json::from_str(&err).unwrap();
+    assert_eq!(p["status"], 400);
+}
+
+#[test]
+fn plot_draws_an_svg_of_the_scene_and_its_paths() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan.svg");
+    let req =
+        r#"{"start":{"x":2},"goal":{"x":-3},"obstacle":{"x":0,"y":-1,"radius":1.5,"danger":0.7}}"#;
+    let (code, _, err) = pedplan(&["plot", "-", "-o", out.to_str().unwrap()], req);
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(svg.starts_with("<svg"));
+    assert!(svg.contains("optimiser (R = "));
+    assert!(svg.contains("SFM (R = "));
+    assert!(svg.contains("danger=0.7"));
+}
