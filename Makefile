@@ -10,7 +10,10 @@ CARGO ?= cargo
 
 export ORT_DYLIB_PATH ?= $(abspath $(ORT_LIB))
 
-.PHONY: run test ort build lint fmt clippy unit bench clean-ort
+VENV := .venv
+PY := $(VENV)/bin/python
+
+.PHONY: run test ort build lint fmt clippy unit bench clean-ort venv
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -25,6 +28,15 @@ $(ORT_LIB):
 	    open('libonnxruntime.so.$(ORT_VERSION)','wb').write(z.read('onnxruntime/capi/libonnxruntime.so.$(ORT_VERSION)'))"
 	@test -s $(ORT_LIB) && echo "ONNX Runtime $(ORT_VERSION) at $(ORT_LIB)"
 
+## Python tools for the checks (onnx.checker, spec and Dockerfile linters).
+venv: $(VENV)/.done
+
+$(VENV)/.done: requirements-dev.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements-dev.txt
+	@touch $@
+
 build: ort
 	$(CARGO) build --release
 
@@ -33,7 +45,7 @@ run: build
 	./target/release/pedplan serve
 
 ## Everything CI checks.
-test: ort fmt clippy unit
+test: ort venv fmt clippy unit
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -42,7 +54,7 @@ clippy:
 	$(CARGO) clippy --all-targets -- -D warnings
 
 unit:
-	$(CARGO) test
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(CARGO) test
 
 bench: ort
 	$(CARGO) bench
