@@ -140,13 +140,12 @@ async fn problem_for_bare_errors(req: Request, next: Next) -> Response {
         StatusCode::UNSUPPORTED_MEDIA_TYPE => {
             ApiError::UnsupportedMediaType { got: None }.problem()
         }
-        s => Problem {
-            type_: "about:blank".to_string(),
-            title: s.canonical_reason().unwrap_or("Error").to_string(),
-            status: s.as_u16(),
-            detail: format!("{} {path} failed with status {}", method, s.as_u16()),
-            errors: Vec::new(),
-        },
+        s => Problem::other(
+            s.as_u16(),
+            "about:blank",
+            s.canonical_reason().unwrap_or("Error"),
+            format!("{method} {path} failed with status {}", s.as_u16()),
+        ),
     };
     let (mut parts, _) = response.into_parts();
     let fresh = problem_response(&problem);

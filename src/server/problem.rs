@@ -1,6 +1,7 @@
 //! Every error the server sends, from one place: [`ApiError`] becomes an RFC
-//! 9457 `application/problem+json` body ([`Problem`]) with `type`, `title`,
-//! `status`, `detail` and, for bad fields, an `errors` list of JSON pointers.
+//! 9457 `application/problem+json` body (the [`Problem`] of `error.rs`, the
+//! same document the CLI prints) with `type`, `title`, `status`, `detail` and,
+//! for bad fields, an `errors` list of JSON pointers.
 //!
 //! The policy:
 //! - Bad input of any kind is the client's to fix and gets a 4xx that says how:
@@ -12,8 +13,9 @@
 //! - Anything else is a 500 whose cause is logged, never shown to the client.
 //!
 //! [`ApiJson`] replaces axum's `Json` extractor so that its rejections take the
-//! same shape, and [`parse_json`] uses `serde_path_to_error` so that a type error
-//! deep inside a batch names `/queries/17/obstacle/radius`.
+//! same shape; it reads the body with the CLI's `from_json_slice`
+//! (`serde_path_to_error`), so a type error deep inside a batch names
+//! `/queries/17/obstacle/radius`.
 
 use std::time::Duration;
 
@@ -21,48 +23,21 @@ use axum::body::Bytes;
 use axum::extract::{FromRequest, Request};
 use axum::http::{HeaderValue, Method, StatusCode, Uri, header};
 use axum::response::{IntoResponse, Response};
-use serde::Serialize;
 use serde::de::DeserializeOwned;
-use utoipa::ToSchema;
 
-use crate::error::{FieldError, ValidationError};
+pub use crate::error::Problem;
+use crate::error::{JsonError, ValidationError, from_json_slice};
 use crate::plan::{PlanError, PolicyError};
 
 /// The media type of every error body.
 pub const PROBLEM_JSON: &str = "application/problem+json";
 
-/// An RFC 9457 problem document.
-#[derive(Debug, Clone, PartialEq, Serialize, ToSchema)]
-#[schema(example = json!({
-    "type": "urn:pedplan:problem:validation",
-    "title": "The request has invalid fields",
-    "status": 422,
-    "detail": "1 field is invalid; fix each one listed under `errors`",
-    "errors": [{"pointer": "/obstacle/radius", "message": "must be between 0.5 and 2 (metres); got 3"}]
-}))]
-pub struct Problem {
-    /// A URI naming the kind of problem (`urn:pedplan:problem:<kind>`).
-    #[serde(rename = "type")]
-    #[schema(example = "urn:pedplan:problem:validation")]
-    pub type_: String,
-    /// A short summary of the kind of problem.
-    pub title: String,
-    /// The HTTP status code, repeated.
-    #[schema(example = 422)]
-    pub status: u16,
-    /// What went wrong in this request and how to fix it.
-    pub detail: String,
-    /// For invalid fields: each one with its JSON pointer and what to do.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub errors: Vec<FieldError>,
-}
-
 /// Everything a handler or extractor can fail with.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ApiError {
-    /// The body is not JSON (or not one JSON value); `pointer` says how far parsing got.
-    MalformedJson { pointer: String, message: String },
-    /// Well-formed JSON with wrong, missing, unknown or out-of-range fields.
+    /// The body is not JSON, or a field has the wrong type, is missing or unknown.
+    Json(JsonError),
+    /// Well-formed JSON with out-of-range or inconsistent values.
     Validation(ValidationError),
     /// The body is not declared as JSON.
     UnsupportedMediaType { got: Option<String> },
@@ -82,49 +57,19 @@ pub enum ApiError {
     Internal(String),
 }
 
-/// The RFC 9457 `type` of each kind of problem.
-fn problem_type(kind: &str) -> String {
-    format!("urn:pedplan:problem:{kind}")
-}
-
 impl ApiError {
     pub fn status(&self) -> StatusCode {
-        match self {
-            ApiError::MalformedJson { .. } | ApiError::UnreadableBody(_) => StatusCode::BAD_REQUEST,
-            ApiError::Validation(_) => StatusCode::UNPROCESSABLE_ENTITY,
-            ApiError::UnsupportedMediaType { .. } => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            ApiError::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
-            ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
-            ApiError::MethodNotAllowed { .. } => StatusCode::METHOD_NOT_ALLOWED,
-            ApiError::NoModel | ApiError::Timeout(_) => StatusCode::SERVICE_UNAVAILABLE,
-            ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
-        }
+        StatusCode::from_u16(self.problem().status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
     }
 
     /// The problem document of this error.
     pub fn problem(&self) -> Problem {
-        let status = self.status().as_u16();
-        let (kind, title, detail, errors) = match self {
-            ApiError::MalformedJson { pointer, message } => (
-                "malformed-json",
-                "The body is not valid JSON",
-                format!("{message}; send one JSON object as the body"),
-                vec![FieldError {
-                    pointer: pointer.clone(),
-                    message: message.clone(),
-                }],
-            ),
-            ApiError::Validation(v) => (
-                "validation",
-                "The request has invalid fields",
-                match v.errors.len() {
-                    1 => format!("{}: {}", v.errors[0].pointer, v.errors[0].message),
-                    n => format!("{n} fields are invalid; fix each one listed under `errors`"),
-                },
-                v.errors.clone(),
-            ),
-            ApiError::UnsupportedMediaType { got } => (
-                "unsupported-media-type",
+        match self {
+            ApiError::Json(e) => Problem::bad_json(e),
+            ApiError::Validation(v) => Problem::validation(v),
+            ApiError::UnsupportedMediaType { got } => Problem::other(
+                415,
+                "/problems/unsupported-media-type",
                 "The body must be JSON",
                 match got {
                     Some(ct) => format!(
@@ -132,67 +77,59 @@ impl ApiError {
                     ),
                     None => "the request has no Content-Type; send the body with the header Content-Type: application/json".to_string(),
                 },
-                Vec::new(),
             ),
-            ApiError::PayloadTooLarge { limit } => (
-                "body-too-large",
+            ApiError::PayloadTooLarge { limit } => Problem::other(
+                413,
+                "/problems/body-too-large",
                 "The body is too large",
                 match limit {
                     Some(n) => format!(
-                        "the body is larger than this route's limit of {n} bytes; send less (split a batch into several requests) or raise the server's body limit"
+                        "the body is larger than this route's limit of {n} bytes; send less (split a batch into several requests) or raise the server's limit (--body-limit, --batch-body-limit)"
                     ),
-                    None => "the body is larger than this route's limit; send less or raise the server's body limit".to_string(),
+                    None => "the body is larger than this route's limit; send less or raise the server's limit (--body-limit, --batch-body-limit)".to_string(),
                 },
-                Vec::new(),
             ),
-            ApiError::UnreadableBody(why) => (
-                "unreadable-body",
+            ApiError::UnreadableBody(why) => Problem::other(
+                400,
+                "/problems/unreadable-body",
                 "The body could not be read",
                 format!("{why}; send the whole body again"),
-                Vec::new(),
             ),
-            ApiError::NotFound { path } => (
-                "not-found",
+            ApiError::NotFound { path } => Problem::other(
+                404,
+                "/problems/not-found",
                 "No such route",
                 format!("there is no route {path}; see GET /openapi.json or /docs for the API"),
-                Vec::new(),
             ),
-            ApiError::MethodNotAllowed { method, path } => (
-                "method-not-allowed",
+            ApiError::MethodNotAllowed { method, path } => Problem::other(
+                405,
+                "/problems/method-not-allowed",
                 "Method not allowed",
                 format!(
                     "{path} does not accept {method}; the Allow header lists the methods it does accept"
                 ),
-                Vec::new(),
             ),
-            ApiError::NoModel => (
-                "no-model",
-                "No policy model is loaded",
+            ApiError::NoModel => Problem::other(
+                503,
+                "/problems/no-model",
+                "No policy model",
                 PolicyError::NoModel.to_string(),
-                Vec::new(),
             ),
-            ApiError::Timeout(limit) => (
-                "timeout",
+            ApiError::Timeout(limit) => Problem::other(
+                503,
+                "/problems/timeout",
                 "The request took too long",
                 format!(
                     "the request was not answered within the server's limit of {:.3} s; send fewer queries per request or use the faster policy planner",
                     limit.as_secs_f64()
                 ),
-                Vec::new(),
             ),
-            ApiError::Internal(_) => (
-                "internal",
+            ApiError::Internal(_) => Problem::other(
+                500,
+                "/problems/internal",
                 "Internal server error",
-                "the server failed to answer this request; the cause is in its log under this request's x-request-id".to_string(),
-                Vec::new(),
+                "the server failed to answer this request; the cause is in its log under this request's x-request-id",
             ),
-        };
-        Problem {
-            type_: problem_type(kind),
-            title: title.to_string(),
-            status,
-            detail,
-            errors,
         }
     }
 }
@@ -299,137 +236,13 @@ where
                 ApiError::UnreadableBody(rejection.body_text())
             }
         })?;
-        parse_json(&bytes).map(ApiJson)
+        from_json_slice(&bytes).map(ApiJson).map_err(ApiError::Json)
     }
-}
-
-/// RFC 6901: `~` → `~0`, `/` → `~1`.
-fn escape_pointer_token(token: &str) -> String {
-    token.replace('~', "~0").replace('/', "~1")
-}
-
-/// The JSON pointer of a `serde_path_to_error` path.
-fn pointer_of(path: &serde_path_to_error::Path) -> String {
-    use serde_path_to_error::Segment;
-    let mut out = String::new();
-    for segment in path.iter() {
-        match segment {
-            Segment::Seq { index } => out.push_str(&format!("/{index}")),
-            Segment::Map { key } | Segment::Enum { variant: key } => {
-                out.push('/');
-                out.push_str(&escape_pointer_token(key));
-            }
-            Segment::Unknown => {}
-        }
-    }
-    out
-}
-
-/// The field named in serde's "unknown field `x`" / "missing field `x`" messages;
-/// a missing field is reported at the enclosing object rather than at the field.
-fn named_field(message: &str) -> Option<&str> {
-    for lead in ["unknown field `", "missing field `"] {
-        if let Some(rest) = message.strip_prefix(lead) {
-            return rest.split('`').next();
-        }
-    }
-    None
-}
-
-/// Reads one JSON value of type `T`; every failure names where it happened.
-pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    let mut de = serde_json::Deserializer::from_slice(bytes);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let mut pointer = pointer_of(e.path());
-        let inner = e.into_inner();
-        let message = inner.to_string();
-        use serde_json::error::Category;
-        match inner.classify() {
-            Category::Data => {
-                if let Some(field) = named_field(&message) {
-                    let token = format!("/{}", escape_pointer_token(field));
-                    if !pointer.ends_with(&token) {
-                        pointer.push_str(&token);
-                    }
-                }
-                ApiError::Validation(ValidationError::single(pointer, message))
-            }
-            Category::Syntax | Category::Eof | Category::Io => {
-                let message = if bytes.iter().all(u8::is_ascii_whitespace) {
-                    "the body is empty".to_string()
-                } else if message.starts_with("number out of range") {
-                    format!("{message}: numbers must be finite and fit in a 64-bit float")
-                } else {
-                    message
-                };
-                ApiError::MalformedJson { pointer, message }
-            }
-        }
-    })?;
-    de.end().map_err(|e| ApiError::MalformedJson {
-        pointer: String::new(),
-        message: format!("unexpected data after the JSON value: {e}"),
-    })?;
-    Ok(value)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::api::{BatchRequest, PlanRequest};
-
-    fn err<T: DeserializeOwned + std::fmt::Debug>(json: &str) -> ApiError {
-        parse_json::<T>(json.as_bytes()).unwrap_err()
-    }
-
-    fn first_pointer(e: &ApiError) -> String {
-        e.problem().errors[0].pointer.clone()
-    }
-
-    #[test]
-    fn a_wrong_type_deep_in_a_batch_names_the_query_and_the_field() {
-        let e = err::<BatchRequest>(
-            r#"{"queries":[{"start":{"x":0},"goal":{"x":0}},{"start":{"x":0},"goal":{"x":"left"}}]}"#,
-        );
-        assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
-        assert_eq!(first_pointer(&e), "/queries/1/goal/x");
-    }
-
-    #[test]
-    fn unknown_and_missing_fields_point_at_the_field_itself() {
-        let e = err::<PlanRequest>(r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[]}"#);
-        assert_eq!(first_pointer(&e), "/obstacles");
-        let e = err::<PlanRequest>(r#"{"start":{"x":0}}"#);
-        assert_eq!(first_pointer(&e), "/goal");
-        assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
-    }
-
-    #[test]
-    fn a_number_too_large_for_a_float_is_refused_naming_the_field() {
-        let e = err::<PlanRequest>(r#"{"start":{"x":1e999},"goal":{"x":0}}"#);
-        assert_eq!(e.status(), StatusCode::BAD_REQUEST);
-        assert_eq!(first_pointer(&e), "/start/x");
-        assert!(e.problem().detail.contains("finite"), "{:?}", e.problem());
-    }
-
-    #[test]
-    fn broken_empty_and_trailing_json_are_bad_requests() {
-        for body in [
-            r#"{"start":"#,
-            "",
-            "   ",
-            r#"{"start":{"x":0},"goal":{"x":0}} x"#,
-            "NaN",
-        ] {
-            let e = err::<PlanRequest>(body);
-            assert_eq!(e.status(), StatusCode::BAD_REQUEST, "{body:?}");
-        }
-    }
-
-    #[test]
-    fn pointer_tokens_are_escaped_as_rfc_6901_says() {
-        assert_eq!(escape_pointer_token("a/b~c"), "a~1b~0c");
-    }
 
     #[test]
     fn json_content_types_include_parameters_and_suffixes() {
@@ -448,6 +261,32 @@ mod tests {
         })
         .into();
         assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
-        assert_eq!(first_pointer(&e), "/model");
+        assert_eq!(e.problem().errors[0].pointer, "/model");
+    }
+
+    #[test]
+    fn client_faults_are_4xx_and_only_server_faults_are_5xx() {
+        let client = [
+            ApiError::Json(JsonError::Syntax("x".into())),
+            ApiError::Validation(ValidationError::single("/a", "b")),
+            ApiError::UnsupportedMediaType { got: None },
+            ApiError::PayloadTooLarge { limit: Some(1) },
+            ApiError::UnreadableBody("x".into()),
+            ApiError::NotFound { path: "/x".into() },
+            ApiError::MethodNotAllowed {
+                method: Method::PUT,
+                path: "/x".into(),
+            },
+        ];
+        for e in client {
+            assert!(e.status().is_client_error(), "{e:?}");
+        }
+        for e in [
+            ApiError::NoModel,
+            ApiError::Timeout(Duration::from_secs(1)),
+            ApiError::Internal("x".into()),
+        ] {
+            assert!(e.status().is_server_error(), "{e:?}");
+        }
     }
 }
