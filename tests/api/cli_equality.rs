@@ -1,0 +1,102 @@
+//! The CLI and the server give the same JSON for the same request, errors included.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+use serde_json::{Value, json};
+
+use crate::helpers::{path_json, spawn_app};
+
+/// Runs `pedplan <args>` with `stdin`; returns (exit code, stdout, stderr).
+fn pedplan(args: &[&str], stdin: &str) -> (i32, String, String) {
+    let empty_models = tempfile::tempdir().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pedplan"))
+        .args(args)
+        .env("PEDPLAN_MODELS", empty_models.path())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("pedplan runs");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[tokio::test]
+async fn plan_gives_the_same_json_from_the_cli_and_the_server() {
+    let app = spawn_app().await;
+    let request = json!({
+        "start": {"x": -1.0}, "goal": {"x": -2.0},
+        "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+        "personality": {"preset": "cautious", "weights": {"obstacle": 0.2}},
+        "planner": "optimizer", "sfm": true
+    });
+    let (code, out, err) = pedplan(&["plan", "-", "--compact"], &request.to_string());
+    assert_eq!(code, 0, "{err}");
+    let cli: Value = serde_json::from_str(&out).unwrap();
+    let server: Value = app
+        .post_json("/v1/plan", &request)
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(cli, server);
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn evaluate_gives_the_same_json_from_the_cli_and_the_server() {
+    let app = spawn_app().await;
+    let request = json!({
+        "start": {"x": 1.0}, "goal": {"x": 2.0},
+        "obstacle": {"x": 1.0, "y": 0.0, "radius": 1.0, "danger": 0.5},
+        "path": path_json(1.0, [1.0, 1.5, 2.0, 2.5, 3.0, 3.0, 2.5, 2.0, 2.0, 2.0], 2.0),
+    });
+    let (code, out, err) = pedplan(&["evaluate", "-"], &request.to_string());
+    assert_eq!(code, 0, "{err}");
+    let cli: Value = serde_json::from_str(&out).unwrap();
+    let server: Value = app
+        .post_json("/v1/evaluate", &request)
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(cli, server);
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn a_bad_request_gives_the_same_problem_from_the_cli_and_the_server() {
+    let app = spawn_app().await;
+    for body in [
+        r#"{"start":{"x":-7},"goal":{"x":0},"obstacle":{"x":0,"y":0,"radius":3,"danger":1},"planner":"optimizer"}"#,
+        r#"{"start":{"x":"left"},"goal":{"x":0}}"#,
+        r#"{"start":{"x":1e999},"goal":{"x":0}}"#,
+        r#"{"start":{"x":0}"#,
+    ] {
+        let (code, _, err) = pedplan(&["plan", "-"], body);
+        assert_ne!(code, 0);
+        let cli: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("{e}: {err}"));
+        let r = app
+            .post_raw("/v1/plan", body, Some("application/json"))
+            .await;
+        assert_eq!(
+            r.status().as_u16() as u64,
+            cli["status"].as_u64().unwrap(),
+            "{body}"
+        );
+        let server: Value = r.json().await.unwrap();
+        assert_eq!(cli, server, "{body}");
+    }
+    app.stop().await;
+}

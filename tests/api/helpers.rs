@@ -1,0 +1,162 @@
+//! Starting the real server on `127.0.0.1:0` and talking to it with reqwest.
+
+use std::time::Duration;
+
+use pedplan::server::Application;
+use pedplan::server::config::ServeArgs;
+use pedplan::server::state::PolicyModels;
+use serde_json::Value;
+use tokio::sync::oneshot;
+use tokio::task::JoinHandle;
+
+/// A running server and a client for it.
+pub struct TestApp {
+    pub address: String,
+    pub client: reqwest::Client,
+    shutdown: Option<oneshot::Sender<()>>,
+    server: Option<JoinHandle<std::io::Result<()>>>,
+    _models: tempfile::TempDir,
+}
+
+/// A server with no policy model (an empty models folder).
+pub async fn spawn_app() -> TestApp {
+    spawn_app_with(|_| {}).await
+}
+
+/// A server with no policy model, its settings adjusted by `configure`.
+pub async fn spawn_app_with(configure: impl FnOnce(&mut ServeArgs)) -> TestApp {
+    let models = tempfile::tempdir().expect("temp dir");
+    let mut args = ServeArgs::for_tests(models.path());
+    configure(&mut args);
+    let app = Application::build_with(&args, PolicyModels::none())
+        .await
+        .expect("the server starts");
+    start(app, models)
+}
+
+fn start(app: Application, models: tempfile::TempDir) -> TestApp {
+    let port = app.port();
+    let (tx, rx) = oneshot::channel::<()>();
+    let server = tokio::spawn(app.run_until(async {
+        let _ = rx.await;
+    }));
+    TestApp {
+        address: format!("http://127.0.0.1:{port}"),
+        client: reqwest::Client::builder()
+            .timeout(Duration::from_secs(120))
+            .build()
+            .expect("client"),
+        shutdown: Some(tx),
+        server: Some(server),
+        _models: models,
+    }
+}
+
+impl TestApp {
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.address)
+    }
+
+    pub async fn get(&self, path: &str) -> reqwest::Response {
+        self.client
+            .get(self.url(path))
+            .send()
+            .await
+            .expect("request sent")
+    }
+
+    pub async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
+        self.client
+            .post(self.url(path))
+            .json(body)
+            .send()
+            .await
+            .expect("request sent")
+    }
+
+    /// Posts `body` as it is, with the given content type (none if `None`).
+    pub async fn post_raw(
+        &self,
+        path: &str,
+        body: impl Into<reqwest::Body>,
+        content_type: Option<&str>,
+    ) -> reqwest::Response {
+        let mut req = self.client.post(self.url(path)).body(body);
+        if let Some(ct) = content_type {
+            req = req.header("content-type", ct);
+        }
+        req.send().await.expect("request sent")
+    }
+
+    /// Asks the server to stop (as SIGTERM would) without waiting.
+    pub fn trigger_shutdown(&mut self) {
+        if let Some(tx) = self.shutdown.take() {
+            let _ = tx.send(());
+        }
+    }
+
+    /// Stops the server and waits until it has finished every request.
+    pub async fn stop(mut self) {
+        self.trigger_shutdown();
+        if let Some(server) = self.server.take() {
+            server
+                .await
+                .expect("the server task ends")
+                .expect("the server stops cleanly");
+        }
+    }
+
+    /// Waits for the server task to end after a shutdown was triggered.
+    pub async fn wait_stopped(&mut self) {
+        if let Some(server) = self.server.take() {
+            tokio::time::timeout(Duration::from_secs(60), server)
+                .await
+                .expect("the server stops within 60 s")
+                .expect("the server task ends")
+                .expect("the server stops cleanly");
+        }
+    }
+}
+
+/// Checks that `response` is an RFC 9457 problem with `status`, and returns it.
+pub async fn assert_problem(response: reqwest::Response, status: u16) -> Value {
+    assert_eq!(
+        response.status().as_u16(),
+        status,
+        "status of {:?}",
+        response.url()
+    );
+    let ct = response
+        .headers()
+        .get("content-type")
+        .map(|v| v.to_str().unwrap().to_string());
+    assert_eq!(ct.as_deref(), Some("application/problem+json"));
+    let body: Value = response.json().await.expect("a JSON problem body");
+    assert_eq!(body["status"], status, "{body}");
+    for key in ["type", "title", "detail"] {
+        assert!(body[key].is_string(), "problem without {key}: {body}");
+    }
+    body
+}
+
+/// The pointers of a problem's `errors`.
+pub fn pointers(problem: &Value) -> Vec<String> {
+    problem["errors"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|e| e["pointer"].as_str().unwrap_or("").to_string())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// A 12-point path from ten node positions.
+pub fn path_json(start_x: f64, nodes: [f64; 10], goal_x: f64) -> Value {
+    let mut pts = vec![serde_json::json!({"x": start_x, "y": -12.0})];
+    for (k, x) in nodes.iter().enumerate() {
+        pts.push(serde_json::json!({"x": x, "y": -10.0 + 2.0 * k as f64}));
+    }
+    pts.push(serde_json::json!({"x": goal_x, "y": 10.0}));
+    Value::Array(pts)
+}

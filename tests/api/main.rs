@@ -1,0 +1,9 @@
+//! The HTTP service end to end: the real server on port 0, reqwest as the client.
+
+mod bad_input;
+mod batch;
+mod cli_equality;
+mod endpoints;
+mod helpers;
+mod openapi;
+mod operations;

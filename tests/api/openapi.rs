@@ -1,0 +1,72 @@
+//! The committed OpenAPI document is the one the code generates.
+
+use serde_json::Value;
+
+use crate::helpers::spawn_app;
+
+const COMMITTED: &str = include_str!("../../openapi/openapi.json");
+
+#[test]
+fn the_committed_openapi_json_is_what_pedplan_openapi_prints() {
+    assert!(
+        COMMITTED == pedplan::server::openapi::document_json(),
+        "openapi/openapi.json is stale: run `pedplan openapi > openapi/openapi.json` and commit it"
+    );
+}
+
+#[tokio::test]
+async fn the_served_document_is_the_committed_one() {
+    let app = spawn_app().await;
+    let served: Value = app.get("/openapi.json").await.json().await.unwrap();
+    assert_eq!(served, serde_json::from_str::<Value>(COMMITTED).unwrap());
+    app.stop().await;
+}
+
+#[test]
+fn every_endpoint_of_spec_section_9_is_documented_with_its_error_responses() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    assert!(doc["openapi"].as_str().unwrap().starts_with("3.1"));
+    for (path, method) in [
+        ("/v1/plan", "post"),
+        ("/v1/plan/batch", "post"),
+        ("/v1/evaluate", "post"),
+        ("/v1/personalities", "get"),
+        ("/v1/models", "get"),
+        ("/healthz", "get"),
+        ("/readyz", "get"),
+        ("/metrics", "get"),
+    ] {
+        assert!(doc["paths"][path][method].is_object(), "{method} {path}");
+    }
+    for path in ["/v1/plan", "/v1/plan/batch", "/v1/evaluate"] {
+        let responses = &doc["paths"][path]["post"]["responses"];
+        for status in ["200", "400", "413", "415", "422"] {
+            assert!(responses[status].is_object(), "{path} lacks {status}");
+        }
+        assert!(
+            responses["422"]["content"]["application/problem+json"].is_object(),
+            "{path}: errors are problem+json"
+        );
+        assert!(
+            doc["paths"][path]["post"]["requestBody"]["content"]["application/json"]["example"]
+                .is_object(),
+            "{path} has a request example"
+        );
+    }
+    for schema in [
+        "PlanRequest",
+        "PlanResponse",
+        "BatchRequest",
+        "BatchResponse",
+        "EvaluateRequest",
+        "Evaluation",
+        "Problem",
+        "PersonalitiesResponse",
+        "ModelsResponse",
+    ] {
+        assert!(
+            doc["components"]["schemas"][schema].is_object(),
+            "schema {schema}"
+        );
+    }
+}
