@@ -1,5 +1,19 @@
-//! The trained policy (SPEC §6 `policy`, §8): the network as numbers
-//! ([`graph`]), exported to ONNX and served through ONNX Runtime.
+//! The trained policy (SPEC §6 `policy`, §8).
+//!
+//! - [`observation`] — what the network reads (layout `pedplan-obs-v1`), keep-right
+//!   mirroring, the weight-ratio ranges, and the mapping of its output to nodes.
+//! - [`graph`] — the network as plain numbers with a plain-Rust `forward`.
+//! - [`onnx`] — export of a graph to ONNX (hand-written protobuf messages, no
+//!   `protoc`) and writing `models/<id>.onnx` with its card.
+//! - [`card`] — the model card `models/<id>.json`.
+//! - [`runtime`] — finding and loading ONNX Runtime, loading a models folder
+//!   (refusing what SPEC §8 refuses), and serving it as a
+//!   [`PolicyPlanner`](crate::plan::PolicyPlanner) with batched inference.
+//! - [`testing`] — seeded random models for tests and benchmarks.
 
+pub mod card;
 pub mod graph;
 pub mod observation;
+pub mod onnx;
+pub mod runtime;
+pub mod testing;

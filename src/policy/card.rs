@@ -1,0 +1,235 @@
+//! The model card (SPEC §8): the JSON file `models/<id>.json` beside each
+//! `models/<id>.onnx`, saying what the network reads and returns, which
+//! personalities it was trained for, how it was trained, and the sha256 of
+//! the ONNX file. Served as is at `GET /v1/models`.
+//!
+//! The trainer fills the card; the runtime refuses a model whose card is
+//! missing, whose hash differs, or whose observation it does not understand
+//! ([`ModelCard::check_observation`]).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::observation::{OBS_DIM, OBS_LAYOUT, OBS_VERSION, WeightRanges};
+use crate::path::FREE_NODES;
+
+/// The card of one policy model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ModelCard {
+    /// The model's id: the file stem of `<id>.onnx` and `<id>.json`.
+    pub id: String,
+    /// Lower-case hex sha256 of the ONNX file's bytes.
+    pub onnx_sha256: String,
+    pub observation: ObservationSpec,
+    pub action: ActionSpec,
+    /// The ranges of the weight ratios `ρ_i` the model was trained for
+    /// (see `policy::observation`); requests outside them are refused (422).
+    pub weight_ranges: WeightRanges,
+    pub training: TrainingInfo,
+    /// Mean episode reward `R` of the final evaluation (SPEC §4 units);
+    /// `null` for an untrained model (e.g. a test fixture).
+    pub final_mean_reward: Option<f64>,
+    pub reward_curve: RewardCurve,
+    /// Version of the trainer that wrote the model (e.g. `pedplan 0.1.0`).
+    pub trainer_version: String,
+    /// Who or what made the model (a command line, a person, a CI job).
+    pub created_by: String,
+}
+
+/// The graph's input: which observation layout, how wide, and its entries.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ObservationSpec {
+    /// Observation layout version, e.g. `pedplan-obs-v1`.
+    pub version: String,
+    /// Width `D` of `obs: float32[N, D]`.
+    pub dim: usize,
+    /// Names of the `D` entries, in order.
+    pub layout: Vec<String>,
+}
+
+impl ObservationSpec {
+    /// The layout this build writes and reads.
+    pub fn current() -> Self {
+        Self {
+            version: OBS_VERSION.into(),
+            dim: OBS_DIM,
+            layout: OBS_LAYOUT.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+}
+
+/// The graph's output.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ActionSpec {
+    /// Output tensor name (`action`).
+    pub name: String,
+    /// Width of `action: float32[N, 10]`.
+    pub dim: usize,
+    /// What the numbers mean.
+    pub description: String,
+}
+
+impl Default for ActionSpec {
+    fn default() -> Self {
+        Self {
+            name: super::onnx::OUTPUT_NAME.into(),
+            dim: FREE_NODES,
+            description: "deterministic action: x (metres, corridor frame, keep-left) of the free \
+                          nodes P_1..P_10 at y = -10, -8, ..., 8, clipped to [-5, 5]; keep-right \
+                          queries are mirrored x -> -x before and after"
+                .into(),
+        }
+    }
+}
+
+/// How the model was trained (filled by the trainer).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TrainingInfo {
+    /// The training configuration as the trainer wrote it (free-form).
+    #[schema(value_type = Object)]
+    pub config: serde_json::Value,
+    /// Seed of the training run.
+    pub seed: u64,
+    /// Environment steps trained.
+    pub steps: u64,
+    /// Wall-clock training time in seconds.
+    pub wall_time_s: f64,
+}
+
+/// The training reward curve: a CSV file beside the model and/or the points.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RewardCurve {
+    /// File name of the CSV, relative to the card's folder (e.g. `default.rewards.csv`).
+    #[serde(default)]
+    pub file: Option<String>,
+    /// (step, mean reward) points, possibly thinned.
+    #[serde(default)]
+    pub points: Vec<RewardPoint>,
+}
+
+/// One point of the reward curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct RewardPoint {
+    pub step: u64,
+    pub mean_reward: f64,
+}
+
+impl ModelCard {
+    /// A card for a new model with the current observation layout and action;
+    /// `id` and `onnx_sha256` are filled in by `onnx::write_model`, the
+    /// reward fields by the trainer.
+    pub fn new(weight_ranges: WeightRanges, training: TrainingInfo) -> Self {
+        Self {
+            id: String::new(),
+            onnx_sha256: String::new(),
+            observation: ObservationSpec::current(),
+            action: ActionSpec::default(),
+            weight_ranges,
+            training,
+            final_mean_reward: None,
+            reward_curve: RewardCurve::default(),
+            trainer_version: format!("pedplan {}", env!("CARGO_PKG_VERSION")),
+            created_by: String::new(),
+        }
+    }
+
+    /// Reads a card; the error says what is wrong with the file.
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+        let de = &mut serde_json::Deserializer::from_slice(&bytes);
+        serde_path_to_error::deserialize(de)
+            .map_err(|e| format!("not a valid model card at {}: {}", e.path(), e.inner()))
+    }
+
+    /// Whether this build can feed the model: same observation version, width
+    /// and layout, an action of 10, and sane weight ranges.
+    pub fn check_observation(&self) -> Result<(), String> {
+        let now = ObservationSpec::current();
+        if self.observation.version != now.version {
+            return Err(format!(
+                "observation version {:?} is unknown to this build, which reads {:?}; retrain the model or use a matching pedplan",
+                self.observation.version, now.version
+            ));
+        }
+        if self.observation.dim != now.dim {
+            return Err(format!(
+                "observation dim {} does not match {} of {}",
+                self.observation.dim, now.dim, now.version
+            ));
+        }
+        if self.observation.layout != now.layout {
+            return Err(format!(
+                "observation layout differs from this build's {}: {:?}",
+                now.version, self.observation.layout
+            ));
+        }
+        if self.action.dim != FREE_NODES {
+            return Err(format!(
+                "action dim {} is not {FREE_NODES}",
+                self.action.dim
+            ));
+        }
+        for (key, r) in crate::personality::COMPONENT_KEYS[1..]
+            .iter()
+            .zip(self.weight_ranges.as_array())
+        {
+            if !(r.min.is_finite() && r.max.is_finite() && 0.0 <= r.min && r.min <= r.max) {
+                return Err(format!(
+                    "weight_ranges.{key} must satisfy 0 <= min <= max; got {}..{}",
+                    r.min, r.max
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::testing::fixture_card;
+
+    #[test]
+    fn a_card_survives_a_json_round_trip() {
+        let mut card = fixture_card();
+        card.reward_curve.points.push(RewardPoint {
+            step: 10,
+            mean_reward: -1.5,
+        });
+        let json = serde_json::to_string(&card).unwrap();
+        let back: ModelCard = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, card);
+        assert!(card.check_observation().is_ok());
+    }
+
+    #[test]
+    fn an_unknown_observation_version_is_refused() {
+        let mut card = fixture_card();
+        card.observation.version = "pedplan-obs-v0".into();
+        assert!(
+            card.check_observation()
+                .unwrap_err()
+                .contains("pedplan-obs-v0")
+        );
+        let mut card = fixture_card();
+        card.observation.dim = 15;
+        assert!(card.check_observation().unwrap_err().contains("dim 15"));
+        let mut card = fixture_card();
+        card.weight_ranges.obstacle.min = 3.0;
+        card.weight_ranges.obstacle.max = 2.0;
+        assert!(card.check_observation().unwrap_err().contains("obstacle"));
+    }
+
+    #[test]
+    fn reading_a_broken_card_names_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.json");
+        let mut v = serde_json::to_value(fixture_card()).unwrap();
+        v["observation"]["dim"] = serde_json::json!("sixteen");
+        std::fs::write(&path, v.to_string()).unwrap();
+        let err = ModelCard::read(&path).unwrap_err();
+        assert!(err.contains("observation.dim"), "{err}");
+    }
+}

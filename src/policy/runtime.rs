@@ -1,0 +1,616 @@
+//! Serving policy models through ONNX Runtime (`ort`, loaded dynamically).
+//!
+//! - [`resolve_ort_library`] / [`init_ort`]: find `libonnxruntime.so` and
+//!   initialise `ort` from it, once per process.
+//! - [`PolicyRuntime::load`]: every `models/<id>.onnx` with its card, refusing
+//!   (with the file's name) what SPEC §8 says to refuse.
+//! - [`PolicyRuntime`] implements [`PolicyPlanner`]: encode the queries
+//!   (keep-right mirrored), one batched `Session::run`, decode.
+//!
+//! Inference is synchronous and CPU-bound; an async server calls it from
+//! `spawn_blocking`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use ort::session::Session;
+use ort::session::builder::GraphOptimizationLevel;
+use ort::value::{TensorElementType, TensorRef, ValueType};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::card::ModelCard;
+use super::observation::{OBS_DIM, decode, encode};
+use super::onnx::{INPUT_NAME, OUTPUT_NAME, sha256_hex};
+use crate::api::ModelRef;
+use crate::error::ValidationError;
+use crate::path::FREE_NODES;
+use crate::personality::Personality;
+use crate::plan::{PolicyError, PolicyPlanner};
+use crate::scene::Scene;
+
+/// The ONNX Runtime version `make ort` fetches.
+pub const ORT_VERSION: &str = "1.31.1";
+/// Where `make ort` puts the library, relative to the crate root.
+pub const ORT_FETCHED_PATH: &str = ".ort/libonnxruntime.so.1.31.1";
+const LIB_PREFIX: &str = "libonnxruntime.so";
+const FIX_HINT: &str = "run `make ort`, or set ORT_DYLIB_PATH=/path/to/libonnxruntime.so.1.31.1";
+
+/// Why the runtime could not start or load a model.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RuntimeError {
+    /// No ONNX Runtime library was found anywhere we look.
+    #[error("ONNX Runtime library not found (looked in: {}); {FIX_HINT}", display_paths(.tried))]
+    LibraryNotFound { tried: Vec<PathBuf> },
+    /// The path given (flag or `ORT_DYLIB_PATH`) does not exist.
+    #[error("ONNX Runtime library {} (from {origin}) does not exist; {FIX_HINT}", .path.display())]
+    LibraryMissing { path: PathBuf, origin: String },
+    /// The library exists but could not be loaded (wrong file, too old...).
+    #[error("could not load ONNX Runtime from {}: {message}; {FIX_HINT}", .path.display())]
+    LibraryLoad { path: PathBuf, message: String },
+    /// `ort` was already initialised from another library in this process.
+    #[error(
+        "ONNX Runtime is already loaded from {} in this process; cannot switch to {}",
+        .active.display(), .requested.display()
+    )]
+    LibraryConflict { active: PathBuf, requested: PathBuf },
+    /// The models folder cannot be read.
+    #[error("models folder {}: {message}", .path.display())]
+    ModelsDir { path: PathBuf, message: String },
+    /// One model file is refused (SPEC §8).
+    #[error("refusing model {}: {message}", .path.display())]
+    Model { path: PathBuf, message: String },
+    /// The configured default model is not in the folder.
+    #[error("default model {id:?} is not among the loaded models {available:?}")]
+    UnknownDefault { id: String, available: Vec<String> },
+}
+
+fn display_paths(p: &[PathBuf]) -> String {
+    p.iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The `libonnxruntime.so*` files in `dir`, best first: the plain name, then
+/// versioned names, highest version first.
+fn libraries_in(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().is_file())
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|n| {
+            n == LIB_PREFIX
+                || n.strip_prefix(LIB_PREFIX).is_some_and(|rest| {
+                    rest.starts_with('.') && rest[1..].split('.').all(|p| p.parse::<u32>().is_ok())
+                })
+        })
+        .collect();
+    let key = |n: &String| -> Vec<u32> {
+        n[LIB_PREFIX.len()..]
+            .split('.')
+            .filter_map(|p| p.parse().ok())
+            .collect()
+    };
+    names.sort_by(|a, b| {
+        (a != LIB_PREFIX)
+            .cmp(&(b != LIB_PREFIX))
+            .then_with(|| key(b).cmp(&key(a)))
+    });
+    names.into_iter().map(|n| dir.join(n)).collect()
+}
+
+/// Finds the ONNX Runtime shared library, in this order:
+/// 1. `explicit` (a `--ort-library` flag), which must exist;
+/// 2. `ORT_DYLIB_PATH`, which must exist when set and not empty;
+/// 3. the project's fetched copy `.ort/libonnxruntime.so.1.31.1` relative to
+///    the working directory, then relative to each ancestor of the
+///    executable's folder (so `target/release/pedplan` finds `<repo>/.ort/`);
+/// 4. `libonnxruntime.so*` beside the executable;
+/// 5. `libonnxruntime.so*` in `LD_LIBRARY_PATH`'s folders, `/usr/local/lib`,
+///    `/usr/lib`, `/usr/lib/x86_64-linux-gnu`, `/usr/lib64` (the Python
+///    wheel ships only the versioned name, hence the glob).
+///
+/// An error says where it looked and how to fix it.
+pub fn resolve_ort_library(explicit: Option<&Path>) -> Result<PathBuf, RuntimeError> {
+    if let Some(p) = explicit {
+        return if p.is_file() {
+            Ok(p.to_path_buf())
+        } else {
+            Err(RuntimeError::LibraryMissing {
+                path: p.into(),
+                origin: "the --ort-library option".into(),
+            })
+        };
+    }
+    if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
+        let p = PathBuf::from(p);
+        return if p.is_file() {
+            Ok(p)
+        } else {
+            Err(RuntimeError::LibraryMissing {
+                path: p,
+                origin: "ORT_DYLIB_PATH".into(),
+            })
+        };
+    }
+    let mut tried = Vec::new();
+    let mut fetched = vec![PathBuf::from(ORT_FETCHED_PATH)];
+    let exe_dir = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(Path::to_path_buf));
+    if let Some(dir) = &exe_dir {
+        fetched.extend(dir.ancestors().take(5).map(|a| a.join(ORT_FETCHED_PATH)));
+    }
+    for p in fetched {
+        if p.is_file() {
+            return Ok(p);
+        }
+        tried.push(p);
+    }
+    let mut dirs: Vec<PathBuf> = exe_dir.into_iter().collect();
+    if let Some(ld) = std::env::var_os("LD_LIBRARY_PATH") {
+        dirs.extend(std::env::split_paths(&ld).filter(|p| !p.as_os_str().is_empty()));
+    }
+    dirs.extend(
+        [
+            "/usr/local/lib",
+            "/usr/lib",
+            "/usr/lib/x86_64-linux-gnu",
+            "/usr/lib64",
+        ]
+        .map(PathBuf::from),
+    );
+    for dir in dirs {
+        if let Some(p) = libraries_in(&dir).into_iter().next() {
+            return Ok(p);
+        }
+        tried.push(dir.join(format!("{LIB_PREFIX}*")));
+    }
+    Err(RuntimeError::LibraryNotFound { tried })
+}
+
+/// The process's ONNX Runtime: the library it came from and its environment.
+struct OrtHandle {
+    path: PathBuf,
+    env: ort::environment::Environment,
+}
+
+/// Initialised at most once per process (both `ort`'s dylib handle and its
+/// environment are process-global); a failed attempt may be retried.
+static ORT: Mutex<Option<OrtHandle>> = Mutex::new(None);
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
+/// Loads ONNX Runtime (see [`resolve_ort_library`]) and creates the process's
+/// `ort` environment, once; later calls reuse it and return its library path.
+/// A later call with an explicit, different library is an error rather than a
+/// silent switch (`ort` cannot unload a library). Plain `ort::init` would
+/// panic when the library is missing; this returns an error.
+pub fn init_ort(explicit: Option<&Path>) -> Result<PathBuf, RuntimeError> {
+    let mut guard = ORT.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(h) = guard.as_ref() {
+        if let Some(req) = explicit
+            && !same_file(req, &h.path)
+        {
+            return Err(RuntimeError::LibraryConflict {
+                active: h.path.clone(),
+                requested: req.into(),
+            });
+        }
+        return Ok(h.path.clone());
+    }
+    let path = resolve_ort_library(explicit)?;
+    let load_err = |message: String| RuntimeError::LibraryLoad {
+        path: path.clone(),
+        message,
+    };
+    let env = ort::init_from(&path)
+        .map_err(|e| load_err(e.to_string()))?
+        .with_name("pedplan")
+        .with_telemetry(false)
+        .build()
+        .map_err(|e| load_err(e.to_string()))?;
+    *guard = Some(OrtHandle {
+        path: path.clone(),
+        env,
+    });
+    Ok(path)
+}
+
+fn ort_environment() -> Option<ort::environment::Environment> {
+    ORT.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .map(|h| h.env.clone())
+}
+
+/// How to start the runtime (the server's and the CLI's flags).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RuntimeConfig {
+    /// Folder holding `<id>.onnx` + `<id>.json` pairs.
+    pub models_dir: PathBuf,
+    /// Explicit ONNX Runtime library (else see [`resolve_ort_library`]).
+    pub ort_library: Option<PathBuf>,
+    /// Model used when a request names none (else `default`, else the first id).
+    pub default_model: Option<String>,
+    /// Sessions per model: how many inferences of one model may run at once.
+    pub sessions: usize,
+}
+
+impl RuntimeConfig {
+    /// `models_dir` with the library found as usual, the usual default model
+    /// and one session per available core.
+    pub fn new(models_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            models_dir: models_dir.into(),
+            ort_library: None,
+            default_model: None,
+            sessions: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        }
+    }
+}
+
+/// A loaded model as `GET /v1/models` lists it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct LoadedModel {
+    pub id: String,
+    /// sha256 of the ONNX file (checked against the card at load).
+    pub sha256: String,
+    pub card: ModelCard,
+}
+
+/// A few sessions of one model.
+///
+/// Why a pool: in `ort` 2.0.0-rc.15 `Session::run` takes `&mut self`
+/// (some ONNX Runtime internals are not thread-safe), so one session
+/// serves one inference at a time. Each session gets one intra-op thread
+/// (the model is small: threads would cost more than they save, and the
+/// server already runs requests in parallel), and the pool holds
+/// `sessions` of them behind mutexes: a caller takes the next free one
+/// (round-robin `try_lock`), and only when all are busy waits for its
+/// round-robin pick. Outputs are copied out before the lock is released.
+struct SessionPool {
+    sessions: Vec<Mutex<Session>>,
+    next: AtomicUsize,
+}
+
+impl SessionPool {
+    fn run<T>(&self, f: impl FnOnce(&mut Session) -> T) -> T {
+        let n = self.sessions.len();
+        let start = self.next.fetch_add(1, Ordering::Relaxed) % n;
+        for k in 0..n {
+            if let Ok(mut s) = self.sessions[(start + k) % n].try_lock() {
+                return f(&mut s);
+            }
+        }
+        let mut s = self.sessions[start]
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        f(&mut s)
+    }
+}
+
+struct ModelEntry {
+    loaded: LoadedModel,
+    pool: SessionPool,
+}
+
+/// Every policy model of a folder, ready to plan (SPEC §6 `policy`, §8).
+pub struct PolicyRuntime {
+    /// Sorted by id.
+    models: Vec<ModelEntry>,
+    default_model: Option<String>,
+    ort_library: Option<PathBuf>,
+}
+
+impl std::fmt::Debug for PolicyRuntime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PolicyRuntime")
+            .field("models", &self.ids())
+            .field("default_model", &self.default_model)
+            .field("ort_library", &self.ort_library)
+            .finish()
+    }
+}
+
+fn check_outlet(
+    what: &str,
+    outlets: &[ort::value::Outlet],
+    name: &str,
+    width: usize,
+) -> Result<(), String> {
+    let [outlet] = outlets else {
+        return Err(format!(
+            "the graph has {} {what}s, expected one named {name:?}",
+            outlets.len()
+        ));
+    };
+    if outlet.name() != name {
+        return Err(format!(
+            "the graph's {what} is named {:?}, expected {name:?}",
+            outlet.name()
+        ));
+    }
+    match outlet.dtype() {
+        ValueType::Tensor { ty, shape, .. }
+            if *ty == TensorElementType::Float32
+                && shape.len() == 2
+                && shape[0] < 0
+                && shape[1] == width as i64 =>
+        {
+            Ok(())
+        }
+        ValueType::Tensor { ty, shape, .. } => Err(format!(
+            "the graph's {what} {name:?} is {ty:?}{shape}, expected Float32[batch, {width}] with a symbolic batch"
+        )),
+        other => Err(format!(
+            "the graph's {what} {name:?} is {other:?}, expected a tensor Float32[batch, {width}]"
+        )),
+    }
+}
+
+fn load_model(
+    env: &ort::environment::Environment,
+    onnx_path: &Path,
+    id: &str,
+    sessions: usize,
+) -> Result<ModelEntry, RuntimeError> {
+    let refuse = |message: String| RuntimeError::Model {
+        path: onnx_path.to_path_buf(),
+        message,
+    };
+    let card_path = onnx_path.with_extension("json");
+    if !card_path.is_file() {
+        return Err(refuse(format!(
+            "its model card {} is missing (SPEC §8: every model needs one; the trainer writes it)",
+            card_path.display()
+        )));
+    }
+    let card = ModelCard::read(&card_path)
+        .map_err(|e| refuse(format!("model card {}: {e}", card_path.display())))?;
+    let bytes = std::fs::read(onnx_path).map_err(|e| refuse(format!("cannot read: {e}")))?;
+    let sha256 = sha256_hex(&bytes);
+    if !card.onnx_sha256.eq_ignore_ascii_case(&sha256) {
+        return Err(refuse(format!(
+            "its sha256 is {sha256}, but the card {} says {:?}; the file changed after the card was written",
+            card_path.display(),
+            card.onnx_sha256
+        )));
+    }
+    if card.id != id {
+        return Err(refuse(format!(
+            "the card {} has id {:?}, but the file is named {id:?}",
+            card_path.display(),
+            card.id
+        )));
+    }
+    card.check_observation()
+        .map_err(|e| refuse(format!("card {}: {e}", card_path.display())))?;
+    let mut pool = Vec::with_capacity(sessions);
+    for _ in 0..sessions.max(1) {
+        let session = Session::builder(env)
+            .and_then(|b| Ok(b.with_optimization_level(GraphOptimizationLevel::Level3)?))
+            .and_then(|b| Ok(b.with_intra_threads(1)?))
+            .and_then(|b| Ok(b.with_inter_threads(1)?))
+            .and_then(|mut b| b.commit_from_memory(&bytes))
+            .map_err(|e| refuse(format!("ONNX Runtime cannot load it: {e}")))?;
+        check_outlet("input", session.inputs(), INPUT_NAME, card.observation.dim)
+            .and_then(|()| check_outlet("output", session.outputs(), OUTPUT_NAME, FREE_NODES))
+            .map_err(refuse)?;
+        pool.push(Mutex::new(session));
+    }
+    Ok(ModelEntry {
+        loaded: LoadedModel {
+            id: id.into(),
+            sha256,
+            card,
+        },
+        pool: SessionPool {
+            sessions: pool,
+            next: AtomicUsize::new(0),
+        },
+    })
+}
+
+impl PolicyRuntime {
+    /// Loads every `<models_dir>/*.onnx` with its card; any refused model
+    /// fails the whole load with an error naming the file (a server must not
+    /// come up serving a different set of models than its folder says). A
+    /// folder without models gives a runtime with none (the server is then
+    /// not ready); ONNX Runtime is only initialised when there is a model.
+    pub fn load(config: &RuntimeConfig) -> Result<PolicyRuntime, RuntimeError> {
+        let dir = &config.models_dir;
+        let dir_err = |message: String| RuntimeError::ModelsDir {
+            path: dir.clone(),
+            message,
+        };
+        let entries = std::fs::read_dir(dir).map_err(|e| {
+            dir_err(format!(
+                "cannot read it ({e}); create it, or point the models option at the folder holding <id>.onnx and <id>.json"
+            ))
+        })?;
+        let mut files: Vec<(String, PathBuf)> = Vec::new();
+        for e in entries {
+            let path = e.map_err(|e| dir_err(e.to_string()))?.path();
+            if path.extension().is_some_and(|x| x == "onnx") && path.is_file() {
+                let id = path
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .filter(|s| super::onnx::valid_model_id(s))
+                    .ok_or_else(|| RuntimeError::Model {
+                        path: path.clone(),
+                        message:
+                            "the file name is not a valid model id (letters, digits, '-', '_', '.')"
+                                .into(),
+                    })?
+                    .to_string();
+                files.push((id, path));
+            }
+        }
+        files.sort();
+        let mut models = Vec::with_capacity(files.len());
+        let mut ort_library = None;
+        if !files.is_empty() {
+            ort_library = Some(init_ort(config.ort_library.as_deref())?);
+            let env = ort_environment().expect("ort is initialised");
+            for (id, path) in &files {
+                models.push(load_model(&env, path, id, config.sessions)?);
+            }
+        }
+        let ids: Vec<String> = files.into_iter().map(|(id, _)| id).collect();
+        let default_model = match &config.default_model {
+            Some(id) if ids.contains(id) => Some(id.clone()),
+            Some(id) => {
+                return Err(RuntimeError::UnknownDefault {
+                    id: id.clone(),
+                    available: ids,
+                });
+            }
+            None if ids.iter().any(|i| i == "default") => Some("default".into()),
+            None => ids.first().cloned(),
+        };
+        Ok(PolicyRuntime {
+            models,
+            default_model,
+            ort_library,
+        })
+    }
+
+    /// The loaded models, sorted by id, with their cards.
+    pub fn models(&self) -> Vec<LoadedModel> {
+        self.models.iter().map(|m| m.loaded.clone()).collect()
+    }
+
+    /// The ids of the loaded models, sorted.
+    pub fn ids(&self) -> Vec<String> {
+        self.models.iter().map(|m| m.loaded.id.clone()).collect()
+    }
+
+    /// The model used when a request names none.
+    pub fn default_model(&self) -> Option<&str> {
+        self.default_model.as_deref()
+    }
+
+    /// The ONNX Runtime library in use (`None` without models).
+    pub fn ort_library(&self) -> Option<&Path> {
+        self.ort_library.as_deref()
+    }
+
+    /// Whether the runtime holds no model (the server is then not ready).
+    pub fn is_empty(&self) -> bool {
+        self.models.is_empty()
+    }
+
+    fn entry(&self, model: Option<&str>) -> Result<&ModelEntry, PolicyError> {
+        let Some(id) = model.or(self.default_model.as_deref()) else {
+            return Err(PolicyError::NoModel);
+        };
+        self.models
+            .iter()
+            .find(|m| m.loaded.id == id)
+            .ok_or_else(|| PolicyError::UnknownModel {
+                requested: id.into(),
+                available: self.ids(),
+            })
+    }
+
+    /// The graph's raw output for `n` observations (`obs` row-major `n × D`):
+    /// `n × 10` numbers, row-major. For parity tests and the trainer's
+    /// evaluation; planning goes through [`PolicyPlanner::plan`].
+    pub fn infer(
+        &self,
+        model: Option<&str>,
+        obs: &[f32],
+        n: usize,
+    ) -> Result<Vec<f32>, PolicyError> {
+        let entry = self.entry(model)?;
+        let dim = entry.loaded.card.observation.dim;
+        if obs.len() != n * dim {
+            return Err(PolicyError::Runtime(format!(
+                "infer: {} numbers given for {n} observations of width {dim}",
+                obs.len()
+            )));
+        }
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        let rt = |e: ort::Error| PolicyError::Runtime(format!("model {:?}: {e}", entry.loaded.id));
+        let input = TensorRef::from_array_view(([n, dim], obs)).map_err(rt)?;
+        entry.pool.run(|session| {
+            let outputs = session.run(ort::inputs![INPUT_NAME => input]).map_err(rt)?;
+            let (shape, data) = outputs[OUTPUT_NAME]
+                .try_extract_tensor::<f32>()
+                .map_err(rt)?;
+            if **shape != [n as i64, FREE_NODES as i64] {
+                return Err(PolicyError::Runtime(format!(
+                    "model {:?} returned shape {shape}, expected [{n}, {FREE_NODES}]",
+                    entry.loaded.id
+                )));
+            }
+            Ok(data.to_vec())
+        })
+    }
+}
+
+fn model_ref(m: &LoadedModel) -> ModelRef {
+    ModelRef {
+        id: m.id.clone(),
+        sha256: m.sha256.clone(),
+    }
+}
+
+impl PolicyPlanner for PolicyRuntime {
+    fn check(
+        &self,
+        model: Option<&str>,
+        personality: &Personality,
+    ) -> Result<ModelRef, PolicyError> {
+        let entry = self.entry(model)?;
+        entry
+            .loaded
+            .card
+            .weight_ranges
+            .check(&entry.loaded.id, personality)
+            .map_err(PolicyError::OutOfRange)?;
+        Ok(model_ref(&entry.loaded))
+    }
+
+    /// Expects queries that passed [`PolicyPlanner::check`]; a personality
+    /// without weight ratios (`shortest_path = 0`) is still refused here.
+    fn plan(
+        &self,
+        model: Option<&str>,
+        queries: &[(Scene, Personality)],
+    ) -> Result<(ModelRef, Vec<[f64; FREE_NODES]>), PolicyError> {
+        let entry = self.entry(model)?;
+        let mut encoded = Vec::with_capacity(queries.len());
+        let mut obs = Vec::with_capacity(queries.len() * OBS_DIM);
+        for (scene, personality) in queries {
+            let e = encode(scene, personality).ok_or_else(|| {
+                PolicyError::OutOfRange(ValidationError::single(
+                    "/personality/weights/shortest_path",
+                    "the policy needs shortest_path > 0; use \"planner\": \"optimizer\" for this personality",
+                ))
+            })?;
+            obs.extend_from_slice(&e.obs);
+            encoded.push(e);
+        }
+        let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
+        let paths = encoded
+            .iter()
+            .zip(out.chunks_exact(FREE_NODES))
+            .map(|(e, row)| decode(e, row))
+            .collect();
+        Ok((model_ref(&entry.loaded), paths))
+    }
+}
