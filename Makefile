@@ -54,7 +54,7 @@ clippy:
 	$(CARGO) clippy --all-targets -- -D warnings
 
 unit:
-	PATH="$(abspath $(VENV))/bin:$$PATH" $(CARGO) test
+	PEDPLAN_REQUIRE_ONNX_CHECKER=1 PATH="$(abspath $(VENV))/bin:$$PATH" $(CARGO) test
 
 bench: ort
 	$(CARGO) bench

@@ -97,7 +97,7 @@ fn onnx_runtime_reproduces_the_plain_rust_forward_pass_within_1e_5() {
 }
 
 /// A Python with the `onnx` package: `PEDPLAN_PYTHON`, else `.venv/bin/python`
-/// (made by `make .venv`), else `python3`.
+/// (made by `make venv`), else `python3`.
 fn python_with_onnx() -> Option<PathBuf> {
     let candidates: Vec<PathBuf> = match std::env::var_os("PEDPLAN_PYTHON") {
         Some(p) => vec![p.into()],
@@ -114,7 +114,7 @@ fn python_with_onnx() -> Option<PathBuf> {
 #[test]
 fn the_exported_model_passes_the_onnx_checker() {
     let Some(python) = python_with_onnx() else {
-        let msg = "python package `onnx` not found (run `make .venv` or set PEDPLAN_PYTHON)";
+        let msg = "python package `onnx` not found (run `make venv` or set PEDPLAN_PYTHON)";
         if std::env::var_os("PEDPLAN_REQUIRE_ONNX_CHECKER").is_some() {
             panic!("{msg}, and PEDPLAN_REQUIRE_ONNX_CHECKER is set");
         }
