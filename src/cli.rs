@@ -12,6 +12,7 @@ use crate::api::{EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, Planner
 use crate::error::{Problem, from_json_slice};
 use crate::plan::{PlanError, PolicyError, PolicyPlanner, plan_one};
 use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR, PlotPath, SFM_COLOR, STRAIGHT_COLOR, draw_scene};
+use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};
 use crate::reward::evaluate;
 
 /// Pedestrian path planning around a dangerous obstacle.
@@ -145,12 +146,22 @@ fn run_evaluate(args: &InputArgs) -> Result<(), CliError> {
     print_json(&evaluate(&q.scene, &q.personality, &q.path), false)
 }
 
-/// The policy models of `args`, or why there are none.
+/// The policy models of `args`, or why there are none (ONNX Runtime missing,
+/// a refused model, an empty folder).
 fn load_policy(args: &ModelArgs) -> Result<Box<dyn PolicyPlanner>, anyhow::Error> {
-    let _ = args;
-    anyhow::bail!(
-        "the policy planner is not built into this version yet; use \"planner\": \"optimizer\""
-    )
+    let config = RuntimeConfig {
+        ort_library: args.ort_library.clone(),
+        sessions: 1,
+        ..RuntimeConfig::new(&args.models_dir)
+    };
+    let runtime = PolicyRuntime::load(&config)?;
+    if runtime.is_empty() {
+        anyhow::bail!(
+            "no policy model in {}; point --models (PEDPLAN_MODELS) at a folder with <id>.onnx + <id>.json, or use \"planner\": \"optimizer\"",
+            args.models_dir.display()
+        );
+    }
+    Ok(Box::new(runtime))
 }
 
 fn plan_error(e: PlanError) -> CliError {
