@@ -53,6 +53,7 @@ use utoipa_swagger_ui::SwaggerUi;
 use self::config::{HealthcheckArgs, LogFormat, ServeArgs};
 use self::problem::{ApiError, BodyLimit, PROBLEM_JSON, Problem, problem_response};
 use self::state::{AppState, PolicyModels};
+use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};
 
 /// The limits and options the router is built with (from [`ServeArgs`]).
 #[derive(Debug, Clone)]
@@ -228,10 +229,36 @@ pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Rout
     Ok(routes.layer(layers))
 }
 
-/// Loads every model of the models folder. (ONNX Runtime integration: see
-/// `policy::runtime`.)
-async fn load_models(_args: &ServeArgs) -> anyhow::Result<PolicyModels> {
-    Ok(PolicyModels::none())
+/// Loads every model of the models folder through ONNX Runtime (file IO and
+/// session creation, so on the blocking pool). A broken library or model is
+/// an error naming the file and the fix; an empty folder is a server that
+/// starts but is not ready.
+async fn load_models(args: &ServeArgs) -> anyhow::Result<PolicyModels> {
+    let mut config = RuntimeConfig::new(&args.models);
+    config.ort_library = args.ort_library.clone();
+    config.default_model = args.default_model.clone();
+    if let Some(n) = args.sessions {
+        anyhow::ensure!(n >= 1, "--sessions (PEDPLAN_SESSIONS) must be at least 1");
+        config.sessions = n;
+    }
+    let runtime = tokio::task::spawn_blocking(move || PolicyRuntime::load(&config))
+        .await
+        .context("loading the models failed")?
+        .context("cannot start: the policy models could not be loaded")?;
+    if runtime.is_empty() {
+        tracing::warn!(
+            models = %args.models.display(),
+            "no policy model in the models folder: /readyz answers 503 and policy requests 503 until one is added (the optimizer and the SFM work)"
+        );
+    } else {
+        tracing::info!(
+            models = ?runtime.ids(),
+            default_model = ?runtime.default_model(),
+            ort_library = ?runtime.ort_library(),
+            "policy models loaded"
+        );
+    }
+    Ok(PolicyModels::from_runtime(runtime))
 }
 
 /// A bound, ready-to-run server.

@@ -12,9 +12,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::plan::PolicyPlanner;
-
-/// One loaded model as `GET /v1/models` lists it.
-pub type ModelEntry = serde_json::Value;
+use crate::policy::runtime::{LoadedModel, PolicyRuntime};
 
 /// `GET /v1/models`: the loaded policy models with their cards.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, ToSchema)]
@@ -22,9 +20,8 @@ pub struct ModelsResponse {
     /// The model that serves requests which name none; `null` when no model is loaded.
     #[schema(example = "default")]
     pub default_model: Option<String>,
-    /// Every loaded model, in id order.
-    #[schema(value_type = Vec<Object>)]
-    pub models: Vec<ModelEntry>,
+    /// Every loaded model, in id order, with its model card.
+    pub models: Vec<LoadedModel>,
 }
 
 /// The server's policy models: the planner that runs them and their listing.
@@ -38,6 +35,21 @@ impl PolicyModels {
     /// No model: the optimizer and the SFM still work, policy requests get 503.
     pub fn none() -> Self {
         Self::default()
+    }
+
+    /// The models of a loaded runtime; a runtime without models serves none.
+    pub fn from_runtime(runtime: PolicyRuntime) -> Self {
+        if runtime.is_empty() {
+            return Self::none();
+        }
+        let listing = ModelsResponse {
+            default_model: runtime.default_model().map(str::to_string),
+            models: runtime.models(),
+        };
+        PolicyModels {
+            planner: Some(Arc::new(runtime)),
+            listing,
+        }
     }
 
     /// Ready means at least one model can serve policy requests.

@@ -2,7 +2,10 @@
 
 use serde_json::{Value, json};
 
-use crate::helpers::{TestApp, assert_problem, path_json, pointers, spawn_app, spawn_app_with};
+use crate::helpers::{
+    TestApp, assert_problem, path_json, pointers, spawn_app, spawn_app_with,
+    spawn_app_without_models,
+};
 
 const JSON: Option<&str> = Some("application/json");
 
@@ -150,7 +153,7 @@ async fn an_unknown_preset_is_a_422_listing_the_presets() {
 
 #[tokio::test]
 async fn a_model_named_while_none_is_loaded_is_a_422_on_the_model_field() {
-    let app = spawn_app().await;
+    let app = spawn_app_without_models().await;
     refused(
         &app,
         "/v1/plan",
@@ -267,7 +270,7 @@ async fn a_body_not_sent_as_json_is_a_415_problem() {
         .await;
     assert_eq!(
         r.status(),
-        503,
+        200,
         "a JSON content type with parameters is accepted"
     );
     app.stop().await;

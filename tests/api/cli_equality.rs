@@ -5,14 +5,14 @@ use std::process::{Command, Stdio};
 
 use serde_json::{Value, json};
 
-use crate::helpers::{path_json, spawn_app};
+use crate::helpers::{TestApp, path_json, spawn_app, spawn_app_without_models};
 
-/// Runs `pedplan <args>` with `stdin`; returns (exit code, stdout, stderr).
-fn pedplan(args: &[&str], stdin: &str) -> (i32, String, String) {
-    let empty_models = tempfile::tempdir().unwrap();
+/// Runs `pedplan <args>` on the models of `app` with `stdin`; returns (exit
+/// code, stdout, stderr).
+fn pedplan(app: &TestApp, args: &[&str], stdin: &str) -> (i32, String, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_pedplan"))
         .args(args)
-        .env("PEDPLAN_MODELS", empty_models.path())
+        .env("PEDPLAN_MODELS", app.models_dir())
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -33,17 +33,62 @@ fn pedplan(args: &[&str], stdin: &str) -> (i32, String, String) {
 }
 
 #[tokio::test]
-async fn plan_gives_the_same_json_from_the_cli_and_the_server() {
+async fn a_policy_plan_gives_the_same_json_from_the_cli_and_the_server() {
     let app = spawn_app().await;
+    let request = json!({
+        "start": {"x": -1.0}, "goal": {"x": -2.0},
+        "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+        "sfm": true
+    });
+    let (code, out, err) = pedplan(&app, &["plan", "-", "--compact"], &request.to_string());
+    assert_eq!(code, 0, "{err}");
+    let cli: Value = serde_json::from_str(&out).unwrap();
+    let server: Value = app
+        .post_json("/v1/plan", &request)
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(cli["planner"], "policy");
+    assert_eq!(cli["model"]["id"], "default");
+    assert_eq!(cli, server);
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn an_optimizer_plan_without_models_gives_the_same_json_from_the_cli_and_the_server() {
+    let app = spawn_app_without_models().await;
     let request = json!({
         "start": {"x": -1.0}, "goal": {"x": -2.0},
         "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
         "personality": {"preset": "cautious", "weights": {"obstacle": 0.2}},
         "planner": "optimizer", "sfm": true
     });
-    let (code, out, err) = pedplan(&["plan", "-", "--compact"], &request.to_string());
+    let (code, out, err) = pedplan(&app, &["plan", "-", "--compact"], &request.to_string());
     assert_eq!(code, 0, "{err}");
     let cli: Value = serde_json::from_str(&out).unwrap();
+    let server: Value = app
+        .post_json("/v1/plan", &request)
+        .await
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(cli, server);
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn an_optimizer_plan_seeded_by_the_policy_gives_the_same_json_from_the_cli_and_the_server() {
+    let app = spawn_app().await;
+    let request = json!({"start": {"x": 2.0}, "goal": {"x": -1.0}, "planner": "optimizer",
+                         "obstacle": {"x": 0.0, "y": 0.0, "radius": 1.5, "danger": 0.3}});
+    let (code, out, err) = pedplan(&app, &["plan", "-", "--compact"], &request.to_string());
+    assert_eq!(code, 0, "{err}");
+    let cli: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        cli["model"]["id"], "default",
+        "the policy seeded the optimiser"
+    );
     let server: Value = app
         .post_json("/v1/plan", &request)
         .await
@@ -62,7 +107,7 @@ async fn evaluate_gives_the_same_json_from_the_cli_and_the_server() {
         "obstacle": {"x": 1.0, "y": 0.0, "radius": 1.0, "danger": 0.5},
         "path": path_json(1.0, [1.0, 1.5, 2.0, 2.5, 3.0, 3.0, 2.5, 2.0, 2.0, 2.0], 2.0),
     });
-    let (code, out, err) = pedplan(&["evaluate", "-"], &request.to_string());
+    let (code, out, err) = pedplan(&app, &["evaluate", "-"], &request.to_string());
     assert_eq!(code, 0, "{err}");
     let cli: Value = serde_json::from_str(&out).unwrap();
     let server: Value = app
@@ -84,7 +129,7 @@ async fn a_bad_request_gives_the_same_problem_from_the_cli_and_the_server() {
         r#"{"start":{"x":1e999},"goal":{"x":0}}"#,
         r#"{"start":{"x":0}"#,
     ] {
-        let (code, _, err) = pedplan(&["plan", "-"], body);
+        let (code, _, err) = pedplan(&app, &["plan", "-"], body);
         assert_ne!(code, 0);
         let cli: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("{e}: {err}"));
         let r = app

@@ -2,7 +2,7 @@
 
 use serde_json::{Value, json};
 
-use crate::helpers::{assert_problem, path_json, spawn_app};
+use crate::helpers::{assert_problem, path_json, spawn_app, spawn_app_without_models};
 
 #[tokio::test]
 async fn healthz_answers_200_with_a_generated_request_id() {
@@ -40,7 +40,7 @@ async fn a_request_id_sent_by_the_client_is_echoed_back() {
 
 #[tokio::test]
 async fn readyz_is_a_503_problem_while_no_model_is_loaded() {
-    let app = spawn_app().await;
+    let app = spawn_app_without_models().await;
     let p = assert_problem(app.get("/readyz").await, 503).await;
     assert!(p["detail"].as_str().unwrap().contains("optimizer"), "{p}");
     app.stop().await;
@@ -48,7 +48,7 @@ async fn readyz_is_a_503_problem_while_no_model_is_loaded() {
 
 #[tokio::test]
 async fn models_lists_no_model_when_the_folder_is_empty() {
-    let app = spawn_app().await;
+    let app = spawn_app_without_models().await;
     let r = app.get("/v1/models").await;
     assert_eq!(r.status(), 200);
     assert_eq!(
@@ -147,7 +147,7 @@ async fn evaluate_scores_a_straight_centre_line_as_spec_section_4_says() {
 
 #[tokio::test]
 async fn a_policy_request_without_a_model_is_a_503_problem_pointing_at_the_optimizer() {
-    let app = spawn_app().await;
+    let app = spawn_app_without_models().await;
     let r = app
         .post_json(
             "/v1/plan",

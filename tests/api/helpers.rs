@@ -2,9 +2,9 @@
 
 use std::time::Duration;
 
+use pedplan::policy::testing::write_random_model;
 use pedplan::server::Application;
 use pedplan::server::config::ServeArgs;
-use pedplan::server::state::PolicyModels;
 use serde_json::Value;
 use tokio::sync::oneshot;
 use tokio::task::JoinHandle;
@@ -18,20 +18,53 @@ pub struct TestApp {
     _models: tempfile::TempDir,
 }
 
-/// A server with no policy model (an empty models folder).
+/// Seed of the fixture model `default` (random weights: a real ONNX model
+/// with the real observation layout that plans poorly).
+pub const FIXTURE_SEED: u64 = 7;
+
+/// A server on a models folder holding one random-weights fixture model,
+/// `default`, loaded through ONNX Runtime as in production.
 pub async fn spawn_app() -> TestApp {
     spawn_app_with(|_| {}).await
 }
 
-/// A server with no policy model, its settings adjusted by `configure`.
+/// As [`spawn_app`], with the settings adjusted by `configure`.
 pub async fn spawn_app_with(configure: impl FnOnce(&mut ServeArgs)) -> TestApp {
-    let models = tempfile::tempdir().expect("temp dir");
+    let models = models_dir(&[("default", FIXTURE_SEED)]);
     let mut args = ServeArgs::for_tests(models.path());
     configure(&mut args);
-    let app = Application::build_with(&args, PolicyModels::none())
-        .await
-        .expect("the server starts");
+    let app = Application::build(&args).await.expect("the server starts");
     start(app, models)
+}
+
+/// A server with an empty models folder (not ready; the optimizer works).
+pub async fn spawn_app_without_models() -> TestApp {
+    let models = tempfile::tempdir().expect("temp dir");
+    let args = ServeArgs::for_tests(models.path());
+    let app = Application::build(&args).await.expect("the server starts");
+    start(app, models)
+}
+
+/// A server on the models `(id, seed)` given.
+pub async fn spawn_app_with_models(models: &[(&str, u64)]) -> TestApp {
+    let dir = models_dir(models);
+    let args = ServeArgs::for_tests(dir.path());
+    let app = Application::build(&args).await.expect("the server starts");
+    start(app, dir)
+}
+
+/// A temporary models folder with random-weights fixture models.
+pub fn models_dir(models: &[(&str, u64)]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (id, seed) in models {
+        write_random_model(dir.path(), id, *seed).expect("the fixture model is written");
+    }
+    dir
+}
+
+/// Builds a server on `args` (to test startup failures).
+pub async fn build_app(args: &ServeArgs) -> anyhow::Result<Application> {
+    Application::build(args).await
 }
 
 fn start(app: Application, models: tempfile::TempDir) -> TestApp {
@@ -53,6 +86,11 @@ fn start(app: Application, models: tempfile::TempDir) -> TestApp {
 }
 
 impl TestApp {
+    /// The server's models folder (to run the CLI on the same models).
+    pub fn models_dir(&self) -> &std::path::Path {
+        self._models.path()
+    }
+
     pub fn url(&self, path: &str) -> String {
         format!("{}{path}", self.address)
     }

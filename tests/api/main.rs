@@ -7,3 +7,4 @@ mod endpoints;
 mod helpers;
 mod openapi;
 mod operations;
+mod policy;

@@ -7,12 +7,18 @@ use tokio::task::JoinSet;
 
 use crate::helpers::{assert_problem, path_json, spawn_app, spawn_app_with};
 
-/// A mix of requests with distinct answers: optimiser plans and evaluations.
+/// A mix of requests with distinct answers: policy and optimiser plans, evaluations.
 fn mixed_requests(n: usize) -> Vec<(&'static str, Value)> {
     (0..n)
         .map(|i| {
             let x = -4.0 + 8.0 * (i % 16) as f64 / 15.0;
-            if i % 2 == 0 {
+            if i % 3 == 2 {
+                (
+                    "/v1/plan",
+                    json!({"start": {"x": x}, "goal": {"x": x / 2.0}, "sfm": i % 4 == 0,
+                           "obstacle": {"x": -x / 2.0, "y": -1.0, "radius": 0.7, "danger": (i % 7) as f64 / 6.0}}),
+                )
+            } else if i % 3 == 0 {
                 (
                     "/v1/plan",
                     json!({"start": {"x": x}, "goal": {"x": -x / 3.0}, "planner": "optimizer",
