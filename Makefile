@@ -13,7 +13,8 @@ export ORT_DYLIB_PATH ?= $(abspath $(ORT_LIB))
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: run test ort build lint fmt clippy unit bench clean-ort venv
+.PHONY: run test ort build lint fmt clippy unit bench clean-ort venv \
+	openapi lint-openapi lint-docker lint-k8s lint-deploy bench-http
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -58,6 +59,28 @@ unit:
 
 bench: ort
 	$(CARGO) bench
+
+## The committed OpenAPI document, regenerated from the code.
+openapi:
+	$(CARGO) run --quiet -- openapi > openapi/openapi.json
+
+## Deployment checks: the OpenAPI document, the Dockerfile, the Kubernetes manifests.
+lint-deploy: lint-openapi lint-docker lint-k8s
+
+lint-openapi: venv
+	$(VENV)/bin/openapi-spec-validator openapi/openapi.json
+
+lint-docker: venv
+	$(VENV)/bin/hadolint Dockerfile
+
+lint-k8s: venv
+	$(VENV)/bin/yamllint -s deploy/k8s
+	$(VENV)/bin/kubernetes-validate --strict --quiet -k 1.30.0 \
+	    deploy/k8s/deployment.yaml deploy/k8s/service.yaml deploy/k8s/hpa.yaml
+
+## HTTP load benchmarks with wrk (docs/benchmarks.md, "HTTP service").
+bench-http: ort
+	scripts/bench_http.sh
 
 clean-ort:
 	rm -rf $(ORT_DIR)
