@@ -212,10 +212,14 @@ fn is_json_content_type(ct: &str) -> bool {
         || (essence.starts_with("application/") && essence.ends_with("+json"))
 }
 
-impl<S, T> FromRequest<S> for ApiJson<T>
+/// The raw bytes of a body declared as JSON, not yet parsed: for large
+/// bodies (batches) that are parsed on the blocking pool.
+#[derive(Debug, Clone)]
+pub struct JsonBytes(pub Bytes);
+
+impl<S> FromRequest<S> for JsonBytes
 where
     S: Send + Sync,
-    T: DeserializeOwned,
 {
     type Rejection = ApiError;
 
@@ -236,7 +240,29 @@ where
                 ApiError::UnreadableBody(rejection.body_text())
             }
         })?;
-        from_json_slice(&bytes).map(ApiJson).map_err(ApiError::Json)
+        Ok(JsonBytes(bytes))
+    }
+}
+
+impl JsonBytes {
+    /// Parses the body as a `T`, naming the field of any error.
+    pub fn parse<T: DeserializeOwned>(&self) -> Result<T, ApiError> {
+        from_json_slice(&self.0).map_err(ApiError::Json)
+    }
+}
+
+impl<S, T> FromRequest<S> for ApiJson<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+        JsonBytes::from_request(req, state)
+            .await?
+            .parse()
+            .map(ApiJson)
     }
 }
 

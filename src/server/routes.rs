@@ -11,12 +11,12 @@ use std::time::Instant;
 use axum::Json;
 use axum::extract::State;
 use axum::http::{StatusCode, header};
-use axum::response::IntoResponse;
+use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::metrics;
-use super::problem::{ApiError, ApiJson, Problem};
+use super::problem::{ApiError, ApiJson, JsonBytes, Problem};
 use super::state::{AppState, ModelsResponse};
 use crate::api::{
     BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, PersonalitiesResponse, PlanQuery,
@@ -155,16 +155,25 @@ pub async fn plan(
 )]
 pub async fn plan_batch_route(
     State(state): State<AppState>,
-    ApiJson(request): ApiJson<BatchRequest>,
-) -> Result<Json<BatchResponse>, ApiError> {
-    let queries = parse_batch(&request, state.batch_limit)?;
-    drop(request);
-    metrics::record_batch_size(queries.len());
+    body: JsonBytes,
+) -> Result<Response, ApiError> {
+    // A batch is up to megabytes of JSON each way: parsing, planning and
+    // serialising all run on the blocking pool.
     let planner = state.planner();
-    let started = Instant::now();
-    let results = blocking(move || plan_batch(&queries, planner.as_deref(), true)).await??;
-    metrics::record_planner("batch", "batch", started.elapsed());
-    Ok(Json(BatchResponse { results }))
+    let limit = state.batch_limit;
+    let json = blocking(move || -> Result<Vec<u8>, ApiError> {
+        let request: BatchRequest = body.parse()?;
+        let queries = parse_batch(&request, limit)?;
+        drop(request);
+        metrics::record_batch_size(queries.len());
+        let started = Instant::now();
+        let results = plan_batch(&queries, planner.as_deref(), true)?;
+        metrics::record_planner("batch", "batch", started.elapsed());
+        serde_json::to_vec(&BatchResponse { results })
+            .map_err(|e| ApiError::Internal(format!("serialising the batch: {e}")))
+    })
+    .await??;
+    Ok(([(header::CONTENT_TYPE, "application/json")], json).into_response())
 }
 
 /// Score a given path: the reward breakdown and metrics of any 12-point path.
