@@ -190,11 +190,11 @@ pub fn plan_batch(
             }
         }
     }
-    // 3. Answer each query.
-    Ok(queries
-        .iter()
-        .enumerate()
-        .map(|(i, q)| match q.planner {
+    // 3. Answer each query, spread over the cores for large batches (each
+    //    answer is independent; the order of the results is kept).
+    let answer = |i: usize| {
+        let q = &queries[i];
+        match q.planner {
             PlannerKind::Policy => respond(
                 q,
                 seeds[i]
@@ -203,8 +203,40 @@ pub fn plan_batch(
                 refs[i].clone(),
             ),
             PlannerKind::Optimizer => optimizer_response(q, seeds[i].as_ref(), refs[i].clone()),
-        })
-        .collect())
+        }
+    };
+    // An optimiser query costs milliseconds, a policy answer microseconds.
+    let any_optimizer = queries.iter().any(|q| q.planner == PlannerKind::Optimizer);
+    let min_per_thread = if any_optimizer { 1 } else { 64 };
+    Ok(parallel_map(queries.len(), min_per_thread, answer))
+}
+
+/// `(0..n).map(f)` on all cores when there is enough work to share.
+fn parallel_map<T: Send>(n: usize, min_per_thread: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |t| t.get())
+        .min(n.div_ceil(min_per_thread.max(1)))
+        .max(1);
+    if threads == 1 {
+        return (0..n).map(f).collect();
+    }
+    let chunk = n.div_ceil(threads);
+    std::thread::scope(|scope| {
+        let f = &f;
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                scope.spawn(move || {
+                    (t * chunk..((t + 1) * chunk).min(n))
+                        .map(f)
+                        .collect::<Vec<T>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("planning threads do not panic"))
+            .collect()
+    })
 }
 
 /// Plans one query.
