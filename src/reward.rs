@@ -108,6 +108,9 @@ pub struct RawRewards {
     pub walking_side: f64,
     pub boundary: f64,
     pub obstacle: f64,
+    /// The smallest squared distance of a sample to the obstacle's centre
+    /// (`+∞` without an obstacle), for the clearance metric.
+    pub min_center_dist2_m2: f64,
 }
 
 #[inline]
@@ -119,19 +122,21 @@ fn wrong_side(x: f64, side: WalkingSide) -> f64 {
 }
 
 #[inline]
-fn obstacle_term(s: &Point, o: &Obstacle) -> f64 {
+fn obstacle_term(s: &Point, o: &Obstacle) -> (f64, f64) {
     let dx = s.x - o.center.x;
     let dy = s.y - o.center.y;
     let r2 = o.radius_m * o.radius_m;
-    let delta = dx * dx + dy * dy - r2;
+    let dist2 = dx * dx + dy * dy;
+    let delta = dist2 - r2;
     let d2 = o.danger * o.danger;
-    if delta < 0.0 {
+    let g = if delta < 0.0 {
         delta / r2 * d2
     } else if delta > 0.0 {
         OUTSIDE_OBSTACLE_REWARD * d2
     } else {
         0.0
-    }
+    };
+    (g, dist2)
 }
 
 /// `R1..R6` of the 12-point polyline `nodes`, exactly as SPEC §4 defines them.
@@ -155,6 +160,7 @@ pub fn raw_rewards(
         r2 -= heaviside(angle_deg(seg[i], seg[i + 1]) - DIRECTION_CHANGE_DEG);
     }
     let (mut r3, mut r4, mut r5, mut r6) = (0.0, 0.0, 0.0, 0.0);
+    let mut min_dist2 = f64::INFINITY;
     let mut prev_x = 0.0;
     for j in 0..=N {
         let s = sample_of(nodes, j);
@@ -165,7 +171,9 @@ pub fn raw_rewards(
         r4 -= wrong_side(s.x, side);
         r5 -= heaviside(s.x.abs() - BOUNDARY_X_M);
         if let Some(o) = obstacle {
-            r6 += obstacle_term(&s, o);
+            let (g, dist2) = obstacle_term(&s, o);
+            r6 += g;
+            min_dist2 = min_dist2.min(dist2);
         }
     }
     RawRewards {
@@ -175,6 +183,7 @@ pub fn raw_rewards(
         walking_side: r4,
         boundary: r5,
         obstacle: r6,
+        min_center_dist2_m2: min_dist2,
     }
 }
 
@@ -222,11 +231,10 @@ pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evalua
     let length_m = (0..SEGMENT_COUNT)
         .map(|i| (nodes[i + 1] - nodes[i]).norm())
         .sum();
-    let min_clearance_m = scene.obstacle().map(|o| {
-        (0..=N)
-            .map(|j| o.clearance_m(&sample_of(nodes, j)))
-            .fold(f64::INFINITY, f64::min)
-    });
+    // sqrt is monotone, so this is min_j (‖s_j − o‖ − r) exactly.
+    let min_clearance_m = scene
+        .obstacle()
+        .map(|o| raw.min_center_dist2_m2.sqrt() - o.radius_m);
     Evaluation {
         reward: Reward {
             total: weighted_total(&raw, personality),
