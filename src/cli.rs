@@ -25,6 +25,12 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Serve the HTTP API (SPEC §9) on the models of a folder.
+    Serve(crate::server::config::ServeArgs),
+    /// Print the OpenAPI 3.1 document of the HTTP API (`pedplan openapi > openapi/openapi.json`).
+    Openapi,
+    /// Exit 0 when a running server answers `GET /healthz` with 200 (for container health checks).
+    Healthcheck(crate::server::config::HealthcheckArgs),
     /// Score a 12-point path: an evaluate request (JSON) in, reward breakdown and metrics out.
     Evaluate(InputArgs),
     /// Plan a path: a plan request (JSON) in, the plan response out.
@@ -94,6 +100,12 @@ pub fn main() -> ExitCode {
         Command::Evaluate(args) => run_evaluate(&args),
         Command::Plan(args) => run_plan(&args),
         Command::Plot(args) => run_plot(&args),
+        Command::Serve(args) => crate::server::serve(args).map_err(CliError::Other),
+        Command::Openapi => {
+            print!("{}", crate::server::openapi::document_json());
+            Ok(())
+        }
+        Command::Healthcheck(args) => crate::server::healthcheck(&args).map_err(CliError::Other),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -194,54 +194,62 @@ fn escape_pointer(s: &str) -> String {
     s.replace('~', "~0").replace('/', "~1")
 }
 
+/// The JSON pointer of a `serde_path_to_error` path.
+fn pointer_of(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut pointer = String::new();
+    for seg in path.iter() {
+        match seg {
+            Segment::Seq { index } => pointer.push_str(&format!("/{index}")),
+            Segment::Map { key } | Segment::Enum { variant: key } => {
+                pointer.push('/');
+                pointer.push_str(&escape_pointer(key));
+            }
+            Segment::Unknown => {}
+        }
+    }
+    pointer
+}
+
 /// Reads `bytes` as a `T`, naming the field (as a JSON pointer) when a value
-/// has the wrong type, is missing or unknown. Shared by the CLI and the server.
+/// has the wrong type, is missing or unknown, or is a number too large for a
+/// 64-bit float (`1e999`, which serde_json reports as a syntax error).
+/// Shared by the CLI and the server.
 pub fn from_json_slice<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
-    let de = &mut serde_json::Deserializer::from_slice(bytes);
-    match serde_path_to_error::deserialize::<_, T>(de) {
+    let mut de = serde_json::Deserializer::from_slice(bytes);
+    match serde_path_to_error::deserialize::<_, T>(&mut de) {
         Ok(v) => {
             // Trailing characters after the document.
-            let mut rest =
-                serde_json::Deserializer::from_slice(bytes).into_iter::<serde_json::Value>();
-            let _ = rest.next();
-            if rest.next().is_some() {
-                return Err(JsonError::Syntax(
-                    "trailing characters after the JSON document".into(),
-                ));
-            }
+            de.end().map_err(|_| {
+                JsonError::Syntax("trailing characters after the JSON document".into())
+            })?;
             Ok(v)
         }
         Err(e) => {
+            let mut pointer = pointer_of(e.path());
             let inner = e.inner();
+            let msg = inner.to_string();
+            let out_of_range = msg.starts_with("number out of range");
             use serde_json::error::Category;
             match inner.classify() {
-                Category::Syntax | Category::Eof | Category::Io => {
-                    Err(JsonError::Syntax(inner.to_string()))
+                Category::Syntax | Category::Eof | Category::Io if !out_of_range => {
+                    Err(JsonError::Syntax(msg))
                 }
-                Category::Data => {
-                    let mut pointer = String::new();
-                    for seg in e.path().iter() {
-                        use serde_path_to_error::Segment;
-                        match seg {
-                            Segment::Seq { index } => pointer.push_str(&format!("/{index}")),
-                            Segment::Map { key } => {
-                                pointer.push('/');
-                                pointer.push_str(&escape_pointer(key));
-                            }
-                            Segment::Enum { variant } => {
-                                pointer.push('/');
-                                pointer.push_str(&escape_pointer(variant));
-                            }
-                            Segment::Unknown => {}
-                        }
-                    }
-                    let msg = inner.to_string();
+                _ => {
                     let msg = match msg.rfind(" at line ") {
                         Some(i) => msg[..i].to_string(),
                         None => msg,
                     };
-                    let hint = if msg.contains("number out of range") {
-                        " (numbers must be finite)"
+                    // serde reports a missing field at the enclosing object.
+                    if let Some(field) = msg
+                        .strip_prefix("missing field `")
+                        .and_then(|rest| rest.split('`').next())
+                    {
+                        pointer.push('/');
+                        pointer.push_str(&escape_pointer(field));
+                    }
+                    let hint = if out_of_range {
+                        " (numbers must be finite and fit in a 64-bit float)"
                     } else {
                         ""
                     };
@@ -278,17 +286,40 @@ mod tests {
     fn an_overflowing_number_names_the_field() {
         let e =
             from_json_slice::<PlanRequest>(br#"{"start":{"x":1e999},"goal":{"x":0}}"#).unwrap_err();
-        match e {
-            JsonError::Field(v) => assert_eq!(v.errors[0].pointer, "/start/x"),
-            JsonError::Syntax(s) => assert!(s.contains("out of range"), "{s}"),
-        }
+        let JsonError::Field(v) = e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(v.errors[0].pointer, "/start/x");
+        assert!(v.errors[0].message.contains("finite"), "{v:?}");
+    }
+
+    #[test]
+    fn unknown_fields_deep_in_a_batch_name_the_query_and_the_field() {
+        let e = from_json_slice::<crate::api::BatchRequest>(
+            br#"{"queries":[{"start":{"x":0},"goal":{"x":0}},{"start":{"x":0},"goal":{"x":0,"z":1}}]}"#,
+        )
+        .unwrap_err();
+        let JsonError::Field(v) = e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(v.errors[0].pointer, "/queries/1/goal/z");
     }
 
     #[test]
     fn a_missing_field_and_garbage_are_told_apart() {
         let e = from_json_slice::<PlanRequest>(br#"{"start":{"x":0}}"#).unwrap_err();
-        assert!(matches!(e, JsonError::Field(_)));
-        let e = from_json_slice::<PlanRequest>(b"{\"start\":").unwrap_err();
-        assert!(matches!(e, JsonError::Syntax(_)));
+        let JsonError::Field(v) = e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(v.errors[0].pointer, "/goal");
+        for garbage in [
+            &b"{\"start\":"[..],
+            b"",
+            b"NaN",
+            br#"{"start":{"x":0},"goal":{"x":0}} x"#,
+        ] {
+            let e = from_json_slice::<PlanRequest>(garbage).unwrap_err();
+            assert!(matches!(e, JsonError::Syntax(_)), "{e:?}");
+        }
     }
 }
