@@ -13,12 +13,7 @@ fn scene_strategy() -> impl Strategy<Value = Scene> {
     (
         -5.0..=5.0f64,
         -5.0..=5.0f64,
-        proptest::option::of((
-            -5.0..=5.0f64,
-            -12.0..=10.0f64,
-            0.5..=2.0f64,
-            0.0..=1.0f64,
-        )),
+        proptest::option::of((-5.0..=5.0f64, -12.0..=10.0f64, 0.5..=2.0f64, 0.0..=1.0f64)),
     )
         .prop_filter_map("an end inside the obstacle", |(s, g, o)| {
             let obstacle = o.map(|(x, y, r, d)| Obstacle::new(x, y, r, d).unwrap());
