@@ -2,33 +2,74 @@
 //! reward over the ten free nodes `u_1..u_10` (SPEC §6), the reference optimum
 //! that the policy is measured against.
 //!
-//! The reward is piecewise smooth with Heaviside steps (direction changes,
-//! wrong-side and boundary samples), so it is optimised without gradients: the
-//! cross-entropy method with restarts from several starting paths (the straight
-//! line, each side of the obstacle, and any seeds the caller gives, e.g. the
-//! policy's path). Deterministic for a given seed.
+//! Design. The reward of SPEC §4 is a *chain*: every term depends on one
+//! segment (R1, R3 and the samples of R4–R6 that lie on it, two neighbouring
+//! nodes) or on one turn (R2, three neighbouring nodes). It has Heaviside steps
+//! (wrong-side, boundary and direction-change counts, the obstacle's edge), so
+//! it is optimised without gradients, in four phases:
+//!
+//! 1. **Global grid.** Dynamic programming over the chain finds the best path
+//!    whose nodes lie on a grid across the corridor (`grid_step_m`), exactly,
+//!    in `O(11·G³)` for `G` grid points.
+//! 2. **Starts.** Beside that, the straight line S→G, the caller's seeds (e.g.
+//!    the policy's path), detours passing each side of the obstacle, and the
+//!    straight line pushed onto the preferred walking side.
+//! 3. **Polish.** Each start is improved by a shrinking *box search*: the same
+//!    dynamic programme over five candidates per node (`u_k + {0, ±h, ±2h}`),
+//!    which moves any subset of nodes jointly; `h` halves whenever the box
+//!    holds nothing better, down to `polish_min_step_m`. This walks along the
+//!    Heaviside edges where the optimum usually sits.
+//! 4. **Restarts.** The cross-entropy method restarted from the best distinct
+//!    local optima (and from random paths, if asked), each result polished
+//!    again.
+//!
+//! The search scores paths with an internal chain form of the reward whose
+//! samples are bit-identical to SPEC §3; the reported total is recomputed by
+//! [`total_reward`]. Deterministic for a given seed.
 
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::path::{FREE_NODES, straight_free_nodes};
-use crate::personality::Personality;
-use crate::reward::total_reward;
+use crate::path::straight_free_nodes;
+use crate::path::{
+    FREE_NODES, NODE_COUNT, NODE_SPACING_M, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, node_y,
+};
+use crate::personality::{Personality, WalkingSide};
+use crate::reward::{BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, total_reward};
 use crate::scene::{Scene, WALL_X_M};
 
-/// Settings of the optimiser.
+/// Settings of the optimiser. [`OptimizerConfig::default`] answers one query
+/// in a few milliseconds; [`OptimizerConfig::thorough`] spends far more for
+/// reference optima.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimizerConfig {
-    /// Seed of the random sampler.
+    /// Seed of the random sampler (CEM restarts and random starts).
     pub seed: u64,
-    /// Candidates sampled per iteration.
+    /// Spacing of the global grid, metres (0.1 → 101 points across the corridor).
+    pub grid_step_m: f64,
+    /// Largest step of the box-search polish, metres.
+    pub polish_max_step_m: f64,
+    /// The polish stops once its step falls below this, metres.
+    pub polish_min_step_m: f64,
+    /// Global grids: grid `g` (from 0) has spacing `grid_step_m·(1 + g/2)`.
+    /// Their optima differ where the best path hangs on a Heaviside edge, so
+    /// each is polished.
+    pub grids: usize,
+    /// Heuristic starts polished besides the grid optima and the caller's
+    /// seeds (best first).
+    pub polished_starts: usize,
+    /// CEM restarts from the best distinct local optima.
+    pub restarts: usize,
+    /// Extra CEM restarts from uniformly random paths.
+    pub random_restarts: usize,
+    /// Candidates sampled per CEM iteration.
     pub population: usize,
-    /// Best candidates kept to refit the sampling distribution.
+    /// Best candidates kept to refit the CEM sampling distribution.
     pub elite: usize,
-    /// Iterations per start.
+    /// Iterations per CEM restart.
     pub iterations: usize,
-    /// Initial standard deviation of each node, metres.
+    /// Initial standard deviation of each node in a CEM restart, metres.
     pub initial_sigma_m: f64,
 }
 
@@ -36,6 +77,37 @@ impl Default for OptimizerConfig {
     fn default() -> Self {
         OptimizerConfig {
             seed: 0x5eed,
+            grid_step_m: 0.1,
+            polish_max_step_m: 0.5,
+            polish_min_step_m: 1e-6,
+            grids: 3,
+            polished_starts: 2,
+            restarts: 2,
+            random_restarts: 0,
+            population: 24,
+            elite: 6,
+            iterations: 15,
+            initial_sigma_m: 0.5,
+        }
+    }
+}
+
+impl OptimizerConfig {
+    /// A much longer search (finer grid, every start polished, many CEM
+    /// restarts, random ones too) for reference optima and checks.
+    pub fn thorough(seed: u64) -> Self {
+        // Each seed gets its own grid (167–250 intervals), so runs differ in
+        // their grid optimum as well as in their random restarts.
+        let jitter = (seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64;
+        OptimizerConfig {
+            seed,
+            grid_step_m: 0.04 + 0.02 * jitter,
+            polish_max_step_m: 1.0,
+            polish_min_step_m: 1e-8,
+            grids: 4,
+            polished_starts: usize::MAX,
+            restarts: 8,
+            random_restarts: 8,
             population: 64,
             elite: 8,
             iterations: 60,
@@ -48,69 +120,741 @@ impl Default for OptimizerConfig {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Optimum {
     pub free_nodes: [f64; FREE_NODES],
+    /// Its total reward, [`total_reward`] of `free_nodes`.
     pub total: f64,
-    /// Reward evaluations spent.
+    /// Work spent, in whole-path reward evaluations (segment evaluations / 11).
     pub evaluations: usize,
 }
 
 /// Maximises the total reward of SPEC §4 for `scene` and `personality`.
-/// `seeds` are extra starting paths (e.g. the policy's).
+/// `seeds` are extra starting paths (e.g. the policy's); values outside the
+/// corridor are clamped into it.
 pub fn optimize(
     scene: &Scene,
     personality: &Personality,
     seeds: &[[f64; FREE_NODES]],
     config: &OptimizerConfig,
 ) -> Optimum {
+    let chain = Chain::new(scene, personality);
+    let mut work = Dp::default();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut starts: Vec<[f64; FREE_NODES]> = vec![straight_free_nodes(scene)];
-    starts.extend_from_slice(seeds);
-    if let Some(o) = scene.obstacle() {
-        for side in [-1.0, 1.0] {
-            let x = (o.center.x + side * (o.radius_m + 0.5)).clamp(-WALL_X_M, WALL_X_M);
-            starts.push([x; FREE_NODES]);
+
+    // Phase 1: the optima of the global grids.
+    let mut starts: Vec<[f64; FREE_NODES]> = (0..config.grids.max(1))
+        .map(|g| {
+            let grid = grid_points(config.grid_step_m * (1.0 + 0.5 * g as f64));
+            work.solve_grid(&chain, &grid, grid[1] - grid[0]).0
+        })
+        .collect();
+    // Phase 2: the caller's seeds, and the best few heuristic starts.
+    starts.extend(seeds.iter().map(|s| s.map(clamp_x)));
+    let mut others: Vec<([f64; FREE_NODES], f64)> = heuristic_starts(scene, personality)
+        .into_iter()
+        .map(|u| (u, chain.value(&u)))
+        .collect();
+    others.sort_by(|a, b| b.1.total_cmp(&a.1));
+    starts.extend(others.iter().take(config.polished_starts).map(|(u, _)| *u));
+
+    // Phase 3: polish every distinct start.
+    let mut optima: Vec<([f64; FREE_NODES], f64)> = Vec::new();
+    for (i, u) in starts.iter().enumerate() {
+        if starts[..i].iter().any(|o| same_path(o, u)) {
+            continue;
         }
+        optima.push(polish(&chain, &mut work, *u, config));
     }
-    let mut evaluations = 0;
+    optima.sort_by(|a, b| b.1.total_cmp(&a.1));
+    optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+
+    // Phase 4: CEM restarts from the best local optima and random paths.
+    let mut restarts: Vec<([f64; FREE_NODES], f64)> = optima
+        .iter()
+        .cycle()
+        .take(config.restarts.min(optima.len() * 2))
+        .map(|o| (o.0, config.initial_sigma_m))
+        .collect();
+    for _ in 0..config.random_restarts {
+        let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-WALL_X_M..=WALL_X_M));
+        restarts.push((u, 2.0 * config.initial_sigma_m));
+    }
+    for (mean, sigma) in restarts {
+        let found = cem(&chain, mean, sigma, config, &mut rng);
+        optima.push(polish(&chain, &mut work, found, config));
+    }
+
+    // The winner, scored exactly.
     let mut best = Optimum {
-        free_nodes: starts[0],
+        free_nodes: optima[0].0,
         total: f64::NEG_INFINITY,
         evaluations: 0,
     };
-    let consider = |u: &[f64; FREE_NODES], best: &mut Optimum, evaluations: &mut usize| {
-        let r = total_reward(scene, personality, u);
-        *evaluations += 1;
-        if r > best.total {
-            best.total = r;
+    for (u, _) in &optima {
+        let total = total_reward(scene, personality, u);
+        if total > best.total {
+            best.total = total;
             best.free_nodes = *u;
         }
-        r
+    }
+    best.evaluations = (chain.segment_evaluations.get() + 10 * optima.len()) / SEGMENT_COUNT;
+    best
+}
+
+fn clamp_x(x: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-WALL_X_M, WALL_X_M)
+    }
+}
+
+fn same_path(a: &[f64; FREE_NODES], b: &[f64; FREE_NODES]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9)
+}
+
+/// Grid points from -5 to 5 with spacing about `step` (both walls included).
+fn grid_points(step: f64) -> Vec<f64> {
+    let n = ((2.0 * WALL_X_M / step.max(1e-3)).round() as usize).max(2);
+    (0..=n)
+        .map(|i| -WALL_X_M + 2.0 * WALL_X_M * i as f64 / n as f64)
+        .collect()
+}
+
+/// The straight line; detours around each side of the obstacle; the straight
+/// line pushed onto the preferred side.
+fn heuristic_starts(scene: &Scene, personality: &Personality) -> Vec<[f64; FREE_NODES]> {
+    let straight = straight_free_nodes(scene);
+    let mut out = vec![straight];
+    if let Some(o) = scene.obstacle() {
+        for side in [-1.0, 1.0] {
+            let pass_x = o.center.x + side * (o.radius_m + 0.3);
+            out.push(std::array::from_fn(|k| {
+                let dy = (node_y(k + 1) - o.center.y).abs();
+                let reach = o.radius_m + 2.0;
+                if dy < reach {
+                    // Blend towards the passing line near the obstacle.
+                    let w = 1.0 - dy / reach;
+                    clamp_x(straight[k] + w * (pass_x - straight[k]).clamp(-10.0, 10.0) * 1.0)
+                } else {
+                    straight[k]
+                }
+            }));
+            out.push([clamp_x(pass_x); FREE_NODES]);
+        }
+    }
+    let keep = match personality.walking_side {
+        WalkingSide::Left => |x: f64| x.min(-0.05),
+        WalkingSide::Right => |x: f64| x.max(0.05),
     };
-    for start in &starts {
-        let mut mean = start.map(|x| x.clamp(-WALL_X_M, WALL_X_M));
-        consider(&mean, &mut best, &mut evaluations);
-        let mut sigma = [config.initial_sigma_m; FREE_NODES];
-        let mut pop: Vec<([f64; FREE_NODES], f64)> = Vec::with_capacity(config.population);
-        for _ in 0..config.iterations {
-            pop.clear();
-            for _ in 0..config.population {
-                let u: [f64; FREE_NODES] = std::array::from_fn(|k| {
-                    let z: f64 = StandardNormal.sample(&mut rng);
-                    (mean[k] + sigma[k] * z).clamp(-WALL_X_M, WALL_X_M)
-                });
-                let r = consider(&u, &mut best, &mut evaluations);
-                pop.push((u, r));
+    out.push(straight.map(keep));
+    out
+}
+
+/// The box-search polish of phase 3: returns a local optimum and its value.
+fn polish(
+    chain: &Chain,
+    work: &mut Dp,
+    start: [f64; FREE_NODES],
+    config: &OptimizerConfig,
+) -> ([f64; FREE_NODES], f64) {
+    const OFFSETS: [f64; 7] = [0.0, -1.0, 1.0, -2.0, 2.0, -4.0, 4.0];
+    let mut u = start;
+    let mut value = chain.value(&u);
+    let mut h = config.polish_max_step_m;
+    let mut cands: [Vec<f64>; FREE_NODES] = std::array::from_fn(|_| Vec::with_capacity(5));
+    while h >= config.polish_min_step_m {
+        for (k, c) in cands.iter_mut().enumerate() {
+            c.clear();
+            for off in OFFSETS {
+                let x = clamp_x(u[k] + off * h);
+                if !c.contains(&x) {
+                    c.push(x);
+                }
             }
-            pop.sort_by(|a, b| b.1.total_cmp(&a.1));
-            let elite = &pop[..config.elite.min(pop.len())];
-            for k in 0..FREE_NODES {
-                let m = elite.iter().map(|(u, _)| u[k]).sum::<f64>() / elite.len() as f64;
-                let v =
-                    elite.iter().map(|(u, _)| (u[k] - m).powi(2)).sum::<f64>() / elite.len() as f64;
-                mean[k] = m;
-                sigma[k] = v.sqrt().max(1e-4);
+        }
+        let (next, next_value) = work.solve(chain, &cands);
+        if next_value > value + 1e-12 {
+            u = next;
+            value = next_value;
+        } else {
+            h *= 0.5;
+        }
+    }
+    (u, value)
+}
+
+/// One cross-entropy restart around `mean` with per-node spread `sigma`.
+fn cem(
+    chain: &Chain,
+    mean: [f64; FREE_NODES],
+    sigma: f64,
+    config: &OptimizerConfig,
+    rng: &mut ChaCha8Rng,
+) -> [f64; FREE_NODES] {
+    let mut mean = mean;
+    let mut sigma = [sigma; FREE_NODES];
+    let mut best = (mean, chain.value(&mean));
+    let elite = config.elite.clamp(1, config.population.max(1));
+    let mut pop: Vec<([f64; FREE_NODES], f64)> = Vec::with_capacity(config.population);
+    for _ in 0..config.iterations {
+        pop.clear();
+        for _ in 0..config.population {
+            let u: [f64; FREE_NODES] = std::array::from_fn(|k| {
+                let z: f64 = StandardNormal.sample(rng);
+                clamp_x(mean[k] + sigma[k] * z)
+            });
+            let v = chain.value(&u);
+            if v > best.1 {
+                best = (u, v);
+            }
+            pop.push((u, v));
+        }
+        if pop.is_empty() {
+            break;
+        }
+        pop.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let top = &pop[..elite.min(pop.len())];
+        for k in 0..FREE_NODES {
+            let m = top.iter().map(|(u, _)| u[k]).sum::<f64>() / top.len() as f64;
+            let v = top.iter().map(|(u, _)| (u[k] - m).powi(2)).sum::<f64>() / top.len() as f64;
+            mean[k] = m;
+            sigma[k] = v.sqrt().max(1e-4);
+        }
+    }
+    best.0
+}
+
+/// How many of a segment's samples `a + dx·t`, `t = 0, 1/20, …, 19/20`,
+/// satisfy `pred`, for a `pred` that holds on a half-line of `x` (so on a
+/// prefix or a suffix of the samples).
+#[inline]
+fn count_where(a: f64, dx: f64, pred: impl Fn(f64) -> bool) -> usize {
+    let n = SAMPLES_PER_SEGMENT;
+    let x = |t: usize| a + dx * (t as f64 / n as f64);
+    let (first, last) = (pred(x(0)), pred(x(n - 1)));
+    if first == last {
+        return if first { n } else { 0 };
+    }
+    // The predicate flips once between 0 and n-1: find the first flipped index.
+    let (mut lo, mut hi) = (0, n - 1);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if pred(x(mid)) == first {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    if first { hi } else { n - hi }
+}
+
+/// The reward of SPEC §4 as a chain of segment and turn terms, weighted.
+struct Chain {
+    start_x: f64,
+    goal_x: f64,
+    w: [f64; 6],
+    side: WalkingSide,
+    /// `(o_x, o_y, r, r², d²)`.
+    obstacle: Option<(f64, f64, f64, f64, f64)>,
+    /// Terms that no node moves: `κ1·b` and the last sample `s_N = G`.
+    constant: f64,
+    /// `cos²(30°)` for the sqrt-free angle test.
+    cos2_limit: f64,
+    segment_evaluations: std::cell::Cell<usize>,
+}
+
+impl Chain {
+    fn new(scene: &Scene, p: &Personality) -> Self {
+        let w = p.weights.as_array();
+        let obstacle = scene.obstacle().map(|o| {
+            (
+                o.center.x,
+                o.center.y,
+                o.radius_m,
+                o.radius_m * o.radius_m,
+                o.danger * o.danger,
+            )
+        });
+        let mut chain = Chain {
+            start_x: scene.start().x,
+            goal_x: scene.goal().x,
+            w,
+            side: p.walking_side,
+            obstacle,
+            constant: 0.0,
+            cos2_limit: DIRECTION_CHANGE_DEG.to_radians().cos().powi(2),
+            segment_evaluations: std::cell::Cell::new(0),
+        };
+        let g = scene.goal();
+        chain.constant = w[0] * p.bias + chain.sample_value(g.x, g.y);
+        chain
+    }
+
+    /// Weighted R4, R5, R6 terms of one sample.
+    #[inline]
+    fn sample_value(&self, x: f64, y: f64) -> f64 {
+        let wrong = match self.side {
+            WalkingSide::Left => x >= 0.0,
+            WalkingSide::Right => -x >= 0.0,
+        };
+        let mut v = 0.0;
+        if wrong {
+            v -= self.w[3];
+        }
+        if x.abs() - BOUNDARY_X_M >= 0.0 {
+            v -= self.w[4];
+        }
+        if let Some((ox, oy, _, r2, d2)) = self.obstacle {
+            let (dx, dy) = (x - ox, y - oy);
+            let delta = dx * dx + dy * dy - r2;
+            if delta < 0.0 {
+                v += self.w[5] * (delta / r2 * d2);
+            } else if delta > 0.0 {
+                v += self.w[5] * (OUTSIDE_OBSTACLE_REWARD * d2);
+            }
+        }
+        v
+    }
+
+    /// Segment `i` from `x = a` to `x = b`: R1 and R3 of it and R4–R6 of its
+    /// samples `20i..20i+19`, computed exactly as SPEC §3 places them.
+    fn segment(&self, i: usize, a: f64, b: f64) -> f64 {
+        self.segment_base(a, b) + self.segment_obstacle(i, a, b)
+    }
+
+    /// The part of [`Chain::segment`] that does not depend on `i` (every
+    /// segment spans `Δy = 2`): R1, R3, and R4–R5 of the samples.
+    fn segment_base(&self, a: f64, b: f64) -> f64 {
+        self.segment_evaluations
+            .set(self.segment_evaluations.get() + 1);
+        let dx = b - a;
+        let dy = NODE_SPACING_M;
+        let mut v = -self.w[0] * (dx * dx + dy * dy) - self.w[2] * dx.abs();
+        // The sample terms, counted without visiting every sample: a sample's
+        // x is monotone in its index, so each Heaviside count is found by
+        // bisection on the exact sample formula of SPEC §3.
+        let wrong = match self.side {
+            WalkingSide::Left => count_where(a, dx, |x| x >= 0.0),
+            WalkingSide::Right => count_where(a, dx, |x| -x >= 0.0),
+        };
+        let boundary =
+            count_where(a, dx, |x| x >= BOUNDARY_X_M) + count_where(a, dx, |x| x <= -BOUNDARY_X_M);
+        v - (self.w[3] * wrong as f64 + self.w[4] * boundary as f64)
+    }
+
+    /// Whether segment `i`'s samples can come within the obstacle's radius
+    /// in `y` (otherwise its R6 terms are the constant `20·0.01·d²`).
+    fn obstacle_rows(&self, i: usize) -> std::ops::RangeInclusive<usize> {
+        match self.obstacle {
+            None => 1..=0,
+            Some((_, oy, r, _, _)) => {
+                let (y0, n) = (node_y(i), SAMPLES_PER_SEGMENT as f64);
+                let first = (((oy - r - y0) / NODE_SPACING_M * n).floor() - 1.0).max(0.0);
+                let last = (((oy + r - y0) / NODE_SPACING_M * n).ceil() + 1.0).min(n - 1.0);
+                if first <= last {
+                    first as usize..=last as usize
+                } else {
+                    1..=0
+                }
             }
         }
     }
-    best.evaluations = evaluations;
-    best
+
+    /// The R6 terms of segment `i`'s samples, weighted.
+    fn segment_obstacle(&self, i: usize, a: f64, b: f64) -> f64 {
+        let Some((ox, oy, r, r2, d2)) = self.obstacle else {
+            return 0.0;
+        };
+        let outside = OUTSIDE_OBSTACLE_REWARD * d2;
+        let rows = self.obstacle_rows(i);
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        if rows.is_empty() || lo > ox + r + 1e-9 || hi < ox - r - 1e-9 {
+            return self.w[5] * (SAMPLES_PER_SEGMENT as f64 * outside);
+        }
+        let (dx, y0, n) = (b - a, node_y(i), SAMPLES_PER_SEGMENT as f64);
+        let mut obstacle = (SAMPLES_PER_SEGMENT - rows.clone().count()) as f64 * outside;
+        for t in rows {
+            let t = t as f64 / n;
+            let (ex, ey) = (a + dx * t - ox, y0 + NODE_SPACING_M * t - oy);
+            let delta = ex * ex + ey * ey - r2;
+            if delta < 0.0 {
+                obstacle += delta / r2 * d2;
+            } else if delta > 0.0 {
+                obstacle += outside;
+            }
+        }
+        self.w[5] * obstacle
+    }
+
+    /// `-κ2` if the turn at the middle node exceeds 30°, else 0 (R2).
+    #[inline]
+    fn turn(&self, i: usize, a: f64, b: f64, c: f64) -> f64 {
+        let d1 = b - a;
+        let d2 = c - b;
+        let (e1, e2) = (node_y(i + 1) - node_y(i), node_y(i + 2) - node_y(i + 1));
+        let dot = d1 * d2 + e1 * e2;
+        // angle ≥ 30° ⟺ cos ≤ cos 30°.
+        let bent =
+            dot <= 0.0 || dot * dot <= self.cos2_limit * (d1 * d1 + e1 * e1) * (d2 * d2 + e2 * e2);
+        if bent { -self.w[1] } else { 0.0 }
+    }
+
+    fn nodes(&self, u: &[f64; FREE_NODES]) -> [f64; NODE_COUNT] {
+        std::array::from_fn(|k| match k {
+            0 => self.start_x,
+            k if k == NODE_COUNT - 1 => self.goal_x,
+            k => u[k - 1],
+        })
+    }
+
+    /// The total reward of `u` (equal to [`total_reward`] up to rounding).
+    fn value(&self, u: &[f64; FREE_NODES]) -> f64 {
+        let x = self.nodes(u);
+        let mut v = self.constant;
+        for i in 0..SEGMENT_COUNT {
+            v += self.segment(i, x[i], x[i + 1]);
+        }
+        for i in 0..SEGMENT_COUNT - 1 {
+            v += self.turn(i, x[i], x[i + 1], x[i + 2]);
+        }
+        v
+    }
+}
+
+/// Dynamic programming over the chain: the best path whose node `k` takes one
+/// of `cands[k]`. Buffers are kept between calls.
+#[derive(Default)]
+struct Dp {
+    /// Segment terms per stage, `[i][a][b]`, flattened.
+    seg: Vec<f64>,
+    /// The stage-independent part of the middle stages' segment terms.
+    base: Vec<f64>,
+    value: Vec<f64>,
+    next: Vec<f64>,
+    back: Vec<u16>,
+    /// Per second-segment grid offset, the interval of unbent first offsets.
+    unbent: Vec<(i64, i64)>,
+    /// The sparse table of one grid stage, `[level][a]`.
+    table: Vec<(f64, u16)>,
+}
+
+impl Dp {
+    /// The best path with every node on one uniform grid of spacing `step`
+    /// (e.g. [`grid_points`]), in `O(11·G² log G)`.
+    fn solve_grid(&mut self, chain: &Chain, grid: &[f64], step: f64) -> ([f64; FREE_NODES], f64) {
+        let cands: [Vec<f64>; FREE_NODES] = std::array::from_fn(|_| grid.to_vec());
+        let g = grid.len();
+        // Turn k is not bent iff the first segment's grid offset n lies in
+        // [lo, hi] of the second's offset m (an interval around n = m).
+        self.unbent.clear();
+        for m in -(g as i64 - 1)..=(g as i64 - 1) {
+            let d2 = m as f64 * step;
+            let ok = |n: i64| chain.turn(0, 0.0, n as f64 * step, n as f64 * step + d2) == 0.0;
+            let (mut lo, mut hi) = (m, m);
+            while lo > -(g as i64 - 1) && ok(lo - 1) {
+                lo -= 1;
+            }
+            while hi < g as i64 - 1 && ok(hi + 1) {
+                hi += 1;
+            }
+            self.unbent.push((lo, hi));
+        }
+        self.solve_inner(chain, &cands, Some(step))
+    }
+
+    /// The best path whose node `k` takes one of `cands[k]`, in `O(11·G³)`.
+    fn solve(&mut self, chain: &Chain, cands: &[Vec<f64>; FREE_NODES]) -> ([f64; FREE_NODES], f64) {
+        self.solve_inner(chain, cands, None)
+    }
+
+    /// One middle stage on a uniform grid: for each `(b, c)` the best `a` is
+    /// the better of the best unbent `a` (a range maximum over the interval
+    /// of [`Dp::unbent`]) and the best `a` overall less `κ2`.
+    fn grid_stage(&mut self, chain: &Chain, k: usize, g: usize, _step: f64) {
+        let gg = g * g;
+        let levels = (usize::BITS - g.leading_zeros()) as usize;
+        self.table.resize(levels * g, (f64::NEG_INFINITY, 0));
+        let penalty = -chain.w[1];
+        for ib in 0..g {
+            // Sparse table over a of value[a][ib].
+            for ia in 0..g {
+                self.table[ia] = (self.value[ia * g + ib], ia as u16);
+            }
+            for lv in 1..levels {
+                let half = 1 << (lv - 1);
+                for ia in 0..g {
+                    let left = self.table[(lv - 1) * g + ia];
+                    let right = if ia + half < g {
+                        self.table[(lv - 1) * g + ia + half]
+                    } else {
+                        left
+                    };
+                    self.table[lv * g + ia] = if right.0 > left.0 { right } else { left };
+                }
+            }
+            let query = |table: &[(f64, u16)], lo: usize, hi: usize| {
+                let lv = (usize::BITS - 1 - (hi - lo + 1).leading_zeros()) as usize;
+                let a = table[lv * g + lo];
+                let b = table[lv * g + hi + 1 - (1 << lv)];
+                if b.0 > a.0 { b } else { a }
+            };
+            let overall = query(&self.table, 0, g - 1);
+            for ic in 0..g {
+                let m = ic as i64 - ib as i64;
+                let (lo, hi) = self.unbent[(m + g as i64 - 1) as usize];
+                // a = b - n for n in [lo, hi], inside the grid.
+                let a_lo = (ib as i64 - hi).max(0);
+                let a_hi = (ib as i64 - lo).min(g as i64 - 1);
+                let mut best = (overall.0 + penalty, overall.1);
+                if a_lo <= a_hi {
+                    let straight = query(&self.table, a_lo as usize, a_hi as usize);
+                    if straight.0 >= best.0 {
+                        best = straight;
+                    }
+                }
+                self.next[ib * g + ic] = best.0 + self.seg[k * gg + ib * g + ic];
+                self.back[k * gg + ib * g + ic] = best.1;
+            }
+        }
+    }
+
+    fn solve_inner(
+        &mut self,
+        chain: &Chain,
+        cands: &[Vec<f64>; FREE_NODES],
+        uniform: Option<f64>,
+    ) -> ([f64; FREE_NODES], f64) {
+        let g = cands.iter().map(|c| c.len()).max().unwrap_or(1).max(1);
+        let start = [chain.start_x];
+        let goal = [chain.goal_x];
+        let layer = |k: usize| -> &[f64] {
+            match k {
+                0 => &start,
+                k if k == NODE_COUNT - 1 => &goal,
+                k => &cands[k - 1],
+            }
+        };
+        // Segment tables, stage i between layers i and i+1, stride g.
+        let gg = g * g;
+        self.seg.clear();
+        self.seg.resize(SEGMENT_COUNT * gg, 0.0);
+        // On one grid the middle stages share their R1–R5 terms: compute them
+        // once, then add each stage's R6 terms (a constant away from the
+        // obstacle's rows).
+        let shared = uniform.is_some() && (1..SEGMENT_COUNT - 1).all(|i| layer(i).len() == g);
+        if shared {
+            let grid = layer(1);
+            self.base.resize(gg, 0.0);
+            for (ia, &a) in grid.iter().enumerate() {
+                for (ib, &b) in grid.iter().enumerate() {
+                    self.base[ia * g + ib] = chain.segment_base(a, b);
+                }
+            }
+        }
+        for i in 0..SEGMENT_COUNT {
+            let (la, lb) = (layer(i), layer(i + 1));
+            if shared && (1..SEGMENT_COUNT - 1).contains(&i) {
+                let far = chain.obstacle_rows(i).is_empty();
+                let constant = chain.segment_obstacle(i, 0.0, 0.0);
+                for ia in 0..g {
+                    for ib in 0..g {
+                        let r6 = if far {
+                            constant
+                        } else {
+                            chain.segment_obstacle(i, la[ia], lb[ib])
+                        };
+                        self.seg[i * gg + ia * g + ib] = self.base[ia * g + ib] + r6;
+                    }
+                }
+                continue;
+            }
+            for (ia, &a) in la.iter().enumerate() {
+                for (ib, &b) in lb.iter().enumerate() {
+                    self.seg[i * gg + ia * g + ib] = chain.segment(i, a, b);
+                }
+            }
+        }
+        // value[a][b]: best prefix ending with nodes (k-1, k) = (a, b).
+        self.value.clear();
+        self.value.resize(gg, f64::NEG_INFINITY);
+        for ib in 0..layer(1).len() {
+            self.value[ib] = self.seg[ib];
+        }
+        self.back.clear();
+        self.back.resize(NODE_COUNT * gg, 0);
+        for k in 1..NODE_COUNT - 1 {
+            // From states (k-1, k) to (k, k+1), adding turn k-1 and segment k.
+            let (la, lb, lc) = (layer(k - 1), layer(k), layer(k + 1));
+            self.next.clear();
+            self.next.resize(gg, f64::NEG_INFINITY);
+            if let Some(step) = uniform.filter(|_| la.len() == g && lc.len() == g) {
+                self.grid_stage(chain, k, g, step);
+            } else {
+                for (ib, &b) in lb.iter().enumerate() {
+                    for (ic, &c) in lc.iter().enumerate() {
+                        let mut best = f64::NEG_INFINITY;
+                        let mut arg = 0u16;
+                        for (ia, &a) in la.iter().enumerate() {
+                            let v = self.value[ia * g + ib] + chain.turn(k - 1, a, b, c);
+                            if v > best {
+                                best = v;
+                                arg = ia as u16;
+                            }
+                        }
+                        self.next[ib * g + ic] = best + self.seg[k * gg + ib * g + ic];
+                        self.back[k * gg + ib * g + ic] = arg;
+                    }
+                }
+            }
+            std::mem::swap(&mut self.value, &mut self.next);
+        }
+        // The last state is (10, 11) with node 11 = G (index 0).
+        let mut best = f64::NEG_INFINITY;
+        let mut last = 0usize;
+        for ib in 0..layer(NODE_COUNT - 2).len() {
+            let v = self.value[ib * g];
+            if v > best {
+                best = v;
+                last = ib;
+            }
+        }
+        // Walk the back pointers: state (k, k+1) = (idx[k], idx[k+1]).
+        let mut idx = [0usize; NODE_COUNT];
+        idx[NODE_COUNT - 2] = last;
+        for k in (1..NODE_COUNT - 1).rev() {
+            idx[k - 1] = self.back[k * gg + idx[k] * g + idx[k + 1]] as usize;
+        }
+        let u = std::array::from_fn(|k| cands[k][idx[k + 1]]);
+        (u, best + chain.constant)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::personality::{Preset, Weights};
+    use crate::scene::Obstacle;
+
+    fn scenes() -> Vec<Scene> {
+        vec![
+            Scene::new(-1.0, -2.0, None).unwrap(),
+            Scene::new(
+                -1.0,
+                -2.0,
+                Some(Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap()),
+            )
+            .unwrap(),
+            Scene::new(3.0, 4.5, Some(Obstacle::new(4.0, -3.0, 2.0, 1.0).unwrap())).unwrap(),
+        ]
+    }
+
+    #[test]
+    fn the_chain_form_equals_the_reward_of_spec_section_4() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for scene in scenes() {
+            for preset in Preset::ALL {
+                let p = preset.personality();
+                let chain = Chain::new(&scene, &p);
+                for _ in 0..50 {
+                    let u: [f64; FREE_NODES] = std::array::from_fn(|_| {
+                        if rng.random_bool(0.2) {
+                            [0.0, 4.5, -4.5, 5.0, -5.0][rng.random_range(0..5)]
+                        } else {
+                            rng.random_range(-5.0..=5.0)
+                        }
+                    });
+                    let (a, b) = (chain.value(&u), total_reward(&scene, &p, &u));
+                    assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_programme_finds_the_best_grid_path() {
+        // Three candidates per node: compare with all 3^10 combinations.
+        let scene = scenes()[1];
+        let p = Preset::Cautious.personality();
+        let chain = Chain::new(&scene, &p);
+        let cands: [Vec<f64>; FREE_NODES] = std::array::from_fn(|_| vec![-2.5, -1.0, 0.5]);
+        let (u, v) = Dp::default().solve(&chain, &cands);
+        let mut best = f64::NEG_INFINITY;
+        for code in 0..3usize.pow(10) {
+            let mut c = code;
+            let w: [f64; FREE_NODES] = std::array::from_fn(|_| {
+                let x = cands[0][c % 3];
+                c /= 3;
+                x
+            });
+            best = best.max(chain.value(&w));
+        }
+        assert!((v - best).abs() < 1e-12, "{v} vs {best}");
+        assert!((chain.value(&u) - v).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_range_maximum_grid_programme_agrees_with_the_cubic_one() {
+        for (scene, preset) in
+            scenes()
+                .into_iter()
+                .zip([Preset::Hurried, Preset::Default, Preset::LawAbiding])
+        {
+            let chain = Chain::new(&scene, &preset.personality());
+            let grid = grid_points(0.5);
+            let cands: [Vec<f64>; FREE_NODES] = std::array::from_fn(|_| grid.clone());
+            let (_, cubic) = Dp::default().solve(&chain, &cands);
+            let (u, fast) = Dp::default().solve_grid(&chain, &grid, 0.5);
+            assert!((cubic - fast).abs() < 1e-12, "{cubic} vs {fast}");
+            assert!((chain.value(&u) - fast).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn without_an_obstacle_the_default_walker_keeps_left_on_a_straight_line() {
+        let scene = scenes()[0];
+        let best = optimize(
+            &scene,
+            &Preset::Default.personality(),
+            &[],
+            &OptimizerConfig::default(),
+        );
+        // Start and goal on the left: the straight line is optimal.
+        let straight = straight_free_nodes(&scene);
+        for (a, b) in best.free_nodes.iter().zip(straight) {
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+        }
+        assert_eq!(
+            best.total,
+            total_reward(&scene, &Preset::Default.personality(), &best.free_nodes)
+        );
+    }
+
+    #[test]
+    fn a_dangerous_obstacle_on_the_line_is_avoided() {
+        let scene = scenes()[1];
+        let p = Personality {
+            weights: Weights {
+                obstacle: 0.3,
+                ..Weights::DEFAULT
+            },
+            ..Preset::Default.personality()
+        };
+        let best = optimize(&scene, &p, &[], &OptimizerConfig::default());
+        let path = crate::path::Path::from_free_nodes(&scene, &best.free_nodes).unwrap();
+        let e = crate::reward::evaluate(&scene, &p, &path);
+        assert!(e.metrics.min_clearance_m.unwrap() >= 0.0);
+        assert!(best.total > total_reward(&scene, &p, &straight_free_nodes(&scene)) + 0.1);
+    }
+
+    #[test]
+    fn seeds_outside_the_corridor_are_clamped() {
+        let scene = scenes()[0];
+        let best = optimize(
+            &scene,
+            &Preset::Default.personality(),
+            &[[f64::NAN, 9.0, -9.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
+            &OptimizerConfig::default(),
+        );
+        assert!(best.free_nodes.iter().all(|x| x.abs() <= 5.0));
+        assert!(best.total.is_finite());
+    }
 }

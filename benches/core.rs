@@ -1,0 +1,60 @@
+//! Criterion benchmarks of the planning core: one reward evaluation (the fast
+//! `total_reward` and the full `evaluate` breakdown), one SFM walk and one
+//! optimiser query. Results and targets: docs/benchmarks.md.
+//!
+//! `cargo bench --bench core`
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use pedplan::optimizer::{OptimizerConfig, optimize};
+use pedplan::path::Path;
+use pedplan::personality::{Preset, WalkingSide};
+use pedplan::reward::{evaluate, total_reward};
+use pedplan::scene::{Obstacle, Scene};
+use pedplan::sfm::{SfmParams, simulate};
+
+/// The README's example scene: an obstacle on the default walker's line.
+fn scene() -> Scene {
+    Scene::new(-1.0, -2.0, Some(Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap())).unwrap()
+}
+
+fn reward(c: &mut Criterion) {
+    let scene = scene();
+    let p = Preset::Default.personality();
+    let u = [-1.1, -1.3, -1.8, -2.4, -2.6, -2.6, -2.4, -2.1, -2.0, -2.0];
+    let path = Path::from_free_nodes(&scene, &u).unwrap();
+    c.bench_function("total_reward", |b| {
+        b.iter(|| total_reward(black_box(&scene), black_box(&p), black_box(&u)))
+    });
+    c.bench_function("evaluate", |b| {
+        b.iter(|| evaluate(black_box(&scene), black_box(&p), black_box(&path)))
+    });
+}
+
+fn sfm(c: &mut Criterion) {
+    let scene = scene();
+    let params = SfmParams::default();
+    c.bench_function("sfm_simulate", |b| {
+        b.iter(|| simulate(black_box(&scene), WalkingSide::Left, &params))
+    });
+}
+
+fn optimiser(c: &mut Criterion) {
+    let scene = scene();
+    let p = Preset::Default.personality();
+    let config = OptimizerConfig::default();
+    let mut group = c.benchmark_group("optimizer");
+    group.sample_size(30);
+    group.bench_function("optimize_default", |b| {
+        b.iter(|| optimize(black_box(&scene), black_box(&p), &[], &config))
+    });
+    let free = Scene::new(2.0, -3.0, None).unwrap();
+    group.bench_function("optimize_no_obstacle", |b| {
+        b.iter(|| optimize(black_box(&free), black_box(&p), &[], &config))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, reward, sfm, optimiser);
+criterion_main!(benches);

@@ -1,0 +1,87 @@
+//! The optimiser's acceptance check: on seeded random problems, the default
+//! (fast) optimiser must come within max(0.5 % of |best|, 1e-4) of the best of
+//! many thorough runs with different seeds.
+//!
+//! `cargo run --release --example optimizer_check -- [problems=200] [runs=20] [threads=2]`
+
+#[path = "../tests/common/optimizer_cases.rs"]
+mod optimizer_cases;
+
+use std::time::Instant;
+
+use optimizer_cases::{problems, reference, tolerance};
+use pedplan::optimizer::{OptimizerConfig, optimize};
+
+fn main() {
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().expect("numbers: problems runs threads"))
+        .collect();
+    let count = args.first().copied().unwrap_or(200);
+    let runs = args.get(1).copied().unwrap_or(20) as u64;
+    let threads = args.get(2).copied().unwrap_or(2).max(1);
+    let problems = problems(count, 42);
+    let started = Instant::now();
+    // (index, fast total, fast ms, reference total)
+    let mut rows: Vec<(usize, f64, f64, f64)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let problems = &problems;
+                s.spawn(move || {
+                    let mut rows = Vec::new();
+                    for (i, (scene, p)) in problems.iter().enumerate().skip(t).step_by(threads) {
+                        let t0 = Instant::now();
+                        let fast = optimize(scene, p, &[], &OptimizerConfig::default());
+                        let ms = t0.elapsed().as_secs_f64() * 1e3;
+                        let best = reference(scene, p, runs);
+                        rows.push((i, fast.total, ms, best.total));
+                    }
+                    rows
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    rows.sort_by_key(|r| r.0);
+    let mut fails = 0;
+    let mut better_or_equal = 0;
+    let mut worst_rel: f64 = 0.0;
+    let mut worst_abs: f64 = 0.0;
+    for &(i, fast, _, best) in &rows {
+        let gap = best - fast;
+        worst_abs = worst_abs.max(gap);
+        worst_rel = worst_rel.max(gap / best.abs().max(1e-12));
+        if gap <= 1e-12 {
+            better_or_equal += 1;
+        }
+        if gap > tolerance(best) {
+            fails += 1;
+            let (scene, p) = &problems[i];
+            println!(
+                "FAIL problem {i}: fast {fast:.6} best {best:.6} gap {gap:.6}  {scene:?} {p:?}"
+            );
+        }
+    }
+    let mut ms: Vec<f64> = rows.iter().map(|r| r.2).collect();
+    ms.sort_by(f64::total_cmp);
+    let mean = ms.iter().sum::<f64>() / ms.len() as f64;
+    println!("problems: {count}, thorough runs per problem: {runs}");
+    println!("within tolerance: {} / {count}", count - fails);
+    println!("fast ≥ best of thorough runs (to 1e-12): {better_or_equal} / {count}");
+    println!(
+        "largest gap: {worst_abs:.3e} absolute, {:.4} % of |best|",
+        100.0 * worst_rel
+    );
+    println!(
+        "fast query time (ms, while the other thread also runs): mean {mean:.2}, median {:.2}, max {:.2}",
+        ms[ms.len() / 2],
+        ms[ms.len() - 1]
+    );
+    println!("wall time: {:.1} s", started.elapsed().as_secs_f64());
+    if fails > 0 {
+        std::process::exit(1);
+    }
+}
