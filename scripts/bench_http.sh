@@ -33,8 +33,8 @@ if [[ -f models/default.onnx ]]; then
 else
     MODELS=$OUT/models
     rm -rf "$MODELS"
-    target/release/examples/fixture_model "$MODELS" default 7
-    MODEL_NOTE="random-weights fixture model (no models/default.onnx; examples/fixture_model, seed 7)"
+    target/release/examples/fixture_model "$MODELS" default 7 128,128
+    MODEL_NOTE="random-weights fixture model of the trained shape (no models/default.onnx; examples/fixture_model, seed 7, hidden 128,128)"
 fi
 
 # Request bodies.
