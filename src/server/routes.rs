@@ -169,11 +169,65 @@ pub async fn plan_batch_route(
         let started = Instant::now();
         let results = plan_batch(&queries, planner.as_deref(), true)?;
         metrics::record_planner("batch", "batch", started.elapsed());
-        serde_json::to_vec(&BatchResponse { results })
-            .map_err(|e| ApiError::Internal(format!("serialising the batch: {e}")))
+        batch_json(&results).map_err(|e| ApiError::Internal(format!("serialising the batch: {e}")))
     })
     .await??;
     Ok(([(header::CONTENT_TYPE, "application/json")], json).into_response())
+}
+
+/// Fewest results per thread when serialising a batch in parallel.
+const RESULTS_PER_THREAD: usize = 256;
+
+/// The JSON of `BatchResponse { results }`, byte for byte what serde_json
+/// writes, serialised in chunks on all cores: a batch of 1 000 plans is
+/// about a megabyte of numbers, which one core takes milliseconds to format.
+pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(results.len() / RESULTS_PER_THREAD)
+        .max(1);
+    let chunk = results.len().div_ceil(threads).max(1);
+    let write_chunk = |items: &[PlanResponse]| -> serde_json::Result<Vec<u8>> {
+        let mut out = Vec::with_capacity(items.len() * 1200);
+        for (i, item) in items.iter().enumerate() {
+            if i > 0 {
+                out.push(b',');
+            }
+            serde_json::to_writer(&mut out, item)?;
+        }
+        Ok(out)
+    };
+    let parts: Vec<serde_json::Result<Vec<u8>>> = if threads == 1 {
+        vec![write_chunk(results)]
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = results
+                .chunks(chunk)
+                .map(|items| scope.spawn(move || write_chunk(items)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("serialising a chunk does not panic"))
+                .collect()
+        })
+    };
+    let mut out = Vec::with_capacity(
+        parts
+            .iter()
+            .map(|p| p.as_ref().map_or(0, Vec::len))
+            .sum::<usize>()
+            + 16,
+    );
+    out.extend_from_slice(br#"{"results":["#);
+    for (i, part) in parts.into_iter().enumerate() {
+        let part = part?;
+        if i > 0 && !part.is_empty() {
+            out.push(b',');
+        }
+        out.extend_from_slice(&part);
+    }
+    out.extend_from_slice(b"]}");
+    Ok(out)
 }
 
 /// Score a given path: the reward breakdown and metrics of any 12-point path.
@@ -282,4 +336,39 @@ pub async fn metrics_text() -> impl IntoResponse {
         )],
         metrics::handle().render(),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::api::path_points;
+    use crate::path::Path;
+    use crate::scene::Scene;
+
+    #[test]
+    fn a_batch_serialised_in_parallel_is_byte_for_byte_what_serde_writes() {
+        let results: Vec<PlanResponse> = (0..700)
+            .map(|i| {
+                let x = -4.0 + 8.0 * i as f64 / 699.0;
+                let scene = Scene::new(x, -x, None).unwrap();
+                let path = Path::from_free_nodes(&scene, &[x * 0.5; 10]).unwrap();
+                let eval = evaluate(&scene, &Default::default(), &path);
+                PlanResponse {
+                    planner: PlannerKind::Policy,
+                    model: None,
+                    path: path_points(&path),
+                    reward: eval.reward,
+                    metrics: eval.metrics,
+                    sfm: None,
+                }
+            })
+            .collect();
+        for n in [0, 1, 255, 256, 513, 700] {
+            let want = serde_json::to_vec(&BatchResponse {
+                results: results[..n].to_vec(),
+            })
+            .unwrap();
+            assert_eq!(batch_json(&results[..n]).unwrap(), want, "{n} results");
+        }
+    }
 }
