@@ -204,3 +204,27 @@ async fn docs_serve_the_swagger_ui_and_openapi_json_the_document() {
     assert!(doc["paths"]["/v1/plan"]["post"].is_object());
     app.stop().await;
 }
+
+#[tokio::test]
+async fn pedplan_healthcheck_succeeds_against_a_running_server_and_fails_without_one() {
+    let app = spawn_app().await;
+    let addr = app.address.trim_start_matches("http://").to_string();
+    let run = |addr: String| {
+        tokio::task::spawn_blocking(move || {
+            std::process::Command::new(env!("CARGO_BIN_EXE_pedplan"))
+                .args(["healthcheck", "--addr", &addr])
+                .output()
+                .expect("pedplan runs")
+        })
+    };
+    let ok = run(addr.clone()).await.unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    app.stop().await;
+    let down = run(addr).await.unwrap();
+    assert!(!down.status.success());
+    assert!(String::from_utf8_lossy(&down.stderr).contains("cannot connect"));
+}
