@@ -13,7 +13,7 @@ export ORT_DYLIB_PATH ?= $(abspath $(ORT_LIB))
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: run test ort build lint fmt clippy unit bench clean-ort venv
+.PHONY: run test ort build lint fmt clippy unit browser-test bench clean-ort venv
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -45,7 +45,7 @@ run: build
 	./target/release/pedplan serve
 
 ## Everything CI checks.
-test: ort venv fmt clippy unit
+test: ort venv fmt clippy unit browser-test
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -55,6 +55,18 @@ clippy:
 
 unit:
 	PEDPLAN_REQUIRE_ONNX_CHECKER=1 PATH="$(abspath $(VENV))/bin:$$PATH" $(CARGO) test
+
+## The path viewer (GET /) in headless chromium against a live server; the
+## screenshot is saved as target/browser/viewer.png. Installs Debian's chromium
+## (and a font for the text) only when /usr/bin/chromium is missing.
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+browser-test: ort
+	$(CARGO) build --bin pedplan --example fixture_model
+	@test -x /usr/bin/chromium || { $(SUDO) apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends chromium fonts-liberation; }
+	cd tests/browser && npm ci --no-audit --no-fund --loglevel=error
+	tests/browser/run.sh
 
 bench: ort
 	$(CARGO) bench

@@ -14,6 +14,7 @@
 //! - [`problem`] — every error as `application/problem+json`, the JSON extractor.
 //! - [`metrics`] — Prometheus counters and histograms.
 //! - [`openapi`] — the OpenAPI 3.1 document.
+//! - [`viewer`] — the built-in path viewer page at `/`.
 //!
 //! The layers, outermost first: request id (accept `x-request-id` or make a
 //! UUID) → one tracing span per request carrying it → echo the id back →
@@ -27,6 +28,7 @@ pub mod openapi;
 pub mod problem;
 pub mod routes;
 pub mod state;
+pub mod viewer;
 
 use std::future::Future;
 use std::io::{Read, Write};
@@ -176,6 +178,7 @@ pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Rout
             .layer(DefaultBodyLimit::max(limit))
     };
     let routes = Router::new()
+        .route("/", get(viewer::page))
         .route("/v1/plan", post(routes::plan).layer(limited(body_limit)))
         .route(
             "/v1/plan/batch",

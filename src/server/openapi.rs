@@ -8,6 +8,7 @@ use utoipa::OpenApi;
 use super::problem::Problem;
 use super::routes;
 use super::state::ModelsResponse;
+use super::viewer;
 
 /// The v1 API.
 #[derive(OpenApi)]
@@ -26,12 +27,14 @@ use super::state::ModelsResponse;
         routes::healthz,
         routes::readyz,
         routes::metrics_text,
+        viewer::page,
     ),
     components(schemas(Problem, ModelsResponse, routes::Health, routes::Readiness)),
     tags(
         (name = "planning", description = "Plan and score paths"),
         (name = "reference", description = "Presets and loaded models"),
         (name = "operations", description = "Health, readiness and metrics"),
+        (name = "viewer", description = "The built-in path viewer page"),
     )
 )]
 pub struct ApiDoc;

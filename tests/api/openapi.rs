@@ -35,6 +35,7 @@ fn every_endpoint_of_spec_section_9_is_documented_with_its_error_responses() {
         ("/healthz", "get"),
         ("/readyz", "get"),
         ("/metrics", "get"),
+        ("/", "get"),
     ] {
         assert!(doc["paths"][path][method].is_object(), "{method} {path}");
     }
