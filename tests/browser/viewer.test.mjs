@@ -58,7 +58,9 @@ after(async () => {
 const settled = () => page.evaluate(() => Number(document.body.dataset.settled || 0));
 
 async function settledAfter(n) {
-  await page.waitForFunction((n) => Number(document.body.dataset.settled || 0) > n, n, { timeout: 30_000 });
+  await page.waitForFunction(
+    (n) => Number(document.body.dataset.settled || 0) > n && document.body.dataset.busy === "false",
+    n, { timeout: 30_000 });
 }
 
 /** Does `action` and waits until the page has redrawn after it. */
