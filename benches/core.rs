@@ -16,7 +16,12 @@ use pedplan::sfm::{SfmParams, simulate};
 
 /// The README's example scene: an obstacle on the default walker's line.
 fn scene() -> Scene {
-    Scene::new(-1.0, -2.0, Some(Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap())).unwrap()
+    Scene::new(
+        -1.0,
+        -2.0,
+        Some(Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap()),
+    )
+    .unwrap()
 }
 
 fn reward(c: &mut Criterion) {

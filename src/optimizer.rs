@@ -46,16 +46,19 @@ use crate::scene::{Scene, WALL_X_M};
 pub struct OptimizerConfig {
     /// Seed of the random sampler (CEM restarts and random starts).
     pub seed: u64,
-    /// Spacing of the global grid, metres (0.1 → 101 points across the corridor).
+    /// Spacing of the global grid, metres (0.07 → 143 points across the corridor).
     pub grid_step_m: f64,
     /// Largest step of the box-search polish, metres.
     pub polish_max_step_m: f64,
     /// The polish stops once its step falls below this, metres.
     pub polish_min_step_m: f64,
-    /// Global grids: grid `g` (from 0) has spacing `grid_step_m·(1 + g/2)`.
+    /// Global grids: grid `g` (from 0) has spacing
+    /// `grid_step_m·(1 + grid_growth·g)`.
     /// Their optima differ where the best path hangs on a Heaviside edge, so
     /// each is polished.
     pub grids: usize,
+    /// See [`OptimizerConfig::grids`].
+    pub grid_growth: f64,
     /// Heuristic starts polished besides the grid optima and the caller's
     /// seeds (best first).
     pub polished_starts: usize,
@@ -77,10 +80,11 @@ impl Default for OptimizerConfig {
     fn default() -> Self {
         OptimizerConfig {
             seed: 0x5eed,
-            grid_step_m: 0.1,
+            grid_step_m: 0.07,
             polish_max_step_m: 0.5,
             polish_min_step_m: 1e-6,
-            grids: 3,
+            grids: 5,
+            grid_growth: 0.37,
             polished_starts: 2,
             restarts: 2,
             random_restarts: 0,
@@ -105,6 +109,7 @@ impl OptimizerConfig {
             polish_max_step_m: 1.0,
             polish_min_step_m: 1e-8,
             grids: 4,
+            grid_growth: 0.5,
             polished_starts: usize::MAX,
             restarts: 8,
             random_restarts: 8,
@@ -142,7 +147,7 @@ pub fn optimize(
     // Phase 1: the optima of the global grids.
     let mut starts: Vec<[f64; FREE_NODES]> = (0..config.grids.max(1))
         .map(|g| {
-            let grid = grid_points(config.grid_step_m * (1.0 + 0.5 * g as f64));
+            let grid = grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
             work.solve_grid(&chain, &grid, grid[1] - grid[0]).0
         })
         .collect();
@@ -428,7 +433,7 @@ impl Chain {
             .set(self.segment_evaluations.get() + 1);
         let dx = b - a;
         let dy = NODE_SPACING_M;
-        let mut v = -self.w[0] * (dx * dx + dy * dy) - self.w[2] * dx.abs();
+        let v = -self.w[0] * (dx * dx + dy * dy) - self.w[2] * dx.abs();
         // The sample terms, counted without visiting every sample: a sample's
         // x is monotone in its index, so each Heaviside count is found by
         // bisection on the exact sample formula of SPEC §3.
@@ -443,18 +448,14 @@ impl Chain {
 
     /// Whether segment `i`'s samples can come within the obstacle's radius
     /// in `y` (otherwise its R6 terms are the constant `20·0.01·d²`).
-    fn obstacle_rows(&self, i: usize) -> std::ops::RangeInclusive<usize> {
+    fn obstacle_rows(&self, i: usize) -> Option<std::ops::RangeInclusive<usize>> {
         match self.obstacle {
-            None => 1..=0,
+            None => None,
             Some((_, oy, r, _, _)) => {
                 let (y0, n) = (node_y(i), SAMPLES_PER_SEGMENT as f64);
                 let first = (((oy - r - y0) / NODE_SPACING_M * n).floor() - 1.0).max(0.0);
                 let last = (((oy + r - y0) / NODE_SPACING_M * n).ceil() + 1.0).min(n - 1.0);
-                if first <= last {
-                    first as usize..=last as usize
-                } else {
-                    1..=0
-                }
+                (first <= last).then_some(first as usize..=last as usize)
             }
         }
     }
@@ -465,11 +466,11 @@ impl Chain {
             return 0.0;
         };
         let outside = OUTSIDE_OBSTACLE_REWARD * d2;
-        let rows = self.obstacle_rows(i);
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        if rows.is_empty() || lo > ox + r + 1e-9 || hi < ox - r - 1e-9 {
-            return self.w[5] * (SAMPLES_PER_SEGMENT as f64 * outside);
-        }
+        let rows = match self.obstacle_rows(i) {
+            Some(rows) if lo <= ox + r + 1e-9 && hi >= ox - r - 1e-9 => rows,
+            _ => return self.w[5] * (SAMPLES_PER_SEGMENT as f64 * outside),
+        };
         let (dx, y0, n) = (b - a, node_y(i), SAMPLES_PER_SEGMENT as f64);
         let mut obstacle = (SAMPLES_PER_SEGMENT - rows.clone().count()) as f64 * outside;
         for t in rows {
@@ -653,14 +654,14 @@ impl Dp {
         for i in 0..SEGMENT_COUNT {
             let (la, lb) = (layer(i), layer(i + 1));
             if shared && (1..SEGMENT_COUNT - 1).contains(&i) {
-                let far = chain.obstacle_rows(i).is_empty();
+                let far = chain.obstacle_rows(i).is_none();
                 let constant = chain.segment_obstacle(i, 0.0, 0.0);
-                for ia in 0..g {
-                    for ib in 0..g {
+                for (ia, &a) in la.iter().enumerate() {
+                    for (ib, &b) in lb.iter().enumerate() {
                         let r6 = if far {
                             constant
                         } else {
-                            chain.segment_obstacle(i, la[ia], lb[ib])
+                            chain.segment_obstacle(i, a, b)
                         };
                         self.seg[i * gg + ia * g + ib] = self.base[ia * g + ib] + r6;
                     }

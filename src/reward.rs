@@ -9,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SEGMENT_COUNT, sample_of};
+use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, sample_of};
 use crate::personality::{Personality, WalkingSide};
 use crate::scene::{Obstacle, Point, Scene};
 
@@ -155,19 +155,26 @@ pub fn raw_rewards(
         r2 -= heaviside(angle_deg(seg[i], seg[i + 1]) - DIRECTION_CHANGE_DEG);
     }
     let (mut r3, mut r4, mut r5, mut r6) = (0.0, 0.0, 0.0, 0.0);
-    let mut prev_x = 0.0;
-    for j in 0..=N {
-        let s = sample_of(nodes, j);
-        if j > 0 {
-            r3 -= (s.x - prev_x).abs();
-        }
+    let mut prev_x = nodes[0].x;
+    let mut add_sample = |s: Point| {
+        r3 -= (s.x - prev_x).abs();
         prev_x = s.x;
         r4 -= wrong_side(s.x, side);
         r5 -= heaviside(s.x.abs() - BOUNDARY_X_M);
         if let Some(o) = obstacle {
             r6 += obstacle_term(&s, o);
         }
+    };
+    // Samples j = 0..N in order, segment by segment: the same points as
+    // `sample_of` (s_j = P_i + t·p_i), without the per-sample division.
+    // For j = 0 the R3 term is |x_0 - x_0| = 0.
+    for i in 0..SEGMENT_COUNT {
+        let p = nodes[i + 1] - nodes[i];
+        for t in 0..SAMPLES_PER_SEGMENT {
+            add_sample(nodes[i] + p * (t as f64 / SAMPLES_PER_SEGMENT as f64));
+        }
     }
+    add_sample(sample_of(nodes, N));
     RawRewards {
         shortest_path: r1,
         direction_change: r2,
