@@ -46,7 +46,7 @@ run: build
 	./target/release/pedplan serve
 
 ## Everything CI checks.
-test: ort venv fmt clippy unit browser-test
+test: ort venv fmt clippy lint-deploy unit browser-test
 
 fmt:
 	$(CARGO) fmt --all -- --check
