@@ -21,6 +21,7 @@
 pub mod api;
 pub mod cli;
 pub mod error;
+pub mod eval;
 pub mod optimizer;
 pub mod path;
 pub mod personality;
@@ -29,3 +30,4 @@ pub mod policy;
 pub mod reward;
 pub mod scene;
 pub mod sfm;
+pub mod train;

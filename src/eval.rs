@@ -1,0 +1,408 @@
+//! `pedplan eval`: the trained policy against the optimiser, the straight line
+//! and the SFM on a fixed, seeded held-out set, and the behaviours of SPEC §7
+//! (paper Figure 4) as pass/fail checks.
+//!
+//! The held-out set is drawn from the training distribution of scenes (start
+//! and goal `x` uniform, an obstacle with probability 0.5, …) with a seed the
+//! trainer never uses; half its personalities are the presets (keep-right
+//! included, so mirroring is exercised), half are drawn uniformly from the
+//! model card's weight ranges, each side equally often.
+//!
+//! The measures: regret `R_opt − R_policy` (mean, 95th percentile), the
+//! captured share `Σ(R_policy − R_straight) / Σ(R_opt − R_straight)` and the
+//! rate of paths entering obstacles of danger ≥ 0.3 (any sample strictly
+//! inside, `min_clearance_m < 0`). The optimiser is seeded with the policy's
+//! path, so it is never worse than the policy.
+//!
+//! The planners are passed in as functions, so this module knows nothing of
+//! ONNX Runtime and the trainer can evaluate its own network directly.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::optimizer::{OptimizerConfig, optimize};
+use crate::path::{FREE_NODES, Path, straight_free_nodes};
+use crate::personality::{Personality, Preset, WalkingSide};
+use crate::policy::observation::WeightRanges;
+use crate::reward::{evaluate, total_reward};
+use crate::scene::{Obstacle, Scene};
+use crate::sfm::{SfmParams, simulate};
+use crate::train::env::{SceneDistribution, personality_from_ratios};
+
+/// The seed of the held-out set (never used by the trainer's configs).
+pub const HELD_OUT_SEED: u64 = 0x4e1d_0e57;
+/// Danger from which a collision counts.
+pub const COLLISION_DANGER: f64 = 0.3;
+
+/// A batch planner: free nodes for each (scene, personality).
+pub type PlanFn<'a> =
+    dyn Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a;
+
+/// The held-out queries.
+pub fn held_out_set(n: usize, seed: u64, ranges: &WeightRanges) -> Vec<(Scene, Personality)> {
+    let dist = SceneDistribution {
+        obstacle_probability: 0.5,
+        default_ratio_probability: 0.0,
+        weight_ranges: *ranges,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let task = dist.sample(&mut rng);
+            let personality = if i % 2 == 0 {
+                Preset::ALL[rng.random_range(0..Preset::ALL.len())].personality()
+            } else {
+                let side = if rng.random_bool(0.5) {
+                    WalkingSide::Left
+                } else {
+                    WalkingSide::Right
+                };
+                personality_from_ratios(&task.rho).with_side(side)
+            };
+            (task.scene, personality)
+        })
+        .collect()
+}
+
+/// The per-query numbers of one planner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    pub reward: f64,
+    /// Whether the path enters an obstacle of danger ≥ 0.3.
+    pub dangerous_collision: bool,
+}
+
+/// Summary of one planner over the held-out set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    pub mean_reward: f64,
+    pub mean_regret: f64,
+    pub p95_regret: f64,
+    /// `Σ(R − R_straight) / Σ(R_opt − R_straight)`.
+    pub captured_share: f64,
+    /// Share of scenes with an obstacle of danger ≥ 0.3 whose path enters it.
+    pub collision_rate: f64,
+}
+
+/// The whole held-out comparison.
+#[derive(Debug, Clone)]
+pub struct HeldOut {
+    pub queries: usize,
+    pub dangerous_scenes: usize,
+    pub policy: Summary,
+    pub optimizer: Summary,
+    pub straight: Summary,
+    pub sfm: Summary,
+}
+
+fn outcome(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Outcome {
+    let path = Path::from_free_nodes_unchecked(scene, u);
+    let m = evaluate(scene, p, &path).metrics;
+    let dangerous = scene.obstacle().is_some_and(|o| o.danger >= COLLISION_DANGER);
+    Outcome {
+        reward: total_reward(scene, p, u),
+        dangerous_collision: dangerous && m.min_clearance_m.is_some_and(|c| c < 0.0),
+    }
+}
+
+/// Runs `f` on every query over all cores.
+fn par_map<T: Send>(
+    queries: &[(Scene, Personality)],
+    f: impl Fn(&Scene, &Personality, usize) -> T + Sync,
+) -> Vec<T> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let chunk = queries.len().div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = queries
+            .chunks(chunk)
+            .enumerate()
+            .map(|(c, part)| {
+                let f = &f;
+                s.spawn(move || {
+                    part.iter()
+                        .enumerate()
+                        .map(|(i, (sc, p))| f(sc, p, c * chunk + i))
+                        .collect::<Vec<T>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("worker panicked"))
+            .collect()
+    })
+}
+
+fn summarise(outcomes: &[Outcome], optimum: &[f64], straight: &[f64], dangerous: usize) -> Summary {
+    let n = outcomes.len() as f64;
+    let mut regrets: Vec<f64> = outcomes
+        .iter()
+        .zip(optimum)
+        .map(|(o, r)| r - o.reward)
+        .collect();
+    regrets.sort_by(f64::total_cmp);
+    let p95 = regrets[((regrets.len() as f64 * 0.95).ceil() as usize).clamp(1, regrets.len()) - 1];
+    let gain: f64 = outcomes.iter().zip(straight).map(|(o, s)| o.reward - s).sum();
+    let best_gain: f64 = optimum.iter().zip(straight).map(|(o, s)| o - s).sum();
+    Summary {
+        mean_reward: outcomes.iter().map(|o| o.reward).sum::<f64>() / n,
+        mean_regret: regrets.iter().sum::<f64>() / n,
+        p95_regret: p95,
+        captured_share: gain / best_gain,
+        collision_rate: outcomes.iter().filter(|o| o.dangerous_collision).count() as f64
+            / dangerous.max(1) as f64,
+    }
+}
+
+/// Compares `policy` with the optimiser (seeded by the policy's path), the
+/// straight line and the SFM on `queries`.
+pub fn compare(queries: &[(Scene, Personality)], policy: &PlanFn) -> anyhow::Result<HeldOut> {
+    let policy_u = policy(queries)?;
+    let config = OptimizerConfig::default();
+    let optimum_u: Vec<[f64; FREE_NODES]> = par_map(queries, |scene, p, i| {
+        optimize(scene, p, &[policy_u[i]], &config).free_nodes
+    });
+    let sfm_u: Vec<[f64; FREE_NODES]> = par_map(queries, |scene, p, _| {
+        simulate(scene, p.walking_side, &SfmParams::default())
+            .path
+            .free_nodes()
+    });
+    let of = |us: &[[f64; FREE_NODES]]| -> Vec<Outcome> {
+        queries
+            .iter()
+            .zip(us)
+            .map(|((s, p), u)| outcome(s, p, u))
+            .collect()
+    };
+    let straight_u: Vec<[f64; FREE_NODES]> =
+        queries.iter().map(|(s, _)| straight_free_nodes(s)).collect();
+    let (pol, opt, st, sfm) = (of(&policy_u), of(&optimum_u), of(&straight_u), of(&sfm_u));
+    let optimum: Vec<f64> = opt.iter().map(|o| o.reward).collect();
+    let straight: Vec<f64> = st.iter().map(|o| o.reward).collect();
+    let dangerous = queries
+        .iter()
+        .filter(|(s, _)| s.obstacle().is_some_and(|o| o.danger >= COLLISION_DANGER))
+        .count();
+    Ok(HeldOut {
+        queries: queries.len(),
+        dangerous_scenes: dangerous,
+        policy: summarise(&pol, &optimum, &straight, dangerous),
+        optimizer: summarise(&opt, &optimum, &straight, dangerous),
+        straight: summarise(&st, &optimum, &straight, dangerous),
+        sfm: summarise(&sfm, &optimum, &straight, dangerous),
+    })
+}
+
+/// One behaviour of SPEC §7 and whether it held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Behaviour {
+    pub name: &'static str,
+    pub passed: bool,
+    /// The numbers the verdict rests on.
+    pub detail: String,
+}
+
+/// The scenes of SPEC §7 / paper Figure 4.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FigureScenes {
+    /// (a) no obstacle, start and goal on the left half.
+    pub a: Scene,
+    /// (b) an obstacle well away from (a)'s path.
+    pub b: Scene,
+    /// (c) an obstacle on (a)'s path, danger 0.1.
+    pub c: Scene,
+    /// (d) the same obstacle, danger 1.
+    pub d: Scene,
+}
+
+/// Start and goal of (a), and the obstacle radius and height of (c)/(d).
+const FIG_START_X: f64 = -1.5;
+const FIG_GOAL_X: f64 = -2.5;
+const FIG_OBSTACLE_Y: f64 = 0.0;
+const FIG_RADIUS_M: f64 = 1.0;
+
+impl FigureScenes {
+    /// The scenes, the (c)/(d) obstacle centred on (a)'s path `a_path`.
+    pub fn new(a_path: &[f64; FREE_NODES]) -> Self {
+        let a = Scene::new(FIG_START_X, FIG_GOAL_X, None).expect("valid");
+        let b = a
+            .with_obstacle(Some(Obstacle::new(3.0, 2.0, 1.0, 0.8).expect("valid")))
+            .expect("valid");
+        let x = path_x_at(&a, a_path, FIG_OBSTACLE_Y);
+        let on = |d| {
+            a.with_obstacle(Some(
+                Obstacle::new(x, FIG_OBSTACLE_Y, FIG_RADIUS_M, d).expect("valid"),
+            ))
+            .expect("valid")
+        };
+        FigureScenes {
+            a,
+            b,
+            c: on(0.1),
+            d: on(1.0),
+        }
+    }
+
+    /// The (c)/(d) scene at another danger.
+    pub fn at_danger(&self, danger: f64) -> Scene {
+        let o = *self.c.obstacle().expect("c has an obstacle");
+        self.c
+            .with_obstacle(Some(
+                Obstacle::new(o.center.x, o.center.y, o.radius_m, danger).expect("valid"),
+            ))
+            .expect("valid")
+    }
+}
+
+/// `x` of the path at height `y` (linear between nodes).
+fn path_x_at(scene: &Scene, u: &[f64; FREE_NODES], y: f64) -> f64 {
+    let path = Path::from_free_nodes_unchecked(scene, u);
+    let j = ((y - crate::scene::START_Y_M) / 0.1).round() as usize;
+    path.sample(j).x
+}
+
+fn max_node_shift(a: &[f64; FREE_NODES], b: &[f64; FREE_NODES]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// Checks every behaviour of SPEC §7 for `policy` (default personality, keep-left).
+pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
+    let p = Preset::Default.personality();
+    let plain = Scene::new(FIG_START_X, FIG_GOAL_X, None).expect("valid");
+    let a_u = policy(&[(plain, p)])?[0];
+    let fig = FigureScenes::new(&a_u);
+    let dangers: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
+    let mut queries = vec![(fig.b, p)];
+    queries.extend(dangers.iter().map(|d| (fig.at_danger(*d), p)));
+    let out = policy(&queries)?;
+    let b_u = out[0];
+    let danger_u = &out[1..];
+    let mut checks = Vec::new();
+
+    // (a)
+    let a_path = Path::from_free_nodes_unchecked(&fig.a, &a_u);
+    let a_eval = evaluate(&fig.a, &p, &a_path);
+    let left = a_path.samples().iter().filter(|s| s.x < 0.0).count() as f64
+        / crate::path::SAMPLE_COUNT as f64;
+    let r2 = a_eval.reward.components.direction_change.raw;
+    checks.push(Behaviour {
+        name: "(a) policy keeps left and turns smoothly",
+        passed: left >= 0.9 && r2 >= -1.0,
+        detail: format!("{:.1} % of samples at x < 0 (need ≥ 90 %), R2 = {r2} (need ≥ -1)", left * 100.0),
+    });
+    let sfm_a = simulate(&fig.a, p.walking_side, &SfmParams::default());
+    let sfm_dev = max_node_shift(&sfm_a.path.free_nodes(), &straight_free_nodes(&fig.a));
+    checks.push(Behaviour {
+        name: "(a) SFM goes (nearly) straight from S to G",
+        passed: sfm_dev < 0.3,
+        detail: format!("largest node offset from the straight line {sfm_dev:.3} m (need < 0.3)"),
+    });
+
+    // (b)
+    let a_clearance = evaluate(&fig.b, &p, &a_path).metrics.min_clearance_m.expect("obstacle");
+    let b_shift = max_node_shift(&a_u, &b_u);
+    checks.push(Behaviour {
+        name: "(b) an obstacle away from the path changes it by < 0.3 m",
+        passed: a_clearance >= 1.5 && b_shift < 0.3,
+        detail: format!(
+            "(a)'s clearance from the obstacle {a_clearance:.2} m (need ≥ 1.5); largest node shift {b_shift:.3} m"
+        ),
+    });
+
+    // (c)/(d)
+    let clearance: Vec<f64> = dangers
+        .iter()
+        .zip(danger_u)
+        .map(|(d, u)| {
+            let s = fig.at_danger(*d);
+            evaluate(&s, &p, &Path::from_free_nodes_unchecked(&s, u))
+                .metrics
+                .min_clearance_m
+                .expect("obstacle")
+        })
+        .collect();
+    const MONOTONE_TOLERANCE_M: f64 = 0.05;
+    let monotone = clearance
+        .windows(2)
+        .all(|w| w[1] >= w[0] - MONOTONE_TOLERANCE_M);
+    checks.push(Behaviour {
+        name: "(c)/(d) clearance rises with danger",
+        passed: monotone,
+        detail: format!(
+            "min clearance at danger 0, 0.1, …, 1: [{}] m (each ≥ the previous − {MONOTONE_TOLERANCE_M})",
+            clearance.iter().map(|c| format!("{c:.2}")).collect::<Vec<_>>().join(", ")
+        ),
+    });
+    let zero_shift = max_node_shift(&danger_u[0], &a_u);
+    checks.push(Behaviour {
+        name: "(c) at danger 0 the path is (a)'s",
+        passed: zero_shift < 0.3,
+        detail: format!("largest node shift from (a) {zero_shift:.3} m (need < 0.3)"),
+    });
+    let (c01, c1) = (clearance[1], clearance[10]);
+    checks.push(Behaviour {
+        name: "(d) at danger 1 the path stays out, ≥ 0.3 m further than at 0.1",
+        passed: c1 >= 0.0 && c1 >= c01 + 0.3,
+        detail: format!("clearance {c1:.3} m at danger 1, {c01:.3} m at danger 0.1"),
+    });
+    let sfm_c = simulate(&fig.c, p.walking_side, &SfmParams::default()).path;
+    let sfm_d = simulate(&fig.d, p.walking_side, &SfmParams::default()).path;
+    checks.push(Behaviour {
+        name: "SFM path does not depend on danger",
+        passed: sfm_c == sfm_d,
+        detail: format!(
+            "largest node difference between danger 0.1 and 1: {:.3e} m",
+            max_node_shift(&sfm_c.free_nodes(), &sfm_d.free_nodes())
+        ),
+    });
+    Ok(checks)
+}
+
+/// A batch planner running a `PolicyGraph` in plain Rust (the trainer's
+/// export, before ONNX): encode, forward, decode, mirroring included.
+pub fn graph_planner(
+    graph: &crate::policy::graph::PolicyGraph,
+) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + '_ {
+    move |queries| {
+        queries
+            .iter()
+            .map(|(s, p)| {
+                let e = crate::policy::observation::encode(s, p)
+                    .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))?;
+                Ok(crate::policy::observation::decode(&e, &graph.forward(&e.obs)))
+            })
+            .collect()
+    }
+}
+
+/// A plain-text report of a comparison and the behaviours (for the terminal).
+pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
+    let mut s = format!(
+        "{} held-out queries ({} with an obstacle of danger >= 0.3)\n{:<10} {:>11} {:>11} {:>11} {:>9} {:>10}\n",
+        h.queries, h.dangerous_scenes, "planner", "mean R", "mean regret", "p95 regret", "captured", "collisions"
+    );
+    for (name, x) in [
+        ("policy", &h.policy),
+        ("optimizer", &h.optimizer),
+        ("straight", &h.straight),
+        ("sfm", &h.sfm),
+    ] {
+        s.push_str(&format!(
+            "{name:<10} {:>11.4} {:>11.4} {:>11.4} {:>8.1}% {:>9.2}%\n",
+            x.mean_reward,
+            x.mean_regret,
+            x.p95_regret,
+            x.captured_share * 100.0,
+            x.collision_rate * 100.0
+        ));
+    }
+    for c in checks {
+        s.push_str(&format!(
+            "[{}] {}: {}\n",
+            if c.passed { "pass" } else { "FAIL" },
+            c.name,
+            c.detail
+        ));
+    }
+    s
+}

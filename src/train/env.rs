@@ -1,0 +1,287 @@
+//! The training environment (SPEC §1–§5, paper §4–§5) as a vectorised batch:
+//! `num_envs` scenes with personalities, each stepped once per episode
+//! (observe → ten node positions → reward), and the paper's reset mechanism.
+//!
+//! Scenes are drawn as in the authors' code: start and goal `x` uniform in
+//! [-5, 5]; an obstacle with probability 0.5, centre `x` in [-5, 5], `y` in
+//! [-10, 8], radius in [0.5, 2], danger in [0, 1]. Personalities are keep-left
+//! (keep-right is served by mirroring) with weight ratios drawn from the
+//! declared ranges.
+//!
+//! Reset mechanism (paper §4): a scene whose path entered the obstacle is kept
+//! for another attempt, up to `max_attempts`, before it is replaced; any
+//! other scene is replaced after its episode.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::path::{FREE_NODES, N, NODE_COUNT, sample_of};
+use crate::personality::{Personality, WalkingSide, Weights};
+use crate::policy::observation::{OBS_DIM, WeightRanges, observe};
+use crate::reward::total_reward;
+use crate::scene::{Obstacle, Point, Scene, WALL_X_M};
+
+/// Where scenes and personalities are drawn from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneDistribution {
+    pub obstacle_probability: f64,
+    pub default_ratio_probability: f64,
+    pub weight_ranges: WeightRanges,
+}
+
+/// One scene with its personality and the observation the policy sees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Task {
+    pub scene: Scene,
+    pub personality: Personality,
+    pub rho: [f64; 5],
+    pub obs: [f32; OBS_DIM],
+}
+
+impl SceneDistribution {
+    /// Draws one keep-left scene and personality.
+    pub fn sample(&self, rng: &mut impl Rng) -> Task {
+        let scene = loop {
+            let xs = rng.random_range(-WALL_X_M..=WALL_X_M);
+            let xg = rng.random_range(-WALL_X_M..=WALL_X_M);
+            let obstacle = if rng.random_bool(self.obstacle_probability) {
+                let ox = rng.random_range(-WALL_X_M..=WALL_X_M);
+                let oy = rng.random_range(-10.0..=8.0);
+                let r = rng.random_range(0.5..=2.0);
+                let d = rng.random_range(0.0..=1.0);
+                Some(Obstacle::new(ox, oy, r, d).expect("sampled inside the valid ranges"))
+            } else {
+                None
+            };
+            // Start and goal cannot lie inside an obstacle drawn from these
+            // ranges; the loop only guards the invariant.
+            if let Ok(s) = Scene::new(xs, xg, obstacle) {
+                break s;
+            }
+        };
+        let ranges = self.weight_ranges.as_array();
+        let rho: [f64; 5] = std::array::from_fn(|i| {
+            let r = ranges[i];
+            if (r.min..=r.max).contains(&1.0) && rng.random_bool(self.default_ratio_probability) {
+                1.0
+            } else {
+                rng.random_range(r.min..=r.max)
+            }
+        });
+        Task::new(scene, rho)
+    }
+}
+
+impl Task {
+    /// The keep-left task for `scene` with weight ratios `rho`.
+    pub fn new(scene: Scene, rho: [f64; 5]) -> Self {
+        Task {
+            scene,
+            personality: personality_from_ratios(&rho),
+            rho,
+            obs: observe(&scene, &rho),
+        }
+    }
+}
+
+/// The keep-left personality with the default `shortest_path` weight and bias
+/// whose ratios are `rho` (1 = the default personality's).
+pub fn personality_from_ratios(rho: &[f64; 5]) -> Personality {
+    let d = Weights::DEFAULT.as_array();
+    let mut w = d;
+    for i in 0..5 {
+        w[i + 1] = d[i + 1] * rho[i];
+    }
+    Personality {
+        weights: Weights::from_array(w),
+        bias: 40.0,
+        walking_side: WalkingSide::Left,
+    }
+}
+
+/// Whether any sample of the path with free nodes `u` lies strictly inside
+/// the obstacle (`min_clearance_m < 0`).
+pub fn enters_obstacle(scene: &Scene, u: &[f64; FREE_NODES]) -> bool {
+    let Some(o) = scene.obstacle() else {
+        return false;
+    };
+    let mut nodes = [Point::new(0.0, 0.0); NODE_COUNT];
+    nodes[0] = scene.start();
+    nodes[NODE_COUNT - 1] = scene.goal();
+    for k in 0..FREE_NODES {
+        nodes[k + 1] = Point::new(u[k], crate::path::node_y(k + 1));
+    }
+    let r2 = o.radius_m * o.radius_m;
+    (0..=N).any(|j| {
+        let s = sample_of(&nodes, j);
+        (s - o.center).norm_squared() < r2
+    })
+}
+
+/// The outcome of one batched step.
+#[derive(Debug, Clone, Default)]
+pub struct StepOutcome {
+    pub rewards: Vec<f64>,
+    /// Whether each path entered the obstacle.
+    pub collided: Vec<bool>,
+}
+
+/// `num_envs` environments stepped together.
+#[derive(Debug)]
+pub struct BatchEnv {
+    dist: SceneDistribution,
+    tasks: Vec<Task>,
+    attempts: Vec<usize>,
+    reset_on_success: bool,
+    max_attempts: usize,
+    threads: usize,
+    rng: ChaCha8Rng,
+}
+
+impl BatchEnv {
+    pub fn new(
+        dist: SceneDistribution,
+        num_envs: usize,
+        reset_on_success: bool,
+        max_attempts: usize,
+        threads: usize,
+        seed: u64,
+    ) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let tasks = (0..num_envs).map(|_| dist.sample(&mut rng)).collect();
+        BatchEnv {
+            dist,
+            tasks,
+            attempts: vec![1; num_envs],
+            reset_on_success,
+            max_attempts,
+            threads: threads.max(1),
+            rng,
+        }
+    }
+
+    pub fn tasks(&self) -> &[Task] {
+        &self.tasks
+    }
+
+    /// Scores `actions` (free nodes, one per environment), then resets the
+    /// environments that are done.
+    pub fn step(&mut self, actions: &[[f64; FREE_NODES]]) -> StepOutcome {
+        assert_eq!(actions.len(), self.tasks.len());
+        let (rewards, collided) = score_parallel(&self.tasks, actions, self.threads);
+        for (i, hit) in collided.iter().enumerate() {
+            let keep = self.reset_on_success && *hit && self.attempts[i] < self.max_attempts;
+            if keep {
+                self.attempts[i] += 1;
+            } else {
+                self.tasks[i] = self.dist.sample(&mut self.rng);
+                self.attempts[i] = 1;
+            }
+        }
+        StepOutcome { rewards, collided }
+    }
+}
+
+/// Rewards and collisions of `actions` on `tasks`, split over `threads`.
+pub fn score_parallel(
+    tasks: &[Task],
+    actions: &[[f64; FREE_NODES]],
+    threads: usize,
+) -> (Vec<f64>, Vec<bool>) {
+    let n = tasks.len();
+    let mut rewards = vec![0.0; n];
+    let mut collided = vec![false; n];
+    let chunk = n.div_ceil(threads.max(1)).max(1);
+    let score = |t: &[Task], a: &[[f64; FREE_NODES]], r: &mut [f64], c: &mut [bool]| {
+        for i in 0..t.len() {
+            r[i] = total_reward(&t[i].scene, &t[i].personality, &a[i]);
+            c[i] = enters_obstacle(&t[i].scene, &a[i]);
+        }
+    };
+    if threads <= 1 || n < 256 {
+        score(tasks, actions, &mut rewards, &mut collided);
+    } else {
+        std::thread::scope(|s| {
+            for (((t, a), r), c) in tasks
+                .chunks(chunk)
+                .zip(actions.chunks(chunk))
+                .zip(rewards.chunks_mut(chunk))
+                .zip(collided.chunks_mut(chunk))
+            {
+                s.spawn(move || score(t, a, r, c));
+            }
+        });
+    }
+    (rewards, collided)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::personality::Preset;
+    use crate::reward::evaluate;
+    use crate::train::config::default_weight_ranges;
+
+    fn dist() -> SceneDistribution {
+        SceneDistribution {
+            obstacle_probability: 1.0,
+            default_ratio_probability: 0.0,
+            weight_ranges: default_weight_ranges(),
+        }
+    }
+
+    #[test]
+    fn unit_ratios_give_the_default_personality() {
+        assert_eq!(
+            personality_from_ratios(&[1.0; 5]),
+            Preset::Default.personality()
+        );
+    }
+
+    #[test]
+    fn enters_obstacle_agrees_with_the_negative_clearance_metric() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..200 {
+            let t = dist().sample(&mut rng);
+            let u: [f64; 10] = std::array::from_fn(|_| rng.random_range(-5.0..5.0));
+            let path = crate::path::Path::from_free_nodes(&t.scene, &u).unwrap();
+            let m = evaluate(&t.scene, &t.personality, &path).metrics;
+            assert_eq!(enters_obstacle(&t.scene, &u), m.min_clearance_m.unwrap() < 0.0);
+        }
+    }
+
+    #[test]
+    fn a_conflicting_scene_is_kept_until_the_attempt_bound() {
+        let mut env = BatchEnv::new(dist(), 1, true, 3, 1, 7);
+        // Walk straight through the obstacle's centre every time.
+        let through = |env: &BatchEnv| [env.tasks()[0].scene.obstacle().unwrap().center.x; 10];
+        let first = env.tasks()[0];
+        for _ in 0..2 {
+            let a = through(&env);
+            assert!(env.step(&[a]).collided[0]);
+            assert_eq!(env.tasks()[0], first);
+        }
+        let a = through(&env);
+        env.step(&[a]);
+        assert_ne!(env.tasks()[0], first, "replaced after max_attempts");
+    }
+
+    #[test]
+    fn without_the_reset_mechanism_every_scene_is_replaced() {
+        let mut env = BatchEnv::new(dist(), 1, false, 3, 1, 7);
+        let first = env.tasks()[0];
+        let a = [first.scene.obstacle().unwrap().center.x; 10];
+        env.step(&[a]);
+        assert_ne!(env.tasks()[0], first);
+    }
+
+    #[test]
+    fn parallel_and_serial_scoring_agree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let tasks: Vec<Task> = (0..600).map(|_| dist().sample(&mut rng)).collect();
+        let actions: Vec<[f64; 10]> = (0..600)
+            .map(|_| std::array::from_fn(|_| rng.random_range(-5.0..5.0)))
+            .collect();
+        assert_eq!(score_parallel(&tasks, &actions, 1), score_parallel(&tasks, &actions, 2));
+    }
+}

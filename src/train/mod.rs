@@ -1,0 +1,199 @@
+//! `pedplan train`: the offline PPO trainer of the bundled policy (SPEC §6
+//! `policy`, paper §3.2, §4, §7).
+//!
+//! Design note. The paper trains with Unity ML-Agents: one step per episode
+//! (observe the scene, output ten node positions, receive the reward of SPEC
+//! §4), so the task is a contextual bandit and PPO's machinery reduces to a
+//! clipped policy-gradient step on `R - V(obs)`. The pieces:
+//!
+//! - [`config`] — every hyperparameter in one [`PpoConfig`], the named configs
+//!   `paper` and `default`, loaded from JSON and overridden by flags.
+//! - [`env`] — the vectorised batch of scenes and personalities, the paper's
+//!   reset mechanism, rewards computed on all cores.
+//! - [`ppo`] — the actor-critic on candle (automatic differentiation) and the
+//!   training loop in cleanrl's phases.
+//! - [`export`] — the trained actor as a `PolicyGraph`, written as
+//!   `models/<id>.onnx` + its card (SPEC §8), the reward curve as CSV and plot.
+//!
+//! The policy is conditioned on the personality (weight ratios are part of the
+//! observation) and only ever sees keep-left scenes; keep-right is served by
+//! mirroring. The path is parameterised around the straight line S→G and
+//! squashed (`tanh`), so the nodes stay in the corridor, and the mean path
+//! starts left of the straight line so that it commits to one side of an
+//! obstacle instead of averaging the two.
+//!
+//! The numerical core ([`ppo::train`]) does no IO; [`run`] reads the config,
+//! draws the progress bar and writes the files.
+
+pub mod config;
+pub mod curve;
+pub mod env;
+pub mod ppo;
+
+use std::path::{Path as FsPath, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+
+pub use config::PpoConfig;
+pub use ppo::{LogRow, Trained, train};
+
+/// Options of `pedplan train` besides the hyperparameters.
+#[derive(Debug, Clone)]
+pub struct TrainJob {
+    /// The hyperparameters, after the config file and the flags.
+    pub config: PpoConfig,
+    /// Where the model files go (`models/`).
+    pub out_dir: PathBuf,
+    /// The model id: files `<id>.onnx`, `<id>.json`, `<id>.curve.csv`, `<id>.curve.png`.
+    pub id: String,
+    /// Draw the progress bar.
+    pub progress: bool,
+    /// After training, compare the network with the optimiser on this many
+    /// held-out queries and check SPEC §7 (0: skip).
+    pub eval_queries: usize,
+}
+
+/// Loads a config: a named one (`paper`, `default`) or a JSON file whose
+/// fields override the `default` config.
+pub fn load_config(name_or_path: &str) -> Result<PpoConfig> {
+    if let Some(c) = PpoConfig::named(name_or_path) {
+        return Ok(c);
+    }
+    let text = std::fs::read_to_string(name_or_path).with_context(|| {
+        format!("config {name_or_path:?} is neither `paper`, `default` nor a readable JSON file")
+    })?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{name_or_path}: not JSON"))?;
+    from_value_over_default(value).with_context(|| format!("config file {name_or_path}"))
+}
+
+fn from_value_over_default(value: serde_json::Value) -> Result<PpoConfig> {
+    let mut base = serde_json::to_value(PpoConfig::default())?;
+    merge(&mut base, value);
+    Ok(serde_path_to_error::deserialize(base)?)
+}
+
+fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
+    match (base, over) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
+    }
+}
+
+/// Applies `key=value` overrides (value as JSON, or a bare string) to a config.
+pub fn apply_overrides(config: &PpoConfig, sets: &[String]) -> Result<PpoConfig> {
+    let mut value = serde_json::to_value(config)?;
+    for s in sets {
+        let Some((key, raw)) = s.split_once('=') else {
+            bail!("--set {s:?}: expected key=value");
+        };
+        let v: serde_json::Value = serde_json::from_str(raw)
+            .unwrap_or_else(|_| serde_json::Value::String(raw.to_string()));
+        let obj = value.as_object_mut().expect("config is an object");
+        if !obj.contains_key(key) {
+            bail!("--set {key}: no such hyperparameter (see models/default.config.json)");
+        }
+        merge(obj.get_mut(key).expect("checked"), v);
+    }
+    serde_path_to_error::deserialize(value).context("--set")
+}
+
+/// Trains, then writes the model, its card and its reward curve; returns the
+/// training outcome.
+pub fn run(job: &TrainJob) -> Result<Trained> {
+    let derived = job.config.derive().map_err(anyhow::Error::msg)?;
+    std::fs::create_dir_all(&job.out_dir)
+        .with_context(|| format!("creating {}", job.out_dir.display()))?;
+    let total = (derived.num_iterations * job.config.buffer_size) as u64;
+    let bar = if job.progress {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {human_pos}/{human_len} steps  {msg}  ETA {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let trained = train(&job.config, |row| {
+        bar.set_position(row.global_step as u64);
+        bar.set_message(format!(
+            "mean reward {:+.4} (det. {:+.4})  {:.0} steps/s  kl {:.4}",
+            row.mean_reward, row.deterministic_reward, row.steps_per_second, row.approx_kl
+        ));
+    })?;
+    bar.finish();
+    write_curve_csv(&curve_path(&job.out_dir, &job.id, "csv"), &trained.log)?;
+    curve::draw_reward_curve(
+        &curve_path(&job.out_dir, &job.id, "png"),
+        &trained.log,
+        &format!("pedplan train --config {}: reward curve", job.id),
+    )?;
+    eprintln!(
+        "trained {} steps in {:.1} s ({:.0} steps/s); final mean reward {:+.4}",
+        trained.log.last().map_or(0, |r| r.global_step),
+        trained.wall_time_s,
+        trained.log.last().map_or(0.0, |r| r.steps_per_second),
+        trained.log.last().map_or(f64::NAN, |r| r.mean_reward)
+    );
+    if job.eval_queries > 0 {
+        let graph = trained.model.to_graph()?;
+        let planner = crate::eval::graph_planner(&graph);
+        let queries = crate::eval::held_out_set(
+            job.eval_queries,
+            crate::eval::HELD_OUT_SEED,
+            &job.config.weight_ranges,
+        );
+        let h = crate::eval::compare(&queries, &planner)?;
+        let checks = crate::eval::behaviours(&planner)?;
+        eprint!("{}", crate::eval::summary_text(&h, &checks));
+    }
+    Ok(trained)
+}
+
+/// `<dir>/<id>.curve.<ext>`.
+pub fn curve_path(dir: &FsPath, id: &str, ext: &str) -> PathBuf {
+    dir.join(format!("{id}.curve.{ext}"))
+}
+
+/// Writes the training log as CSV, one row per update.
+pub fn write_curve_csv(path: &FsPath, log: &[LogRow]) -> Result<()> {
+    let mut out = String::from(
+        "iteration,global_step,mean_reward,deterministic_reward,collision_rate,learning_rate,pg_loss,v_loss,entropy,approx_kl,clipfrac,explained_variance,action_std,steps_per_second,rollout_s,update_s,wall_time_s\n",
+    );
+    for r in log {
+        out.push_str(&format!(
+            "{},{},{:.6},{:.6},{:.6},{:.6e},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.1},{:.3},{:.3},{:.3}\n",
+            r.iteration,
+            r.global_step,
+            r.mean_reward,
+            r.deterministic_reward,
+            r.collision_rate,
+            r.learning_rate,
+            r.pg_loss,
+            r.v_loss,
+            r.entropy,
+            r.approx_kl,
+            r.clipfrac,
+            r.explained_variance,
+            r.action_std,
+            r.steps_per_second,
+            r.rollout_s,
+            r.update_s,
+            r.wall_time_s
+        ));
+    }
+    std::fs::write(path, out).with_context(|| format!("writing {}", path.display()))
+}

@@ -1,0 +1,585 @@
+//! PPO for the one-step planning task (a contextual bandit), on candle's
+//! automatic differentiation.
+//!
+//! The policy is a Gaussian over pre-squash offsets `z ∈ R^10` with a mean
+//! from an MLP (ReLU hidden layers) and a state-independent log standard
+//! deviation; the path is `u = clip(prior(obs) + s ⊙ tanh(z), -5, 5)`, the
+//! prior being the straight line S→G. The deterministic action (`z = mean`)
+//! is therefore exactly `PolicyGraph`'s action map, so the export is exact.
+//! The log-probabilities are those of `z`: the squash's Jacobian cancels in
+//! PPO's ratio, so the loss never evaluates `tanh` (slow on candle's CPU).
+//!
+//! One step per episode means no discounting and no bootstrapping: the value
+//! head estimates the expected (normalised) reward of the observation and the
+//! advantage is `R - V(obs)`.
+//!
+//! The loop reads top to bottom in the phases of cleanrl's
+//! `ppo_continuous_action.py`: anneal → rollout → advantages → flatten (`b_`)
+//! → minibatch update (`mb_`) → log.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+
+use super::config::PpoConfig;
+use super::env::{BatchEnv, SceneDistribution};
+use crate::path::FREE_NODES;
+use crate::policy::graph::{Dense, PolicyGraph};
+use crate::policy::observation::{OBS_DIM, straight_line_prior};
+use crate::scene::WALL_X_M;
+
+const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// A dense ReLU network whose weights are candle variables, stored `[in, out]`
+/// so that a layer is `x · W + b`.
+#[derive(Debug)]
+pub struct Mlp {
+    layers: Vec<(Var, Var)>,
+}
+
+impl Mlp {
+    /// PyTorch's default (Kaiming-uniform) initialisation, the output layer
+    /// scaled by `out_gain`, drawn from `rng` so runs are reproducible.
+    fn new(dims: &[usize], out_gain: f64, rng: &mut impl Rng, dev: &Device) -> Result<Self> {
+        let mut layers = Vec::new();
+        for (l, w) in dims.windows(2).enumerate() {
+            let (fan_in, fan_out) = (w[0], w[1]);
+            let bound = 1.0 / (fan_in as f64).sqrt();
+            let gain = if l + 2 == dims.len() { out_gain } else { 1.0 };
+            let weight: Vec<f32> = (0..fan_in * fan_out)
+                .map(|_| (rng.random_range(-bound..bound) * gain) as f32)
+                .collect();
+            let bias: Vec<f32> = (0..fan_out)
+                .map(|_| (rng.random_range(-bound..bound) * gain) as f32)
+                .collect();
+            layers.push((
+                Var::from_tensor(&Tensor::from_vec(weight, (fan_in, fan_out), dev)?)?,
+                Var::from_tensor(&Tensor::from_vec(bias, fan_out, dev)?)?,
+            ));
+        }
+        Ok(Mlp { layers })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        let last = self.layers.len() - 1;
+        for (l, (w, b)) in self.layers.iter().enumerate() {
+            h = h.matmul(w.as_tensor())?.broadcast_add(b.as_tensor())?;
+            if l != last {
+                h = h.relu()?;
+            }
+        }
+        Ok(h)
+    }
+
+    fn vars(&self) -> Vec<Var> {
+        self.layers
+            .iter()
+            .flat_map(|(w, b)| [w.clone(), b.clone()])
+            .collect()
+    }
+
+    /// The layers as `PolicyGraph` dense layers (row-major `[out][in]`).
+    fn to_dense(&self) -> Result<Vec<Dense>> {
+        self.layers
+            .iter()
+            .map(|(w, b)| {
+                let (in_dim, out_dim) = w.as_tensor().dims2()?;
+                let weight = w.as_tensor().t()?.contiguous()?.flatten_all()?.to_vec1()?;
+                Ok(Dense {
+                    in_dim,
+                    out_dim,
+                    weight,
+                    bias: b.as_tensor().to_vec1()?,
+                })
+            })
+            .collect()
+    }
+}
+
+/// The actor-critic being trained.
+#[derive(Debug)]
+pub struct ActorCritic {
+    actor: Mlp,
+    critic: Mlp,
+    log_std: Var,
+    offset_scale_m: f64,
+    device: Device,
+}
+
+impl ActorCritic {
+    pub fn new(config: &PpoConfig, rng: &mut impl Rng) -> Result<Self> {
+        let device = Device::Cpu;
+        let mut dims = vec![OBS_DIM];
+        dims.extend(&config.hidden);
+        dims.push(FREE_NODES);
+        let actor = Mlp::new(&dims, 0.01, rng, &device)?;
+        // Start the mean path `initial_offset_m` from the straight line.
+        let shift = (config.initial_offset_m / config.offset_scale_m).atanh() as f32;
+        let (_, b) = actor.layers.last().expect("at least one layer");
+        b.set(&b.as_tensor().affine(1.0, shift as f64)?)?;
+        let mut cdims = vec![OBS_DIM];
+        cdims.extend(&config.critic_hidden);
+        cdims.push(1);
+        let critic = Mlp::new(&cdims, 1.0, rng, &device)?;
+        let log_std = Var::from_tensor(&Tensor::full(
+            config.initial_log_std as f32,
+            (1, FREE_NODES),
+            &device,
+        )?)?;
+        Ok(ActorCritic {
+            actor,
+            critic,
+            log_std,
+            offset_scale_m: config.offset_scale_m,
+            device,
+        })
+    }
+
+    fn obs_tensor(&self, obs: &[[f32; OBS_DIM]]) -> Result<Tensor> {
+        let flat: Vec<f32> = obs.iter().flatten().copied().collect();
+        Ok(Tensor::from_vec(flat, (obs.len(), OBS_DIM), &self.device)?)
+    }
+
+    /// The Gaussian means (pre-squash) of a batch of observations.
+    pub fn mean(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<[f32; FREE_NODES]>> {
+        let m = self.actor.forward(&self.obs_tensor(obs)?)?;
+        let flat: Vec<f32> = m.flatten_all()?.to_vec1()?;
+        Ok(flat
+            .chunks_exact(FREE_NODES)
+            .map(|c| c.try_into().expect("10 per row"))
+            .collect())
+    }
+
+    fn values(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<f32>> {
+        Ok(self
+            .critic
+            .forward(&self.obs_tensor(obs)?)?
+            .flatten_all()?
+            .to_vec1()?)
+    }
+
+    pub fn log_std(&self) -> Result<Vec<f32>> {
+        Ok(self.log_std.as_tensor().flatten_all()?.to_vec1()?)
+    }
+
+    /// The deterministic action computed with candle tensors (the trainer's own
+    /// forward pass, for the export parity test): `clip(obs·A + c + s ⊙
+    /// tanh(mean), -5, 5)`.
+    pub fn deterministic_action(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<[f32; FREE_NODES]>> {
+        let x = self.obs_tensor(obs)?;
+        let (a, c) = straight_line_prior();
+        let a = Tensor::from_vec(a, (OBS_DIM, FREE_NODES), &self.device)?;
+        let c = Tensor::from_vec(c, FREE_NODES, &self.device)?;
+        let s = Tensor::full(self.offset_scale_m as f32, FREE_NODES, &self.device)?;
+        let offset = self.actor.forward(&x)?.tanh()?.broadcast_mul(&s)?;
+        let u = x
+            .matmul(&a)?
+            .broadcast_add(&c)?
+            .add(&offset)?
+            .clamp(-WALL_X_M as f32, WALL_X_M as f32)?;
+        let flat: Vec<f32> = u.flatten_all()?.to_vec1()?;
+        Ok(flat
+            .chunks_exact(FREE_NODES)
+            .map(|c| c.try_into().expect("10 per row"))
+            .collect())
+    }
+
+    /// The deterministic policy as plain numbers for the ONNX exporter.
+    pub fn to_graph(&self) -> Result<PolicyGraph> {
+        let (prior_matrix, prior_offset) = straight_line_prior();
+        Ok(PolicyGraph {
+            obs_dim: OBS_DIM,
+            layers: self.actor.to_dense()?,
+            prior_matrix,
+            prior_offset,
+            offset_scale: vec![self.offset_scale_m as f32; FREE_NODES],
+        })
+    }
+}
+
+/// Node positions from a pre-squash offset: `clip(prior + s·tanh(z), -5, 5)`.
+pub fn squash(prior: &[f64; FREE_NODES], z: &[f32; FREE_NODES], s: f64) -> [f64; FREE_NODES] {
+    std::array::from_fn(|k| (prior[k] + s * (z[k] as f64).tanh()).clamp(-WALL_X_M, WALL_X_M))
+}
+
+/// One row of the training log (the CSV beside the model).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LogRow {
+    pub iteration: usize,
+    pub global_step: usize,
+    /// Mean reward of the rollout's (stochastic) episodes: paper Figure 3.
+    pub mean_reward: f64,
+    /// Mean reward of the deterministic action on the environments' current tasks.
+    pub deterministic_reward: f64,
+    /// Share of rollout paths with an obstacle that entered it.
+    pub collision_rate: f64,
+    pub learning_rate: f64,
+    pub pg_loss: f64,
+    pub v_loss: f64,
+    pub entropy: f64,
+    pub approx_kl: f64,
+    pub clipfrac: f64,
+    pub explained_variance: f64,
+    /// Mean standard deviation of the pre-squash Gaussian.
+    pub action_std: f64,
+    pub steps_per_second: f64,
+    /// Seconds of this update spent collecting the rollout.
+    pub rollout_s: f64,
+    /// Seconds of this update spent in gradient steps.
+    pub update_s: f64,
+    pub wall_time_s: f64,
+}
+
+/// What a training run produced.
+#[derive(Debug)]
+pub struct Trained {
+    pub model: ActorCritic,
+    pub log: Vec<LogRow>,
+    pub wall_time_s: f64,
+}
+
+/// Running mean and variance (Chan et al.'s parallel update).
+#[derive(Debug, Clone, Copy)]
+struct RunningStats {
+    count: f64,
+    mean: f64,
+    m2: f64,
+}
+
+impl RunningStats {
+    fn update(&mut self, xs: &[f64]) {
+        let n = xs.len() as f64;
+        let mean = xs.iter().sum::<f64>() / n;
+        let m2: f64 = xs.iter().map(|x| (x - mean).powi(2)).sum();
+        let total = self.count + n;
+        let delta = mean - self.mean;
+        self.mean += delta * n / total;
+        self.m2 += m2 + delta * delta * self.count * n / total;
+        self.count = total;
+    }
+
+    fn std(&self) -> f64 {
+        (self.m2 / self.count).sqrt().max(1e-8)
+    }
+}
+
+fn scalar(t: &Tensor) -> Result<f64> {
+    Ok(t.to_dtype(DType::F64)?.to_scalar::<f64>()?)
+}
+
+/// Trains a policy with `config`; `progress` is called after every update
+/// with the new log row (progress bar, early inspection).
+pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Trained> {
+    let derived = config.derive().map_err(anyhow::Error::msg)?;
+    keep_freed_memory();
+    let threads = if config.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        config.threads
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let model = ActorCritic::new(config, &mut rng)?;
+    let mut vars = model.actor.vars();
+    vars.push(model.log_std.clone());
+    vars.extend(model.critic.vars());
+    let mut optimizer = AdamW::new(
+        vars.clone(),
+        ParamsAdamW {
+            lr: config.learning_rate,
+            eps: 1e-5,
+            weight_decay: 0.0,
+            ..Default::default()
+        },
+    )?;
+    let dist = SceneDistribution {
+        obstacle_probability: config.obstacle_probability,
+        default_ratio_probability: config.default_ratio_probability,
+        weight_ranges: config.weight_ranges,
+    };
+    let mut env = BatchEnv::new(
+        dist,
+        config.num_envs,
+        config.reset_on_success,
+        config.max_attempts,
+        threads,
+        rng.random(),
+    );
+    let s = config.offset_scale_m;
+    let mut reward_stats = RunningStats {
+        count: 0.0,
+        mean: 0.0,
+        m2: 0.0,
+    };
+    let started = Instant::now();
+    let mut global_step = 0;
+    let mut log = Vec::with_capacity(derived.num_iterations);
+    let n = config.buffer_size;
+
+    for iteration in 1..=derived.num_iterations {
+        // Phase 1: anneal the learning rate.
+        let frac = 1.0 - (iteration - 1) as f64 / derived.num_iterations as f64;
+        let lr = if config.anneal_lr {
+            frac * config.learning_rate
+        } else {
+            config.learning_rate
+        };
+        optimizer.set_learning_rate(lr);
+
+        // Phase 2: rollout — `num_steps` batched one-step episodes.
+        let rollout_started = Instant::now();
+        let std: Vec<f64> = model.log_std()?.iter().map(|l| (*l as f64).exp()).collect();
+        let log_std_sum: f64 = std.iter().map(|s| s.ln()).sum();
+        let mut b_obs: Vec<[f32; OBS_DIM]> = Vec::with_capacity(n);
+        let mut b_z: Vec<[f32; FREE_NODES]> = Vec::with_capacity(n);
+        let mut b_logp: Vec<f32> = Vec::with_capacity(n);
+        let mut b_rewards: Vec<f64> = Vec::with_capacity(n);
+        let (mut with_obstacle, mut collisions) = (0usize, 0usize);
+        for _ in 0..derived.num_steps {
+            let obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
+            let means = model.mean(&obs)?;
+            let mut actions = Vec::with_capacity(obs.len());
+            for (task, m) in env.tasks().iter().zip(&means) {
+                let mut z = [0f32; FREE_NODES];
+                let mut logp = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
+                for k in 0..FREE_NODES {
+                    let eps: f64 = StandardNormal.sample(&mut rng);
+                    z[k] = (m[k] as f64 + std[k] * eps) as f32;
+                    logp -= 0.5 * eps * eps;
+                }
+                let prior = crate::path::straight_free_nodes(&task.scene);
+                actions.push(squash(&prior, &z, s));
+                b_z.push(z);
+                b_logp.push(logp as f32);
+            }
+            with_obstacle += env
+                .tasks()
+                .iter()
+                .filter(|t| t.scene.obstacle().is_some())
+                .count();
+            let out = env.step(&actions);
+            collisions += out.collided.iter().filter(|c| **c).count();
+            b_obs.extend(obs);
+            b_rewards.extend(out.rewards);
+        }
+        global_step += n;
+
+        // Phase 3: advantages — `R - V(obs)` on normalised rewards.
+        if config.norm_reward {
+            reward_stats.update(&b_rewards);
+        }
+        let (r_mean, r_std) = if config.norm_reward {
+            (reward_stats.mean, reward_stats.std())
+        } else {
+            (0.0, 1.0)
+        };
+        let b_returns: Vec<f32> = b_rewards
+            .iter()
+            .map(|r| ((r - r_mean) / r_std) as f32)
+            .collect();
+        let b_values = model.values(&b_obs)?;
+        let b_advantages: Vec<f32> = b_returns
+            .iter()
+            .zip(&b_values)
+            .map(|(r, v)| r - v)
+            .collect();
+
+        // Phase 4: flatten — the buffer is already flat (`b_` vectors); the
+        // observations and actions become tensors once per update.
+        let b_obs_flat: Vec<f32> = b_obs.iter().flatten().copied().collect();
+        let b_z_flat: Vec<f32> = b_z.iter().flatten().copied().collect();
+
+        let rollout_s = rollout_started.elapsed().as_secs_f64();
+
+        // Phase 5: minibatch updates.
+        let update_started = Instant::now();
+        let mut b_inds: Vec<usize> = (0..n).collect();
+        let (mut pg_sum, mut v_sum, mut kl_sum, mut clip_sum, mut count) =
+            (0.0, 0.0, 0.0, 0.0, 0usize);
+        let mut approx_kl = 0.0;
+        let mut entropy = 0.0;
+        'epochs: for _epoch in 0..config.update_epochs {
+            b_inds.shuffle(&mut rng);
+            for mb_inds in b_inds.chunks(config.minibatch_size) {
+                let mb = mb_inds.len();
+                let mut mb_obs = Vec::with_capacity(mb * OBS_DIM);
+                let mut mb_z = Vec::with_capacity(mb * FREE_NODES);
+                let mut mb_logp = Vec::with_capacity(mb);
+                let mut mb_adv = Vec::with_capacity(mb);
+                let mut mb_ret = Vec::with_capacity(mb);
+                for &i in mb_inds {
+                    mb_obs.extend_from_slice(&b_obs_flat[i * OBS_DIM..(i + 1) * OBS_DIM]);
+                    mb_z.extend_from_slice(&b_z_flat[i * FREE_NODES..(i + 1) * FREE_NODES]);
+                    mb_logp.push(b_logp[i]);
+                    mb_adv.push(b_advantages[i]);
+                    mb_ret.push(b_returns[i]);
+                }
+                if config.norm_adv {
+                    let m = mb_adv.iter().sum::<f32>() / mb as f32;
+                    let v = mb_adv.iter().map(|a| (a - m).powi(2)).sum::<f32>() / mb as f32;
+                    let sd = v.sqrt() + 1e-8;
+                    mb_adv.iter_mut().for_each(|a| *a = (*a - m) / sd);
+                }
+                let dev = &model.device;
+                let mb_obs = Tensor::from_vec(mb_obs, (mb, OBS_DIM), dev)?;
+                let mb_z = Tensor::from_vec(mb_z, (mb, FREE_NODES), dev)?;
+                let mb_logp = Tensor::from_vec(mb_logp, mb, dev)?;
+                let mb_adv = Tensor::from_vec(mb_adv, mb, dev)?;
+                let mb_ret = Tensor::from_vec(mb_ret, mb, dev)?;
+
+                let mean = model.actor.forward(&mb_obs)?;
+                let log_std = model.log_std.as_tensor();
+                let inv_std = log_std.neg()?.exp()?;
+                let diff = (mb_z - mean)?.broadcast_mul(&inv_std)?;
+                let log_std_total = log_std.sum_all()?;
+                let new_logp = diff
+                    .sqr()?
+                    .sum(1)?
+                    .affine(-0.5, -0.5 * LN_2PI * FREE_NODES as f64)?
+                    .broadcast_sub(&log_std_total)?;
+                let logratio = (new_logp - &mb_logp)?;
+                let ratio = logratio.exp()?;
+                let pg1 = (mb_adv.neg()? * &ratio)?;
+                let pg2 = (mb_adv.neg()?
+                    * ratio.clamp(1.0 - config.clip_coef as f32, 1.0 + config.clip_coef as f32)?)?;
+                let pg_loss = pg1.maximum(&pg2)?.mean_all()?;
+                let value = model.critic.forward(&mb_obs)?.squeeze(1)?;
+                let v_loss = ((value - mb_ret)?.sqr()?.mean_all()? * 0.5)?;
+                let ent = (log_std_total.clone() + 0.5 * (1.0 + LN_2PI) * FREE_NODES as f64)?;
+                let loss = ((&pg_loss - (&ent * config.ent_coef)?)? + (&v_loss * config.vf_coef)?)?;
+
+                let mut grads = loss.backward()?;
+                let mut norm2 = 0.0;
+                for v in &vars {
+                    if let Some(g) = grads.get(v) {
+                        norm2 += scalar(&g.sqr()?.sum_all()?)?;
+                    }
+                }
+                let norm = norm2.sqrt();
+                if norm > config.max_grad_norm {
+                    let scale = config.max_grad_norm / (norm + 1e-6);
+                    for v in &vars {
+                        if let Some(g) = grads.remove(v) {
+                            grads.insert(v, (g * scale)?);
+                        }
+                    }
+                }
+                optimizer.step(&grads)?;
+                let floor = config.min_log_std as f32;
+                model
+                    .log_std
+                    .set(&model.log_std.as_tensor().clamp(floor, f32::INFINITY)?)?;
+
+                // Diagnostics under cleanrl's names.
+                let ratios: Vec<f32> = ratio.to_vec1()?;
+                let logratios: Vec<f32> = logratio.to_vec1()?;
+                approx_kl = ratios
+                    .iter()
+                    .zip(&logratios)
+                    .map(|(r, l)| ((r - 1.0) - l) as f64)
+                    .sum::<f64>()
+                    / mb as f64;
+                let clipped = ratios
+                    .iter()
+                    .filter(|r| (**r - 1.0).abs() as f64 > config.clip_coef)
+                    .count();
+                pg_sum += scalar(&pg_loss)?;
+                v_sum += scalar(&v_loss)?;
+                kl_sum += approx_kl;
+                clip_sum += clipped as f64 / mb as f64;
+                entropy = scalar(&ent)?;
+                count += 1;
+            }
+            if config.target_kl.is_some_and(|t| approx_kl > t) {
+                break 'epochs;
+            }
+        }
+
+        let update_s = update_started.elapsed().as_secs_f64();
+
+        // Phase 6: log.
+        let (y_mean, y_var) = mean_var(b_returns.iter().map(|x| *x as f64));
+        let (_, resid_var) = mean_var(
+            b_returns
+                .iter()
+                .zip(&b_values)
+                .map(|(r, v)| (r - v) as f64),
+        );
+        let explained_variance = if y_var == 0.0 {
+            f64::NAN
+        } else {
+            1.0 - resid_var / y_var
+        };
+        let _ = y_mean;
+        let det_obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
+        let det_actions: Vec<[f64; FREE_NODES]> = model
+            .mean(&det_obs)?
+            .iter()
+            .zip(env.tasks())
+            .map(|(m, t)| squash(&crate::path::straight_free_nodes(&t.scene), m, s))
+            .collect();
+        let (det_rewards, _) = super::env::score_parallel(env.tasks(), &det_actions, threads);
+        let wall = started.elapsed().as_secs_f64();
+        let std_now = model.log_std()?;
+        let row = LogRow {
+            iteration,
+            global_step,
+            mean_reward: b_rewards.iter().sum::<f64>() / n as f64,
+            deterministic_reward: det_rewards.iter().sum::<f64>() / det_rewards.len() as f64,
+            collision_rate: collisions as f64 / with_obstacle.max(1) as f64,
+            learning_rate: lr,
+            pg_loss: pg_sum / count.max(1) as f64,
+            v_loss: v_sum / count.max(1) as f64,
+            entropy,
+            approx_kl: kl_sum / count.max(1) as f64,
+            clipfrac: clip_sum / count.max(1) as f64,
+            explained_variance,
+            action_std: std_now.iter().map(|l| (*l as f64).exp()).sum::<f64>()
+                / FREE_NODES as f64,
+            steps_per_second: global_step as f64 / wall,
+            rollout_s,
+            update_s,
+            wall_time_s: wall,
+        };
+        progress(&row);
+        log.push(row);
+    }
+    let wall_time_s = started.elapsed().as_secs_f64();
+    Ok(Trained {
+        model,
+        log,
+        wall_time_s,
+    })
+}
+
+fn mean_var(xs: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let (mut n, mut sum, mut sq) = (0.0, 0.0, 0.0);
+    for x in xs {
+        n += 1.0;
+        sum += x;
+        sq += x * x;
+    }
+    let mean = sum / n;
+    (mean, (sq / n - mean * mean).max(0.0))
+}
+
+/// Tells glibc's allocator to keep freed memory instead of returning it to
+/// the OS: candle allocates fresh buffers for every tensor, and without this
+/// a third of the training time goes to page faults.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator thresholds; it is called before
+    // the training threads start.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+        libc::mallopt(libc::M_TOP_PAD, 256 << 20);
+    }
+}
