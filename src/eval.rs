@@ -406,3 +406,124 @@ pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
     }
     s
 }
+
+/// Draws the Figure 4 panels (a)–(d) into `fig_dir`, two images a panel
+/// (policy, SFM); returns `(panel, policy image, SFM image)` file names.
+pub fn draw_figure4(
+    fig_dir: &std::path::Path,
+    policy: &PlanFn,
+) -> anyhow::Result<Vec<(&'static str, String, String)>> {
+    use crate::plot::{POLICY_COLOR, PlotPath, SFM_COLOR, draw_scene};
+    std::fs::create_dir_all(fig_dir)?;
+    let p = Preset::Default.personality();
+    let plain = Scene::new(FIG_START_X, FIG_GOAL_X, None).expect("valid");
+    let a_u = policy(&[(plain, p)])?[0];
+    let fig = FigureScenes::new(&a_u);
+    let panels = [
+        ("a", "(a) no obstacle", fig.a),
+        ("b", "(b) obstacle away from the path", fig.b),
+        ("c", "(c) obstacle on the path, danger 0.1", fig.c),
+        ("d", "(d) same obstacle, danger 1", fig.d),
+    ];
+    let scenes: Vec<(Scene, Personality)> = panels.iter().map(|(_, _, s)| (*s, p)).collect();
+    let us = policy(&scenes)?;
+    let mut out = Vec::new();
+    for ((key, title, scene), u) in panels.iter().zip(&us) {
+        let path = Path::from_free_nodes_unchecked(scene, u);
+        let pts = |path: &Path| path.nodes().iter().map(|q| (q.x, q.y)).collect::<Vec<_>>();
+        let policy_file = format!("fig4{key}_policy.png");
+        let r = evaluate(scene, &p, &path).reward.total;
+        draw_scene(
+            &fig_dir.join(&policy_file),
+            scene,
+            &[PlotPath {
+                label: format!("policy (R = {r:.3})"),
+                color: POLICY_COLOR,
+                points: pts(&path),
+                dashed: false,
+                markers: true,
+            }],
+            &format!("{title}: policy"),
+        )?;
+        let sfm = simulate(scene, p.walking_side, &SfmParams::default());
+        let rs = evaluate(scene, &p, &sfm.path).reward.total;
+        let sfm_file = format!("fig4{key}_sfm.png");
+        draw_scene(
+            &fig_dir.join(&sfm_file),
+            scene,
+            &[PlotPath {
+                label: format!("SFM (R = {rs:.3})"),
+                color: SFM_COLOR,
+                points: sfm.trajectory.iter().map(|(q, _)| (q.x, q.y)).collect(),
+                dashed: false,
+                markers: false,
+            }],
+            &format!("{title}: SFM"),
+        )?;
+        out.push((*title, policy_file, sfm_file));
+    }
+    Ok(out)
+}
+
+/// The Markdown of `docs/evaluation.md`.
+pub fn report_markdown(
+    model_label: &str,
+    command: &str,
+    h: &HeldOut,
+    checks: &[Behaviour],
+    figures: &[(&str, String, String)],
+    fig_rel_dir: &str,
+) -> String {
+    let mut s = format!(
+        "# Evaluation of the policy `{model_label}`\n\n\
+         Written by `{command}` (SPEC §7, paper §7 and Figure 4). Re-run it to reproduce\n\
+         every number and image on this page.\n\n\
+         ## Held-out set\n\n\
+         {} queries drawn with seed `{HELD_OUT_SEED:#x}` from the training distribution of scenes\n\
+         (start and goal x uniform in [-5, 5]; an obstacle with probability 0.5, centre x in [-5, 5],\n\
+         y in [-10, 8], radius in [0.5, 2], danger in [0, 1]). Half the personalities are the presets\n\
+         (keep-right included), half are drawn uniformly from the model card's weight ranges, either\n\
+         walking side. {} scenes hold an obstacle of danger ≥ {COLLISION_DANGER}.\n\n\
+         The optimiser (CEM with restarts, seeded with the policy's path, so regret ≥ 0) is the\n\
+         reference. Regret is `R_opt − R`; the captured share is `Σ(R − R_straight) / Σ(R_opt − R_straight)`;\n\
+         a collision is any sample of the path strictly inside an obstacle of danger ≥ {COLLISION_DANGER}.\n\n\
+         | planner | mean reward | mean regret | 95th pct regret | captured share | collision rate (danger ≥ {COLLISION_DANGER}) |\n\
+         |---|---:|---:|---:|---:|---:|\n",
+        h.queries, h.dangerous_scenes
+    );
+    for (name, x) in [
+        ("policy", &h.policy),
+        ("optimizer", &h.optimizer),
+        ("straight line S→G", &h.straight),
+        ("SFM", &h.sfm),
+    ] {
+        s.push_str(&format!(
+            "| {name} | {:.4} | {:.4} | {:.4} | {:.1} % | {:.2} % |\n",
+            x.mean_reward,
+            x.mean_regret,
+            x.p95_regret,
+            x.captured_share * 100.0,
+            x.collision_rate * 100.0
+        ));
+    }
+    s.push_str(
+        "\n## Behaviours of SPEC §7 (default personality, keep-left)\n\n| behaviour | result | numbers |\n|---|---|---|\n",
+    );
+    for c in checks {
+        s.push_str(&format!(
+            "| {} | {} | {} |\n",
+            c.name,
+            if c.passed { "pass" } else { "**FAIL**" },
+            c.detail
+        ));
+    }
+    s.push_str(
+        "\n## Figure 4: policy (left) and SFM (right)\n\n| policy | SFM |\n|---|---|\n",
+    );
+    for (title, pol, sfm) in figures {
+        s.push_str(&format!(
+            "| ![{title}: policy]({fig_rel_dir}/{pol}) | ![{title}: SFM]({fig_rel_dir}/{sfm}) |\n"
+        ));
+    }
+    s
+}

@@ -1,5 +1,11 @@
-//! The policy's observation (layout `pedplan-obs-v1`) and the mapping of its
+//! The policy's observation (layout `pedplan-obs-v2`) and the mapping of its
 //! output back to node positions.
+//!
+//! v2 gates the obstacle's geometry by its *effective danger*
+//! `e = danger · sqrt(ρ_obstacle)` (R6 is proportional to `e²`): the geometry
+//! features are multiplied by `min(1, 4e)`, so an obstacle that cannot change
+//! the reward (danger 0, or obstacle weight 0) is observed exactly as no
+//! obstacle, and the policy's path is then exactly the obstacle-free one.
 //!
 //! Keep-right is served by mirroring (SPEC §5): a keep-right query is mirrored
 //! `x → -x` into the keep-left problem, planned, and its path mirrored back, so
@@ -18,22 +24,22 @@ use crate::personality::{COMPONENT_KEYS, Personality, WalkingSide, Weights};
 use crate::scene::{GOAL_Y_M, START_Y_M, Scene, WALL_X_M};
 
 /// The observation layout this build understands.
-pub const OBS_VERSION: &str = "pedplan-obs-v1";
+pub const OBS_VERSION: &str = "pedplan-obs-v2";
 /// Observation width `D`.
 pub const OBS_DIM: usize = 16;
 /// Names of the observation's entries, in order (written to model cards).
 pub const OBS_LAYOUT: [&str; OBS_DIM] = [
     "start_x/5",
     "goal_x/5",
-    "obstacle_present",
-    "obstacle_x/5",
-    "(obstacle_y+1)/11",
-    "(radius-1.25)/0.75",
-    "danger",
-    "danger^2",
-    "(obstacle_x - straight_line_x(obstacle_y))/5",
-    "(gap_left_of_obstacle_m)/10",
-    "(gap_right_of_obstacle_m)/10",
+    "g * obstacle_present",
+    "g * obstacle_x/5",
+    "g * (obstacle_y+1)/11",
+    "g * (radius-1.25)/0.75",
+    "g * danger",
+    "e^2 = rho_obstacle * danger^2",
+    "g * (obstacle_x - straight_line_x(obstacle_y))/5",
+    "g * (gap_left_of_obstacle_m)/10",
+    "g * (gap_right_of_obstacle_m)/10",
     "rho_direction_change/2",
     "rho_parallel/2",
     "rho_walking_side/2",
@@ -131,21 +137,28 @@ fn straight_x(scene: &Scene, y: f64) -> f64 {
     xs + (xg - xs) * (y - START_Y_M) / (GOAL_Y_M - START_Y_M)
 }
 
+/// The gate `g = min(1, 4e)` of the obstacle's geometry features, `e` the
+/// effective danger `danger · sqrt(ρ_obstacle)`.
+pub fn obstacle_gate(danger: f64, rho_obstacle: f64) -> f64 {
+    (4.0 * danger * rho_obstacle.max(0.0).sqrt()).min(1.0)
+}
+
 /// The observation of a keep-left scene with weight ratios `rho`.
 pub fn observe(scene: &Scene, rho: &[f64; 5]) -> [f32; OBS_DIM] {
     let mut o = [0f64; OBS_DIM];
     o[0] = scene.start().x / WALL_X_M;
     o[1] = scene.goal().x / WALL_X_M;
     if let Some(ob) = scene.obstacle() {
-        o[2] = 1.0;
-        o[3] = ob.center.x / WALL_X_M;
-        o[4] = (ob.center.y + 1.0) / 11.0;
-        o[5] = (ob.radius_m - 1.25) / 0.75;
-        o[6] = ob.danger;
-        o[7] = ob.danger * ob.danger;
-        o[8] = (ob.center.x - straight_x(scene, ob.center.y)) / WALL_X_M;
-        o[9] = (ob.center.x - ob.radius_m + WALL_X_M) / 10.0;
-        o[10] = (WALL_X_M - ob.center.x - ob.radius_m) / 10.0;
+        let g = obstacle_gate(ob.danger, rho[4]);
+        o[2] = g;
+        o[3] = g * ob.center.x / WALL_X_M;
+        o[4] = g * (ob.center.y + 1.0) / 11.0;
+        o[5] = g * (ob.radius_m - 1.25) / 0.75;
+        o[6] = g * ob.danger;
+        o[7] = rho[4] * ob.danger * ob.danger;
+        o[8] = g * (ob.center.x - straight_x(scene, ob.center.y)) / WALL_X_M;
+        o[9] = g * (ob.center.x - ob.radius_m + WALL_X_M) / 10.0;
+        o[10] = g * (WALL_X_M - ob.center.x - ob.radius_m) / 10.0;
     }
     for i in 0..5 {
         o[11 + i] = rho[i] / 2.0;
@@ -220,6 +233,19 @@ mod tests {
         for k in 0..10 {
             let x: f32 = (0..OBS_DIM).map(|i| e.obs[i] * a[i * 10 + k]).sum::<f32>() + c[k];
             assert!((x as f64 - want[k]).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn an_obstacle_that_cannot_change_the_reward_is_observed_as_none() {
+        let plain = Scene::new(-1.0, 2.0, None).unwrap();
+        let rho = [1.0; 5];
+        for (danger, rho_obstacle) in [(0.0, 1.0), (0.7, 0.0)] {
+            let o = Obstacle::new(-0.5, 0.0, 1.0, danger).unwrap();
+            let scene = plain.with_obstacle(Some(o)).unwrap();
+            let mut r = rho;
+            r[4] = rho_obstacle;
+            assert_eq!(observe(&scene, &r), observe(&plain, &r));
         }
     }
 

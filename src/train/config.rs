@@ -23,6 +23,10 @@ pub struct PpoConfig {
     pub anneal_lr: bool,
     /// Environments stepped together (the vectorised batch).
     pub num_envs: usize,
+    /// Actions sampled per scene in one step (`k` attempts at the same scene,
+    /// sharing one forward pass of the networks in the update). The step
+    /// counts below count actions.
+    pub samples_per_scene: usize,
     /// Steps collected per update, over all environments (ML-Agents' "buffer size").
     pub buffer_size: usize,
     /// Samples per gradient step (ML-Agents' "batch size").
@@ -51,6 +55,11 @@ pub struct PpoConfig {
     pub initial_log_std: f64,
     /// Lower bound of the log standard deviation.
     pub min_log_std: f64,
+    /// Explore in the sine basis of the path (modes vanishing at S and G)
+    /// rather than node by node: smooth perturbations instead of zigzags.
+    pub smooth_basis: bool,
+    /// Mode `j` (1-based) starts with standard deviation `exp(initial_log_std) / j^mode_std_decay`.
+    pub mode_std_decay: f64,
     /// Node offset from the prior, metres: `u = prior + offset_scale_m · tanh(z)`.
     pub offset_scale_m: f64,
     /// Initial offset of the mean path from the straight line, metres (negative:
@@ -74,7 +83,7 @@ pub struct PpoConfig {
 /// Values derived from a [`PpoConfig`], computed once.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Derived {
-    /// Steps per environment per update (`buffer_size / num_envs`).
+    /// Steps per environment per update (`buffer_size / (num_envs · samples_per_scene)`).
     pub num_steps: usize,
     /// Updates in the run (`total_timesteps / buffer_size`, rounded up).
     pub num_iterations: usize,
@@ -93,6 +102,7 @@ impl PpoConfig {
             learning_rate: 1.5e-3,
             anneal_lr: true,
             num_envs: 1024,
+            samples_per_scene: 1,
             buffer_size: 204_800,
             minibatch_size: 20_480,
             update_epochs: 3,
@@ -107,6 +117,8 @@ impl PpoConfig {
             critic_hidden: vec![128, 128],
             initial_log_std: 0.0,
             min_log_std: -5.0,
+            smooth_basis: false,
+            mode_std_decay: 0.0,
             offset_scale_m: 6.0,
             initial_offset_m: 0.0,
             obstacle_probability: 0.5,
@@ -125,11 +137,16 @@ impl PpoConfig {
         PpoConfig {
             total_timesteps: 20_000_000,
             learning_rate: 1e-3,
-            buffer_size: 65_536,
-            minibatch_size: 4096,
+            num_envs: 512,
+            samples_per_scene: 16,
+            buffer_size: 131_072,
+            minibatch_size: 8192,
             update_epochs: 4,
             initial_log_std: -0.5,
             initial_offset_m: -1.0,
+            smooth_basis: true,
+            mode_std_decay: 1.0,
+            critic_hidden: vec![64, 64],
             ..Self::paper()
         }
     }
@@ -146,15 +163,22 @@ impl PpoConfig {
     /// Checks consistency and computes the derived values.
     pub fn derive(&self) -> Result<Derived, String> {
         let mut bad = Vec::new();
-        if self.num_envs == 0 || self.buffer_size % self.num_envs != 0 {
+        let k = self.samples_per_scene.max(1);
+        if self.samples_per_scene == 0 {
+            bad.push("samples_per_scene must be at least 1".into());
+        }
+        if self.num_envs == 0 || self.buffer_size % (self.num_envs * k) != 0 {
             bad.push(format!(
-                "buffer_size ({}) must be a positive multiple of num_envs ({})",
+                "buffer_size ({}) must be a positive multiple of num_envs × samples_per_scene ({} × {k})",
                 self.buffer_size, self.num_envs
             ));
         }
-        if self.minibatch_size == 0 || self.buffer_size % self.minibatch_size != 0 {
+        if self.minibatch_size == 0
+            || self.buffer_size % self.minibatch_size != 0
+            || self.minibatch_size % k != 0
+        {
             bad.push(format!(
-                "buffer_size ({}) must be a positive multiple of minibatch_size ({})",
+                "buffer_size ({}) must be a positive multiple of minibatch_size ({}), itself a multiple of samples_per_scene ({k})",
                 self.buffer_size, self.minibatch_size
             ));
         }
@@ -188,7 +212,7 @@ impl PpoConfig {
             return Err(bad.join("; "));
         }
         Ok(Derived {
-            num_steps: self.buffer_size / self.num_envs,
+            num_steps: self.buffer_size / (self.num_envs * k),
             num_iterations: self.total_timesteps.div_ceil(self.buffer_size),
             num_minibatches: self.buffer_size / self.minibatch_size,
         })

@@ -164,13 +164,17 @@ impl BatchEnv {
         &self.tasks
     }
 
-    /// Scores `actions` (free nodes, one per environment), then resets the
-    /// environments that are done.
+    /// Scores `actions` (free nodes; `k` consecutive actions per environment,
+    /// `k` attempts at the same scene in one step), then resets the
+    /// environments that are done: those where no attempt entered the
+    /// obstacle, and those out of attempts.
     pub fn step(&mut self, actions: &[[f64; FREE_NODES]]) -> StepOutcome {
-        assert_eq!(actions.len(), self.tasks.len());
+        let k = actions.len() / self.tasks.len().max(1);
+        assert_eq!(actions.len(), self.tasks.len() * k, "k actions per environment");
         let (rewards, collided) = score_parallel(&self.tasks, actions, self.threads);
-        for (i, hit) in collided.iter().enumerate() {
-            let keep = self.reset_on_success && *hit && self.attempts[i] < self.max_attempts;
+        for i in 0..self.tasks.len() {
+            let hit = collided[i * k..(i + 1) * k].iter().any(|c| *c);
+            let keep = self.reset_on_success && hit && self.attempts[i] < self.max_attempts;
             if keep {
                 self.attempts[i] += 1;
             } else {
@@ -182,20 +186,23 @@ impl BatchEnv {
     }
 }
 
-/// Rewards and collisions of `actions` on `tasks`, split over `threads`.
+/// Rewards and collisions of `actions` on `tasks` (`k` consecutive actions
+/// per task), split over `threads`.
 pub fn score_parallel(
     tasks: &[Task],
     actions: &[[f64; FREE_NODES]],
     threads: usize,
 ) -> (Vec<f64>, Vec<bool>) {
-    let n = tasks.len();
+    let k = actions.len() / tasks.len().max(1);
+    let n = actions.len();
     let mut rewards = vec![0.0; n];
     let mut collided = vec![false; n];
-    let chunk = n.div_ceil(threads.max(1)).max(1);
+    let chunk = tasks.len().div_ceil(threads.max(1)).max(1);
     let score = |t: &[Task], a: &[[f64; FREE_NODES]], r: &mut [f64], c: &mut [bool]| {
-        for i in 0..t.len() {
-            r[i] = total_reward(&t[i].scene, &t[i].personality, &a[i]);
-            c[i] = enters_obstacle(&t[i].scene, &a[i]);
+        for i in 0..a.len() {
+            let task = &t[i / k];
+            r[i] = total_reward(&task.scene, &task.personality, &a[i]);
+            c[i] = enters_obstacle(&task.scene, &a[i]);
         }
     };
     if threads <= 1 || n < 256 {
@@ -204,9 +211,9 @@ pub fn score_parallel(
         std::thread::scope(|s| {
             for (((t, a), r), c) in tasks
                 .chunks(chunk)
-                .zip(actions.chunks(chunk))
-                .zip(rewards.chunks_mut(chunk))
-                .zip(collided.chunks_mut(chunk))
+                .zip(actions.chunks(chunk * k))
+                .zip(rewards.chunks_mut(chunk * k))
+                .zip(collided.chunks_mut(chunk * k))
             {
                 s.spawn(move || score(t, a, r, c));
             }
@@ -264,6 +271,17 @@ mod tests {
         let a = through(&env);
         env.step(&[a]);
         assert_ne!(env.tasks()[0], first, "replaced after max_attempts");
+    }
+
+    #[test]
+    fn a_scene_is_kept_when_any_of_its_attempts_conflicts() {
+        let mut env = BatchEnv::new(dist(), 1, true, 3, 1, 7);
+        let first = env.tasks()[0];
+        let o = first.scene.obstacle().unwrap();
+        let away = [if o.center.x > 0.0 { -5.0 } else { 5.0 }; 10];
+        let out = env.step(&[away, [o.center.x; 10]]);
+        assert_eq!(out.collided, [false, true]);
+        assert_eq!(env.tasks()[0], first);
     }
 
     #[test]

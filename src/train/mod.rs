@@ -206,7 +206,19 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
         .expect("valid template")
         .progress_chars("=> "),
     );
+    let quiet_every = (derived.num_iterations / 10).max(1);
     let trained = train(&job.config, |row| {
+        if !job.progress && row.iteration % quiet_every == 0 {
+            eprintln!(
+                "step {:>9}  mean reward {:+.4}  det. {:+.4}  collisions {:.3}  std {:.3}  {:.0} steps/s",
+                row.global_step,
+                row.mean_reward,
+                row.deterministic_reward,
+                row.collision_rate,
+                row.action_std,
+                row.steps_per_second
+            );
+        }
         bar.set_position(row.global_step as u64);
         bar.set_message(format!(
             "mean reward {:+.4} (det. {:+.4})  {:.0} steps/s  kl {:.4}",

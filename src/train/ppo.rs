@@ -111,7 +111,31 @@ pub struct ActorCritic {
     critic: Mlp,
     log_std: Var,
     offset_scale_m: f64,
+    /// `Q`, the map from the Gaussian's coordinates to node offsets
+    /// (row-vector convention: `z_node = z · Q`); the identity, or the
+    /// orthonormal sine basis (symmetric, its own inverse).
+    basis: [[f64; FREE_NODES]; FREE_NODES],
     device: Device,
+}
+
+/// The orthonormal sine basis (DST-I) of offsets that vanish at S and G:
+/// `Q[j][k] = sqrt(2/11) · sin(π (j+1)(k+1) / 11)`.
+pub fn sine_basis() -> [[f64; FREE_NODES]; FREE_NODES] {
+    let n = (FREE_NODES + 1) as f64;
+    std::array::from_fn(|j| {
+        std::array::from_fn(|k| {
+            (2.0 / n).sqrt() * (std::f64::consts::PI * ((j + 1) * (k + 1)) as f64 / n).sin()
+        })
+    })
+}
+
+fn identity() -> [[f64; FREE_NODES]; FREE_NODES] {
+    std::array::from_fn(|j| std::array::from_fn(|k| if j == k { 1.0 } else { 0.0 }))
+}
+
+/// `z · Q` for one row.
+fn to_nodes(q: &[[f64; FREE_NODES]; FREE_NODES], z: &[f32; FREE_NODES]) -> [f32; FREE_NODES] {
+    std::array::from_fn(|k| (0..FREE_NODES).map(|j| z[j] as f64 * q[j][k]).sum::<f64>() as f32)
 }
 
 impl ActorCritic {
@@ -121,24 +145,33 @@ impl ActorCritic {
         dims.extend(&config.hidden);
         dims.push(FREE_NODES);
         let actor = Mlp::new(&dims, 0.01, rng, &device)?;
-        // Start the mean path `initial_offset_m` from the straight line.
-        let shift = (config.initial_offset_m / config.offset_scale_m).atanh() as f32;
+        let basis = if config.smooth_basis {
+            sine_basis()
+        } else {
+            identity()
+        };
+        // Start the mean path `initial_offset_m` from the straight line: the
+        // node-space shift is constant, in the Gaussian's coordinates `shift · Q`.
+        let shift = (config.initial_offset_m / config.offset_scale_m).atanh();
+        let shift_z: Vec<f32> = (0..FREE_NODES)
+            .map(|j| (0..FREE_NODES).map(|k| shift * basis[k][j]).sum::<f64>() as f32)
+            .collect();
         let (_, b) = actor.layers.last().expect("at least one layer");
-        b.set(&b.as_tensor().affine(1.0, shift as f64)?)?;
+        b.set(&(b.as_tensor() + Tensor::from_vec(shift_z, FREE_NODES, &device)?)?)?;
         let mut cdims = vec![OBS_DIM];
         cdims.extend(&config.critic_hidden);
         cdims.push(1);
         let critic = Mlp::new(&cdims, 1.0, rng, &device)?;
-        let log_std = Var::from_tensor(&Tensor::full(
-            config.initial_log_std as f32,
-            (1, FREE_NODES),
-            &device,
-        )?)?;
+        let log_std: Vec<f32> = (0..FREE_NODES)
+            .map(|j| (config.initial_log_std - config.mode_std_decay * ((j + 1) as f64).ln()) as f32)
+            .collect();
+        let log_std = Var::from_tensor(&Tensor::from_vec(log_std, (1, FREE_NODES), &device)?)?;
         Ok(ActorCritic {
             actor,
             critic,
             log_std,
             offset_scale_m: config.offset_scale_m,
+            basis,
             device,
         })
     }
@@ -156,6 +189,20 @@ impl ActorCritic {
             .chunks_exact(FREE_NODES)
             .map(|c| c.try_into().expect("10 per row"))
             .collect())
+    }
+
+    /// The pre-squash node offsets of the deterministic action (`mean · Q`).
+    pub fn node_mean(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<[f32; FREE_NODES]>> {
+        Ok(self
+            .mean(obs)?
+            .iter()
+            .map(|m| to_nodes(&self.basis, m))
+            .collect())
+    }
+
+    fn basis_tensor(&self) -> Result<Tensor> {
+        let flat: Vec<f32> = self.basis.iter().flatten().map(|v| *v as f32).collect();
+        Ok(Tensor::from_vec(flat, (FREE_NODES, FREE_NODES), &self.device)?)
     }
 
     fn values(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<f32>> {
@@ -179,7 +226,12 @@ impl ActorCritic {
         let a = Tensor::from_vec(a, (OBS_DIM, FREE_NODES), &self.device)?;
         let c = Tensor::from_vec(c, FREE_NODES, &self.device)?;
         let s = Tensor::full(self.offset_scale_m as f32, FREE_NODES, &self.device)?;
-        let offset = self.actor.forward(&x)?.tanh()?.broadcast_mul(&s)?;
+        let offset = self
+            .actor
+            .forward(&x)?
+            .matmul(&self.basis_tensor()?)?
+            .tanh()?
+            .broadcast_mul(&s)?;
         let u = x
             .matmul(&a)?
             .broadcast_add(&c)?
@@ -195,9 +247,27 @@ impl ActorCritic {
     /// The deterministic policy as plain numbers for the ONNX exporter.
     pub fn to_graph(&self) -> Result<PolicyGraph> {
         let (prior_matrix, prior_offset) = straight_line_prior();
+        let mut layers = self.actor.to_dense()?;
+        // Fold the basis into the output layer: `W' = Qᵀ W`, `b' = Qᵀ b`.
+        let last = layers.last_mut().expect("at least one layer");
+        let q = &self.basis;
+        let mut weight = vec![0f32; last.weight.len()];
+        let mut bias = vec![0f32; FREE_NODES];
+        for k in 0..FREE_NODES {
+            for i in 0..last.in_dim {
+                weight[k * last.in_dim + i] = (0..FREE_NODES)
+                    .map(|j| q[j][k] * last.weight[j * last.in_dim + i] as f64)
+                    .sum::<f64>() as f32;
+            }
+            bias[k] = (0..FREE_NODES)
+                .map(|j| q[j][k] * last.bias[j] as f64)
+                .sum::<f64>() as f32;
+        }
+        last.weight = weight;
+        last.bias = bias;
         Ok(PolicyGraph {
             obs_dim: OBS_DIM,
-            layers: self.actor.to_dense()?,
+            layers,
             prior_matrix,
             prior_offset,
             offset_scale: vec![self.offset_scale_m as f32; FREE_NODES],
@@ -337,7 +407,10 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         let rollout_started = Instant::now();
         let std: Vec<f64> = model.log_std()?.iter().map(|l| (*l as f64).exp()).collect();
         let log_std_sum: f64 = std.iter().map(|s| s.ln()).sum();
-        let mut b_obs: Vec<[f32; OBS_DIM]> = Vec::with_capacity(n);
+        // `b_obs` holds one row per scene, the other `b_` vectors one entry
+        // per action (`kk` consecutive actions per scene).
+        let kk = config.samples_per_scene;
+        let mut b_obs: Vec<[f32; OBS_DIM]> = Vec::with_capacity(n / kk);
         let mut b_z: Vec<[f32; FREE_NODES]> = Vec::with_capacity(n);
         let mut b_logp: Vec<f32> = Vec::with_capacity(n);
         let mut b_rewards: Vec<f64> = Vec::with_capacity(n);
@@ -345,21 +418,23 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         for _ in 0..derived.num_steps {
             let obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
             let means = model.mean(&obs)?;
-            let mut actions = Vec::with_capacity(obs.len());
+            let mut actions = Vec::with_capacity(obs.len() * kk);
             for (task, m) in env.tasks().iter().zip(&means) {
-                let mut z = [0f32; FREE_NODES];
-                let mut logp = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
-                for k in 0..FREE_NODES {
-                    let eps: f64 = StandardNormal.sample(&mut rng);
-                    z[k] = (m[k] as f64 + std[k] * eps) as f32;
-                    logp -= 0.5 * eps * eps;
-                }
                 let prior = crate::path::straight_free_nodes(&task.scene);
-                actions.push(squash(&prior, &z, s));
-                b_z.push(z);
-                b_logp.push(logp as f32);
+                for _ in 0..kk {
+                    let mut z = [0f32; FREE_NODES];
+                    let mut logp = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
+                    for k in 0..FREE_NODES {
+                        let eps: f64 = StandardNormal.sample(&mut rng);
+                        z[k] = (m[k] as f64 + std[k] * eps) as f32;
+                        logp -= 0.5 * eps * eps;
+                    }
+                    actions.push(squash(&prior, &to_nodes(&model.basis, &z), s));
+                    b_z.push(z);
+                    b_logp.push(logp as f32);
+                }
             }
-            with_obstacle += env
+            with_obstacle += kk * env
                 .tasks()
                 .iter()
                 .filter(|t| t.scene.obstacle().is_some())
@@ -387,39 +462,42 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         let b_values = model.values(&b_obs)?;
         let b_advantages: Vec<f32> = b_returns
             .iter()
-            .zip(&b_values)
-            .map(|(r, v)| r - v)
+            .enumerate()
+            .map(|(i, r)| r - b_values[i / kk])
             .collect();
 
         // Phase 4: flatten — the buffer is already flat (`b_` vectors); the
         // observations and actions become tensors once per update.
         let b_obs_flat: Vec<f32> = b_obs.iter().flatten().copied().collect();
         let b_z_flat: Vec<f32> = b_z.iter().flatten().copied().collect();
-
         let rollout_s = rollout_started.elapsed().as_secs_f64();
 
         // Phase 5: minibatch updates.
         let update_started = Instant::now();
-        let mut b_inds: Vec<usize> = (0..n).collect();
+        let scenes = n / kk;
+        let mb_scenes = config.minibatch_size / kk;
+        let mut b_inds: Vec<usize> = (0..scenes).collect();
         let (mut pg_sum, mut v_sum, mut kl_sum, mut clip_sum, mut count) =
             (0.0, 0.0, 0.0, 0.0, 0usize);
         let mut approx_kl = 0.0;
         let mut entropy = 0.0;
         'epochs: for _epoch in 0..config.update_epochs {
             b_inds.shuffle(&mut rng);
-            for mb_inds in b_inds.chunks(config.minibatch_size) {
-                let mb = mb_inds.len();
-                let mut mb_obs = Vec::with_capacity(mb * OBS_DIM);
+            for mb_inds in b_inds.chunks(mb_scenes) {
+                let rows = mb_inds.len();
+                let mb = rows * kk;
+                let mut mb_obs = Vec::with_capacity(rows * OBS_DIM);
                 let mut mb_z = Vec::with_capacity(mb * FREE_NODES);
                 let mut mb_logp = Vec::with_capacity(mb);
                 let mut mb_adv = Vec::with_capacity(mb);
                 let mut mb_ret = Vec::with_capacity(mb);
                 for &i in mb_inds {
                     mb_obs.extend_from_slice(&b_obs_flat[i * OBS_DIM..(i + 1) * OBS_DIM]);
-                    mb_z.extend_from_slice(&b_z_flat[i * FREE_NODES..(i + 1) * FREE_NODES]);
-                    mb_logp.push(b_logp[i]);
-                    mb_adv.push(b_advantages[i]);
-                    mb_ret.push(b_returns[i]);
+                    let (a, b) = (i * kk, (i + 1) * kk);
+                    mb_z.extend_from_slice(&b_z_flat[a * FREE_NODES..b * FREE_NODES]);
+                    mb_logp.extend_from_slice(&b_logp[a..b]);
+                    mb_adv.extend_from_slice(&b_advantages[a..b]);
+                    mb_ret.extend_from_slice(&b_returns[a..b]);
                 }
                 if config.norm_adv {
                     let m = mb_adv.iter().sum::<f32>() / mb as f32;
@@ -428,20 +506,20 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                     mb_adv.iter_mut().for_each(|a| *a = (*a - m) / sd);
                 }
                 let dev = &model.device;
-                let mb_obs = Tensor::from_vec(mb_obs, (mb, OBS_DIM), dev)?;
-                let mb_z = Tensor::from_vec(mb_z, (mb, FREE_NODES), dev)?;
-                let mb_logp = Tensor::from_vec(mb_logp, mb, dev)?;
-                let mb_adv = Tensor::from_vec(mb_adv, mb, dev)?;
-                let mb_ret = Tensor::from_vec(mb_ret, mb, dev)?;
+                let mb_obs = Tensor::from_vec(mb_obs, (rows, OBS_DIM), dev)?;
+                let mb_z = Tensor::from_vec(mb_z, (rows, kk, FREE_NODES), dev)?;
+                let mb_logp = Tensor::from_vec(mb_logp, (rows, kk), dev)?;
+                let mb_adv = Tensor::from_vec(mb_adv, (rows, kk), dev)?;
+                let mb_ret = Tensor::from_vec(mb_ret, (rows, kk), dev)?;
 
-                let mean = model.actor.forward(&mb_obs)?;
+                let mean = model.actor.forward(&mb_obs)?.unsqueeze(1)?;
                 let log_std = model.log_std.as_tensor();
                 let inv_std = log_std.neg()?.exp()?;
-                let diff = (mb_z - mean)?.broadcast_mul(&inv_std)?;
+                let diff = mb_z.broadcast_sub(&mean)?.broadcast_mul(&inv_std)?;
                 let log_std_total = log_std.sum_all()?;
                 let new_logp = diff
                     .sqr()?
-                    .sum(1)?
+                    .sum(2)?
                     .affine(-0.5, -0.5 * LN_2PI * FREE_NODES as f64)?
                     .broadcast_sub(&log_std_total)?;
                 let logratio = (new_logp - &mb_logp)?;
@@ -450,8 +528,8 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                 let pg2 = (mb_adv.neg()?
                     * ratio.clamp(1.0 - config.clip_coef as f32, 1.0 + config.clip_coef as f32)?)?;
                 let pg_loss = pg1.maximum(&pg2)?.mean_all()?;
-                let value = model.critic.forward(&mb_obs)?.squeeze(1)?;
-                let v_loss = ((value - mb_ret)?.sqr()?.mean_all()? * 0.5)?;
+                let value = model.critic.forward(&mb_obs)?;
+                let v_loss = (mb_ret.broadcast_sub(&value)?.sqr()?.mean_all()? * 0.5)?;
                 let ent = (log_std_total.clone() + 0.5 * (1.0 + LN_2PI) * FREE_NODES as f64)?;
                 let loss = ((&pg_loss - (&ent * config.ent_coef)?)? + (&v_loss * config.vf_coef)?)?;
 
@@ -478,8 +556,8 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                     .set(&model.log_std.as_tensor().clamp(floor, f32::INFINITY)?)?;
 
                 // Diagnostics under cleanrl's names.
-                let ratios: Vec<f32> = ratio.to_vec1()?;
-                let logratios: Vec<f32> = logratio.to_vec1()?;
+                let ratios: Vec<f32> = ratio.flatten_all()?.to_vec1()?;
+                let logratios: Vec<f32> = logratio.flatten_all()?.to_vec1()?;
                 approx_kl = ratios
                     .iter()
                     .zip(&logratios)
@@ -509,8 +587,8 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         let (_, resid_var) = mean_var(
             b_returns
                 .iter()
-                .zip(&b_values)
-                .map(|(r, v)| (r - v) as f64),
+                .enumerate()
+                .map(|(i, r)| (r - b_values[i / kk]) as f64),
         );
         let explained_variance = if y_var == 0.0 {
             f64::NAN
@@ -520,7 +598,7 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         let _ = y_mean;
         let det_obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
         let det_actions: Vec<[f64; FREE_NODES]> = model
-            .mean(&det_obs)?
+            .node_mean(&det_obs)?
             .iter()
             .zip(env.tasks())
             .map(|(m, t)| squash(&crate::path::straight_free_nodes(&t.scene), m, s))
