@@ -27,6 +27,8 @@ pub struct Cli {
 pub enum Command {
     /// Train a policy with PPO and export it as models/<id>.onnx + models/<id>.json.
     Train(crate::train::TrainArgs),
+    /// Evaluate a policy against the optimiser and the SFM; write docs/evaluation.md.
+    Eval(crate::eval::EvalArgs),
     /// Score a 12-point path: an evaluate request (JSON) in, reward breakdown and metrics out.
     Evaluate(InputArgs),
     /// Plan a path: a plan request (JSON) in, the plan response out.
@@ -93,10 +95,8 @@ impl From<anyhow::Error> for CliError {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Train(args) => args
-            .job()
-            .and_then(|job| crate::train::run(&job).map(|_| ()))
-            .map_err(CliError::Other),
+        Command::Train(args) => crate::train::run_cli(&args).map_err(CliError::Other),
+        Command::Eval(args) => crate::eval::run_eval(&args).map_err(CliError::Other),
         Command::Evaluate(args) => run_evaluate(&args),
         Command::Plan(args) => run_plan(&args),
         Command::Plot(args) => run_plot(&args),

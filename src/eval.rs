@@ -98,7 +98,9 @@ pub struct HeldOut {
 fn outcome(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Outcome {
     let path = Path::from_free_nodes_unchecked(scene, u);
     let m = evaluate(scene, p, &path).metrics;
-    let dangerous = scene.obstacle().is_some_and(|o| o.danger >= COLLISION_DANGER);
+    let dangerous = scene
+        .obstacle()
+        .is_some_and(|o| o.danger >= COLLISION_DANGER);
     Outcome {
         reward: total_reward(scene, p, u),
         dangerous_collision: dangerous && m.min_clearance_m.is_some_and(|c| c < 0.0),
@@ -142,7 +144,11 @@ fn summarise(outcomes: &[Outcome], optimum: &[f64], straight: &[f64], dangerous:
         .collect();
     regrets.sort_by(f64::total_cmp);
     let p95 = regrets[((regrets.len() as f64 * 0.95).ceil() as usize).clamp(1, regrets.len()) - 1];
-    let gain: f64 = outcomes.iter().zip(straight).map(|(o, s)| o.reward - s).sum();
+    let gain: f64 = outcomes
+        .iter()
+        .zip(straight)
+        .map(|(o, s)| o.reward - s)
+        .sum();
     let best_gain: f64 = optimum.iter().zip(straight).map(|(o, s)| o - s).sum();
     Summary {
         mean_reward: outcomes.iter().map(|o| o.reward).sum::<f64>() / n,
@@ -174,8 +180,10 @@ pub fn compare(queries: &[(Scene, Personality)], policy: &PlanFn) -> anyhow::Res
             .map(|((s, p), u)| outcome(s, p, u))
             .collect()
     };
-    let straight_u: Vec<[f64; FREE_NODES]> =
-        queries.iter().map(|(s, _)| straight_free_nodes(s)).collect();
+    let straight_u: Vec<[f64; FREE_NODES]> = queries
+        .iter()
+        .map(|(s, _)| straight_free_nodes(s))
+        .collect();
     let (pol, opt, st, sfm) = (of(&policy_u), of(&optimum_u), of(&straight_u), of(&sfm_u));
     let optimum: Vec<f64> = opt.iter().map(|o| o.reward).collect();
     let straight: Vec<f64> = st.iter().map(|o| o.reward).collect();
@@ -262,7 +270,10 @@ fn path_x_at(scene: &Scene, u: &[f64; FREE_NODES], y: f64) -> f64 {
 }
 
 fn max_node_shift(a: &[f64; FREE_NODES], b: &[f64; FREE_NODES]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Checks every behaviour of SPEC §7 for `policy` (default personality, keep-left).
@@ -288,7 +299,10 @@ pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
     checks.push(Behaviour {
         name: "(a) policy keeps left and turns smoothly",
         passed: left >= 0.9 && r2 >= -1.0,
-        detail: format!("{:.1} % of samples at x < 0 (need ≥ 90 %), R2 = {r2} (need ≥ -1)", left * 100.0),
+        detail: format!(
+            "{:.1} % of samples at x < 0 (need ≥ 90 %), R2 = {r2} (need ≥ -1)",
+            left * 100.0
+        ),
     });
     let sfm_a = simulate(&fig.a, p.walking_side, &SfmParams::default());
     let sfm_dev = max_node_shift(&sfm_a.path.free_nodes(), &straight_free_nodes(&fig.a));
@@ -299,7 +313,10 @@ pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
     });
 
     // (b)
-    let a_clearance = evaluate(&fig.b, &p, &a_path).metrics.min_clearance_m.expect("obstacle");
+    let a_clearance = evaluate(&fig.b, &p, &a_path)
+        .metrics
+        .min_clearance_m
+        .expect("obstacle");
     let b_shift = max_node_shift(&a_u, &b_u);
     checks.push(Behaviour {
         name: "(b) an obstacle away from the path changes it by < 0.3 m",
@@ -369,7 +386,10 @@ pub fn graph_planner(
             .map(|(s, p)| {
                 let e = crate::policy::observation::encode(s, p)
                     .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))?;
-                Ok(crate::policy::observation::decode(&e, &graph.forward(&e.obs)))
+                Ok(crate::policy::observation::decode(
+                    &e,
+                    &graph.forward(&e.obs),
+                ))
             })
             .collect()
     }
@@ -379,7 +399,14 @@ pub fn graph_planner(
 pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
     let mut s = format!(
         "{} held-out queries ({} with an obstacle of danger >= 0.3)\n{:<10} {:>11} {:>11} {:>11} {:>9} {:>10}\n",
-        h.queries, h.dangerous_scenes, "planner", "mean R", "mean regret", "p95 regret", "captured", "collisions"
+        h.queries,
+        h.dangerous_scenes,
+        "planner",
+        "mean R",
+        "mean regret",
+        "p95 regret",
+        "captured",
+        "collisions"
     );
     for (name, x) in [
         ("policy", &h.policy),
@@ -517,13 +544,92 @@ pub fn report_markdown(
             c.detail
         ));
     }
-    s.push_str(
-        "\n## Figure 4: policy (left) and SFM (right)\n\n| policy | SFM |\n|---|---|\n",
-    );
+    s.push_str("\n## Figure 4: policy (left) and SFM (right)\n\n| policy | SFM |\n|---|---|\n");
     for (title, pol, sfm) in figures {
         s.push_str(&format!(
             "| ![{title}: policy]({fig_rel_dir}/{pol}) | ![{title}: SFM]({fig_rel_dir}/{sfm}) |\n"
         ));
     }
     s
+}
+
+/// Flags of `pedplan eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// The model to evaluate (`<folder>/<id>.onnx`; its card beside it).
+    #[arg(long, default_value = "models/default.onnx")]
+    pub model: std::path::PathBuf,
+    /// Held-out queries (at least 1 000 for the report).
+    #[arg(long, default_value_t = 1000)]
+    pub queries: usize,
+    /// The report to write.
+    #[arg(long, default_value = "docs/evaluation.md")]
+    pub out: std::path::PathBuf,
+    /// Folder of the Figure 4 images, relative to the report's folder.
+    #[arg(long, default_value = "figures")]
+    pub figures: String,
+    /// The ONNX Runtime shared library (default: ORT_DYLIB_PATH, the
+    /// Makefile's `.ort/` copy, beside the executable, then the system path).
+    #[arg(long = "ort-library", env = "ORT_DYLIB_PATH")]
+    pub ort_library: Option<std::path::PathBuf>,
+}
+
+/// `pedplan eval`: runs the model through ONNX Runtime on the held-out set
+/// and the SPEC §7 scenes, prints the tables and writes the report.
+pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
+    use anyhow::Context;
+
+    use crate::plan::PolicyPlanner;
+    use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};
+    let id = args
+        .model
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .context("--model must name a <id>.onnx file")?
+        .to_string();
+    let dir = args
+        .model
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let mut config = RuntimeConfig::new(dir);
+    config.ort_library = args.ort_library.clone();
+    config.default_model = Some(id.clone());
+    let runtime = PolicyRuntime::load(&config)?;
+    let card = runtime
+        .models()
+        .into_iter()
+        .find(|m| m.id == id)
+        .with_context(|| format!("{} was not loaded", args.model.display()))?
+        .card;
+    let planner = |queries: &[(Scene, Personality)]| -> anyhow::Result<Vec<[f64; FREE_NODES]>> {
+        Ok(runtime.plan(Some(&id), queries)?.1)
+    };
+    let queries = held_out_set(args.queries, HELD_OUT_SEED, &card.weight_ranges);
+    let held_out = compare(&queries, &planner)?;
+    let checks = behaviours(&planner)?;
+    print!("{}", summary_text(&held_out, &checks));
+    let report_dir = args
+        .out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let figures = draw_figure4(&report_dir.join(&args.figures), &planner)?;
+    let command = format!(
+        "pedplan eval --model {} --queries {} --out {}",
+        args.model.display(),
+        args.queries,
+        args.out.display()
+    );
+    let md = report_markdown(
+        &format!("{id}` (sha256 `{}", card.onnx_sha256),
+        &command,
+        &held_out,
+        &checks,
+        &figures,
+        &args.figures,
+    );
+    std::fs::write(&args.out, md).with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
 }

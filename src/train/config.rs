@@ -92,20 +92,21 @@ pub struct Derived {
 }
 
 impl PpoConfig {
-    /// The paper's §7 hyperparameters: batch 20 480, buffer 204 800, learning
-    /// rate 1.5e-3, 3 000 000 steps, 3 epochs (ML-Agents' defaults elsewhere:
-    /// two hidden layers of 128, ε = 0.2).
-    pub fn paper() -> Self {
+    /// The configuration of the bundled policy: many more updates on smaller
+    /// minibatches over a longer budget, 16 actions per scene, exploration in
+    /// the path's sine basis, and a mean path that starts left of the
+    /// straight line.
+    pub fn default_config() -> Self {
         PpoConfig {
             seed: 1,
-            total_timesteps: 3_000_000,
-            learning_rate: 1.5e-3,
+            total_timesteps: 20_000_000,
+            learning_rate: 1e-3,
             anneal_lr: true,
-            num_envs: 1024,
-            samples_per_scene: 1,
-            buffer_size: 204_800,
-            minibatch_size: 20_480,
-            update_epochs: 3,
+            num_envs: 512,
+            samples_per_scene: 16,
+            buffer_size: 131_072,
+            minibatch_size: 8192,
+            update_epochs: 4,
             clip_coef: 0.2,
             ent_coef: 0.0,
             vf_coef: 0.5,
@@ -114,13 +115,13 @@ impl PpoConfig {
             norm_adv: true,
             norm_reward: true,
             hidden: vec![128, 128],
-            critic_hidden: vec![128, 128],
-            initial_log_std: 0.0,
+            critic_hidden: vec![64, 64],
+            initial_log_std: -0.5,
             min_log_std: -5.0,
-            smooth_basis: false,
-            mode_std_decay: 0.0,
+            smooth_basis: true,
+            mode_std_decay: 1.0,
             offset_scale_m: 6.0,
-            initial_offset_m: 0.0,
+            initial_offset_m: -1.0,
             obstacle_probability: 0.5,
             reset_on_success: true,
             max_attempts: 5,
@@ -130,24 +131,19 @@ impl PpoConfig {
         }
     }
 
-    /// The configuration of the bundled policy: many more updates on smaller
-    /// minibatches over a longer budget, and a mean path that starts left of
-    /// the straight line.
-    pub fn default_config() -> Self {
+    /// The paper's §7 hyperparameters (batch 20 480, buffer 204 800, learning
+    /// rate 1.5e-3, 3 000 000 steps, 3 epochs) on the same network, action
+    /// parameterisation and environment as `default`: only what the paper
+    /// names differs.
+    pub fn paper() -> Self {
         PpoConfig {
-            total_timesteps: 20_000_000,
-            learning_rate: 1e-3,
-            num_envs: 512,
-            samples_per_scene: 16,
-            buffer_size: 131_072,
-            minibatch_size: 8192,
-            update_epochs: 4,
-            initial_log_std: -0.5,
-            initial_offset_m: -1.0,
-            smooth_basis: true,
-            mode_std_decay: 1.0,
-            critic_hidden: vec![64, 64],
-            ..Self::paper()
+            total_timesteps: 3_000_000,
+            learning_rate: 1.5e-3,
+            num_envs: 1280,
+            buffer_size: 204_800,
+            minibatch_size: 20_480,
+            update_epochs: 3,
+            ..Self::default_config()
         }
     }
 
@@ -230,8 +226,14 @@ impl Default for PpoConfig {
 /// `walking_side`, `boundary` and `obstacle`.
 pub fn default_weight_ranges() -> WeightRanges {
     WeightRanges {
-        direction_change: RatioRange { min: 0.25, max: 2.0 },
-        parallel: RatioRange { min: 0.25, max: 2.0 },
+        direction_change: RatioRange {
+            min: 0.25,
+            max: 2.0,
+        },
+        parallel: RatioRange {
+            min: 0.25,
+            max: 2.0,
+        },
         walking_side: RatioRange { min: 0.0, max: 4.0 },
         boundary: RatioRange { min: 0.0, max: 4.0 },
         obstacle: RatioRange { min: 0.0, max: 4.0 },
@@ -248,11 +250,20 @@ mod tests {
     fn the_paper_config_has_the_papers_numbers_and_fifteen_updates() {
         let c = PpoConfig::paper();
         assert_eq!(
-            (c.minibatch_size, c.buffer_size, c.learning_rate, c.total_timesteps, c.update_epochs),
+            (
+                c.minibatch_size,
+                c.buffer_size,
+                c.learning_rate,
+                c.total_timesteps,
+                c.update_epochs
+            ),
             (20_480, 204_800, 1.5e-3, 3_000_000, 3)
         );
         let d = c.derive().unwrap();
-        assert_eq!((d.num_iterations, d.num_minibatches, d.num_steps), (15, 10, 200));
+        assert_eq!(
+            (d.num_iterations, d.num_minibatches, d.num_steps),
+            (15, 10, 10)
+        );
     }
 
     #[test]

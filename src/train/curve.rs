@@ -20,7 +20,11 @@ pub fn draw_reward_curve(path: &FsPath, log: &[LogRow], title: &str) -> Result<(
     }
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, log: &[LogRow], title: &str) -> Result<()>
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    log: &[LogRow],
+    title: &str,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -31,8 +35,14 @@ where
         .iter()
         .flat_map(|r| [r.mean_reward, r.deterministic_reward])
         .filter(|y| y.is_finite());
-    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
-    let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (-1.0, 0.0) };
+    let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    let (lo, hi) = if lo.is_finite() {
+        (lo, hi)
+    } else {
+        (-1.0, 0.0)
+    };
     let pad = ((hi - lo) * 0.05).max(1e-3);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
@@ -49,7 +59,8 @@ where
         .map_err(err)?;
     chart
         .draw_series(LineSeries::new(
-            log.iter().map(|r| (r.global_step as f64 / 1e6, r.mean_reward)),
+            log.iter()
+                .map(|r| (r.global_step as f64 / 1e6, r.mean_reward)),
             BLUE.stroke_width(2),
         ))
         .map_err(err)?
@@ -57,7 +68,8 @@ where
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE.stroke_width(2)));
     chart
         .draw_series(LineSeries::new(
-            log.iter().map(|r| (r.global_step as f64 / 1e6, r.deterministic_reward)),
+            log.iter()
+                .map(|r| (r.global_step as f64 / 1e6, r.deterministic_reward)),
             RED.stroke_width(2),
         ))
         .map_err(err)?

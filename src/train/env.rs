@@ -170,7 +170,11 @@ impl BatchEnv {
     /// obstacle, and those out of attempts.
     pub fn step(&mut self, actions: &[[f64; FREE_NODES]]) -> StepOutcome {
         let k = actions.len() / self.tasks.len().max(1);
-        assert_eq!(actions.len(), self.tasks.len() * k, "k actions per environment");
+        assert_eq!(
+            actions.len(),
+            self.tasks.len() * k,
+            "k actions per environment"
+        );
         let (rewards, collided) = score_parallel(&self.tasks, actions, self.threads);
         for i in 0..self.tasks.len() {
             let hit = collided[i * k..(i + 1) * k].iter().any(|c| *c);
@@ -253,7 +257,10 @@ mod tests {
             let u: [f64; 10] = std::array::from_fn(|_| rng.random_range(-5.0..5.0));
             let path = crate::path::Path::from_free_nodes(&t.scene, &u).unwrap();
             let m = evaluate(&t.scene, &t.personality, &path).metrics;
-            assert_eq!(enters_obstacle(&t.scene, &u), m.min_clearance_m.unwrap() < 0.0);
+            assert_eq!(
+                enters_obstacle(&t.scene, &u),
+                m.min_clearance_m.unwrap() < 0.0
+            );
         }
     }
 
@@ -300,6 +307,9 @@ mod tests {
         let actions: Vec<[f64; 10]> = (0..600)
             .map(|_| std::array::from_fn(|_| rng.random_range(-5.0..5.0)))
             .collect();
-        assert_eq!(score_parallel(&tasks, &actions, 1), score_parallel(&tasks, &actions, 2));
+        assert_eq!(
+            score_parallel(&tasks, &actions, 1),
+            score_parallel(&tasks, &actions, 2)
+        );
     }
 }

@@ -28,10 +28,10 @@
 pub mod config;
 pub mod curve;
 pub mod env;
+pub mod export;
 pub mod ppo;
 
 use std::path::{Path as FsPath, PathBuf};
-
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -80,6 +80,9 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Print the resolved configuration as JSON and exit (a config file to start from).
+    #[arg(long)]
+    pub print_config: bool,
     /// After training, compare with the optimiser on this many held-out queries.
     #[arg(long, default_value_t = 0)]
     pub eval_queries: usize,
@@ -187,8 +190,18 @@ pub fn apply_overrides(config: &PpoConfig, sets: &[String]) -> Result<PpoConfig>
     serde_path_to_error::deserialize(value).context("--set")
 }
 
-/// Trains, then writes the model, its card and its reward curve; returns the
-/// training outcome.
+/// `pedplan train`: prints the resolved config, or trains and exports.
+pub fn run_cli(args: &TrainArgs) -> Result<()> {
+    let job = args.job()?;
+    if args.print_config {
+        println!("{}", serde_json::to_string_pretty(&job.config)?);
+        return Ok(());
+    }
+    run(&job).map(|_| ())
+}
+
+/// Trains, then writes the model, its card (SPEC §8), its reward curve (CSV
+/// and plot, the paper's Figure 3); returns the training outcome.
 pub fn run(job: &TrainJob) -> Result<Trained> {
     let derived = job.config.derive().map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(&job.out_dir)
@@ -238,6 +251,20 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
         trained.wall_time_s,
         trained.log.last().map_or(0.0, |r| r.steps_per_second),
         trained.log.last().map_or(f64::NAN, |r| r.mean_reward)
+    );
+    let card = export::export(
+        &job.out_dir,
+        &job.id,
+        &job.config,
+        &trained,
+        &format!("{}.curve.csv", job.id),
+        &std::env::args().collect::<Vec<_>>().join(" "),
+    )?;
+    eprintln!(
+        "wrote {}/{}.onnx (sha256 {}) and its card",
+        job.out_dir.display(),
+        job.id,
+        card.onnx_sha256
     );
     if job.eval_queries > 0 {
         let graph = trained.model.to_graph()?;

@@ -163,7 +163,9 @@ impl ActorCritic {
         cdims.push(1);
         let critic = Mlp::new(&cdims, 1.0, rng, &device)?;
         let log_std: Vec<f32> = (0..FREE_NODES)
-            .map(|j| (config.initial_log_std - config.mode_std_decay * ((j + 1) as f64).ln()) as f32)
+            .map(|j| {
+                (config.initial_log_std - config.mode_std_decay * ((j + 1) as f64).ln()) as f32
+            })
             .collect();
         let log_std = Var::from_tensor(&Tensor::from_vec(log_std, (1, FREE_NODES), &device)?)?;
         Ok(ActorCritic {
@@ -202,7 +204,11 @@ impl ActorCritic {
 
     fn basis_tensor(&self) -> Result<Tensor> {
         let flat: Vec<f32> = self.basis.iter().flatten().map(|v| *v as f32).collect();
-        Ok(Tensor::from_vec(flat, (FREE_NODES, FREE_NODES), &self.device)?)
+        Ok(Tensor::from_vec(
+            flat,
+            (FREE_NODES, FREE_NODES),
+            &self.device,
+        )?)
     }
 
     fn values(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<f32>> {
@@ -434,11 +440,12 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                     b_logp.push(logp as f32);
                 }
             }
-            with_obstacle += kk * env
-                .tasks()
-                .iter()
-                .filter(|t| t.scene.obstacle().is_some())
-                .count();
+            with_obstacle += kk
+                * env
+                    .tasks()
+                    .iter()
+                    .filter(|t| t.scene.obstacle().is_some())
+                    .count();
             let out = env.step(&actions);
             collisions += out.collided.iter().filter(|c| **c).count();
             b_obs.extend(obs);
@@ -526,7 +533,8 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                 let ratio = logratio.exp()?;
                 let pg1 = (mb_adv.neg()? * &ratio)?;
                 let pg2 = (mb_adv.neg()?
-                    * ratio.clamp(1.0 - config.clip_coef as f32, 1.0 + config.clip_coef as f32)?)?;
+                    * ratio
+                        .clamp(1.0 - config.clip_coef as f32, 1.0 + config.clip_coef as f32)?)?;
                 let pg_loss = pg1.maximum(&pg2)?.mean_all()?;
                 let value = model.critic.forward(&mb_obs)?;
                 let v_loss = (mb_ret.broadcast_sub(&value)?.sqr()?.mean_all()? * 0.5)?;
@@ -619,8 +627,7 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
             approx_kl: kl_sum / count.max(1) as f64,
             clipfrac: clip_sum / count.max(1) as f64,
             explained_variance,
-            action_std: std_now.iter().map(|l| (*l as f64).exp()).sum::<f64>()
-                / FREE_NODES as f64,
+            action_std: std_now.iter().map(|l| (*l as f64).exp()).sum::<f64>() / FREE_NODES as f64,
             steps_per_second: global_step as f64 / wall,
             rollout_s,
             update_s,

@@ -1,0 +1,54 @@
+//! The trained actor as `models/<id>.onnx` + its card `models/<id>.json`
+//! (SPEC §8), through the project's ONNX writer.
+
+use std::path::Path as FsPath;
+
+use anyhow::Result;
+
+use super::config::PpoConfig;
+use super::ppo::Trained;
+use crate::policy::card::{ModelCard, RewardCurve, RewardPoint, TrainingInfo};
+use crate::policy::onnx::write_model;
+
+/// At most this many points of the reward curve go into the card (the CSV
+/// beside it holds every update).
+const CARD_CURVE_POINTS: usize = 100;
+
+/// Writes the model and its card; returns the card as written.
+pub fn export(
+    dir: &FsPath,
+    id: &str,
+    config: &PpoConfig,
+    trained: &Trained,
+    curve_file: &str,
+    created_by: &str,
+) -> Result<ModelCard> {
+    let graph = trained.model.to_graph()?;
+    let steps = trained.log.last().map_or(0, |r| r.global_step) as u64;
+    let mut card = ModelCard::new(
+        config.weight_ranges,
+        TrainingInfo {
+            config: serde_json::to_value(config)?,
+            seed: config.seed,
+            steps,
+            wall_time_s: trained.wall_time_s,
+        },
+    );
+    card.final_mean_reward = trained.log.last().map(|r| r.deterministic_reward);
+    let stride = trained.log.len().div_ceil(CARD_CURVE_POINTS).max(1);
+    card.reward_curve = RewardCurve {
+        file: Some(curve_file.to_string()),
+        points: trained
+            .log
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % stride == 0 || *i + 1 == trained.log.len())
+            .map(|(_, r)| RewardPoint {
+                step: r.global_step as u64,
+                mean_reward: r.mean_reward,
+            })
+            .collect(),
+    };
+    card.created_by = created_by.to_string();
+    Ok(write_model(dir, id, &graph, &card)?)
+}
