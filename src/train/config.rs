@@ -163,15 +163,15 @@ impl PpoConfig {
         if self.samples_per_scene == 0 {
             bad.push("samples_per_scene must be at least 1".into());
         }
-        if self.num_envs == 0 || self.buffer_size % (self.num_envs * k) != 0 {
+        if self.num_envs == 0 || !self.buffer_size.is_multiple_of(self.num_envs * k) {
             bad.push(format!(
                 "buffer_size ({}) must be a positive multiple of num_envs × samples_per_scene ({} × {k})",
                 self.buffer_size, self.num_envs
             ));
         }
         if self.minibatch_size == 0
-            || self.buffer_size % self.minibatch_size != 0
-            || self.minibatch_size % k != 0
+            || !self.buffer_size.is_multiple_of(self.minibatch_size)
+            || !self.minibatch_size.is_multiple_of(k)
         {
             bad.push(format!(
                 "buffer_size ({}) must be a positive multiple of minibatch_size ({}), itself a multiple of samples_per_scene ({k})",
@@ -181,7 +181,7 @@ impl PpoConfig {
         if self.total_timesteps == 0 {
             bad.push("total_timesteps must be positive".into());
         }
-        if !(self.learning_rate > 0.0) {
+        if self.learning_rate.is_nan() || self.learning_rate <= 0.0 {
             bad.push("learning_rate must be positive".into());
         }
         if self.update_epochs == 0 {
@@ -190,7 +190,7 @@ impl PpoConfig {
         if self.hidden.is_empty() || self.critic_hidden.is_empty() {
             bad.push("hidden and critic_hidden need at least one layer".into());
         }
-        if !(self.offset_scale_m > self.initial_offset_m.abs()) {
+        if self.offset_scale_m.is_nan() || self.offset_scale_m <= self.initial_offset_m.abs() {
             bad.push("offset_scale_m must exceed |initial_offset_m|".into());
         }
         if !(0.0..=1.0).contains(&self.obstacle_probability) {
