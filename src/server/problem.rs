@@ -1,0 +1,292 @@
+//! Every error the server sends, from one place: [`ApiError`] becomes an RFC
+//! 9457 `application/problem+json` body (the [`Problem`] of `error.rs`, the
+//! same document the CLI prints) with `type`, `title`, `status`, `detail` and,
+//! for bad fields, an `errors` list of JSON pointers.
+//!
+//! The policy:
+//! - Bad input of any kind is the client's to fix and gets a 4xx that says how:
+//!   unparsable JSON 400, wrong types/unknown or missing fields/out-of-range values
+//!   422 (each naming the field as a JSON pointer), wrong content type 415,
+//!   oversize body 413, unknown route 404, wrong method 405.
+//! - A policy request while no model is loaded is 503 (the server is not ready
+//!   for it; `planner: optimizer` works), as is a request that runs out of time.
+//! - Anything else is a 500 whose cause is logged, never shown to the client.
+//!
+//! [`ApiJson`] replaces axum's `Json` extractor so that its rejections take the
+//! same shape; it reads the body with the CLI's `from_json_slice`
+//! (`serde_path_to_error`), so a type error deep inside a batch names
+//! `/queries/17/obstacle/radius`.
+
+use std::time::Duration;
+
+use axum::body::Bytes;
+use axum::extract::{FromRequest, Request};
+use axum::http::{HeaderValue, Method, StatusCode, Uri, header};
+use axum::response::{IntoResponse, Response};
+use serde::de::DeserializeOwned;
+
+pub use crate::error::Problem;
+use crate::error::{JsonError, ValidationError, from_json_slice};
+use crate::plan::{PlanError, PolicyError};
+
+/// The media type of every error body.
+pub const PROBLEM_JSON: &str = "application/problem+json";
+
+/// Everything a handler or extractor can fail with.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ApiError {
+    /// The body is not JSON, or a field has the wrong type, is missing or unknown.
+    Json(JsonError),
+    /// Well-formed JSON with out-of-range or inconsistent values.
+    Validation(ValidationError),
+    /// The body is not declared as JSON.
+    UnsupportedMediaType { got: Option<String> },
+    /// The body is larger than the route allows.
+    PayloadTooLarge { limit: Option<usize> },
+    /// The body could not be read (the client hung up, bad chunking, ...).
+    UnreadableBody(String),
+    /// No route has this path.
+    NotFound { path: String },
+    /// The route exists but not with this method.
+    MethodNotAllowed { method: Method, path: String },
+    /// A policy request while no policy model is loaded.
+    NoModel,
+    /// The request took longer than the configured limit.
+    Timeout(Duration),
+    /// A server fault; the message is logged, not sent.
+    Internal(String),
+}
+
+impl ApiError {
+    pub fn status(&self) -> StatusCode {
+        StatusCode::from_u16(self.problem().status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
+    }
+
+    /// The problem document of this error.
+    pub fn problem(&self) -> Problem {
+        match self {
+            ApiError::Json(e) => Problem::bad_json(e),
+            ApiError::Validation(v) => Problem::validation(v),
+            ApiError::UnsupportedMediaType { got } => Problem::other(
+                415,
+                "/problems/unsupported-media-type",
+                "The body must be JSON",
+                match got {
+                    Some(ct) => format!(
+                        "the body was sent as {ct:?}; send it with the header Content-Type: application/json"
+                    ),
+                    None => "the request has no Content-Type; send the body with the header Content-Type: application/json".to_string(),
+                },
+            ),
+            ApiError::PayloadTooLarge { limit } => Problem::other(
+                413,
+                "/problems/body-too-large",
+                "The body is too large",
+                match limit {
+                    Some(n) => format!(
+                        "the body is larger than this route's limit of {n} bytes; send less (split a batch into several requests) or raise the server's limit (--body-limit, --batch-body-limit)"
+                    ),
+                    None => "the body is larger than this route's limit; send less or raise the server's limit (--body-limit, --batch-body-limit)".to_string(),
+                },
+            ),
+            ApiError::UnreadableBody(why) => Problem::other(
+                400,
+                "/problems/unreadable-body",
+                "The body could not be read",
+                format!("{why}; send the whole body again"),
+            ),
+            ApiError::NotFound { path } => Problem::other(
+                404,
+                "/problems/not-found",
+                "No such route",
+                format!("there is no route {path}; see GET /openapi.json or /docs for the API"),
+            ),
+            ApiError::MethodNotAllowed { method, path } => Problem::other(
+                405,
+                "/problems/method-not-allowed",
+                "Method not allowed",
+                format!(
+                    "{path} does not accept {method}; the Allow header lists the methods it does accept"
+                ),
+            ),
+            ApiError::NoModel => Problem::other(
+                503,
+                "/problems/no-model",
+                "No policy model",
+                PolicyError::NoModel.to_string(),
+            ),
+            ApiError::Timeout(limit) => Problem::other(
+                503,
+                "/problems/timeout",
+                "The request took too long",
+                format!(
+                    "the request was not answered within the server's limit of {:.3} s; send fewer queries per request or use the faster policy planner",
+                    limit.as_secs_f64()
+                ),
+            ),
+            ApiError::Internal(_) => Problem::other(
+                500,
+                "/problems/internal",
+                "Internal server error",
+                "the server failed to answer this request; the cause is in its log under this request's x-request-id",
+            ),
+        }
+    }
+}
+
+impl From<ValidationError> for ApiError {
+    fn from(v: ValidationError) -> Self {
+        ApiError::Validation(v)
+    }
+}
+
+impl From<PlanError> for ApiError {
+    fn from(e: PlanError) -> Self {
+        match e {
+            PlanError::Invalid(v) => ApiError::Validation(v),
+            PlanError::Policy(PolicyError::NoModel) => ApiError::NoModel,
+            PlanError::Policy(PolicyError::OutOfRange(v)) => ApiError::Validation(v),
+            PlanError::Policy(e @ PolicyError::UnknownModel { .. }) => {
+                ApiError::Validation(ValidationError::single("/model", e.to_string()))
+            }
+            PlanError::Policy(PolicyError::Runtime(why)) => {
+                ApiError::Internal(format!("policy inference failed: {why}"))
+            }
+        }
+    }
+}
+
+/// Sends a problem document with its status.
+pub fn problem_response(problem: &Problem) -> Response {
+    let status = StatusCode::from_u16(problem.status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR);
+    let body = serde_json::to_vec(problem).unwrap_or_else(|_| b"{}".to_vec());
+    (
+        status,
+        [(header::CONTENT_TYPE, HeaderValue::from_static(PROBLEM_JSON))],
+        body,
+    )
+        .into_response()
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        if let ApiError::Internal(cause) = &self {
+            tracing::error!(cause = %cause, "request failed");
+        }
+        problem_response(&self.problem())
+    }
+}
+
+/// A fallback for unknown routes.
+pub async fn not_found(uri: Uri) -> ApiError {
+    ApiError::NotFound {
+        path: uri.path().to_string(),
+    }
+}
+
+/// A fallback for known routes asked with the wrong method.
+pub async fn method_not_allowed(method: Method, uri: Uri) -> ApiError {
+    ApiError::MethodNotAllowed {
+        method,
+        path: uri.path().to_string(),
+    }
+}
+
+/// The body limit of a route, put in the request's extensions beside axum's
+/// `DefaultBodyLimit` so that the 413 can say how large a body may be.
+#[derive(Debug, Clone, Copy)]
+pub struct BodyLimit(pub usize);
+
+/// A JSON body, read with [`parse_json`]; its rejections are [`ApiError`]s.
+#[derive(Debug, Clone)]
+pub struct ApiJson<T>(pub T);
+
+fn is_json_content_type(ct: &str) -> bool {
+    let essence = ct
+        .split(';')
+        .next()
+        .unwrap_or("")
+        .trim()
+        .to_ascii_lowercase();
+    essence == "application/json"
+        || (essence.starts_with("application/") && essence.ends_with("+json"))
+}
+
+impl<S, T> FromRequest<S> for ApiJson<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = ApiError;
+
+    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
+        let content_type = req
+            .headers()
+            .get(header::CONTENT_TYPE)
+            .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned());
+        match &content_type {
+            Some(ct) if is_json_content_type(ct) => {}
+            _ => return Err(ApiError::UnsupportedMediaType { got: content_type }),
+        }
+        let limit = req.extensions().get::<BodyLimit>().map(|l| l.0);
+        let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
+            if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                ApiError::PayloadTooLarge { limit }
+            } else {
+                ApiError::UnreadableBody(rejection.body_text())
+            }
+        })?;
+        from_json_slice(&bytes).map(ApiJson).map_err(ApiError::Json)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn json_content_types_include_parameters_and_suffixes() {
+        assert!(is_json_content_type("application/json; charset=utf-8"));
+        assert!(is_json_content_type("Application/JSON"));
+        assert!(is_json_content_type("application/merge-patch+json"));
+        assert!(!is_json_content_type("text/plain"));
+        assert!(!is_json_content_type("application/x-www-form-urlencoded"));
+    }
+
+    #[test]
+    fn an_unknown_model_becomes_a_validation_error_on_the_model_field() {
+        let e: ApiError = PlanError::Policy(PolicyError::UnknownModel {
+            requested: "x".into(),
+            available: vec!["default".into()],
+        })
+        .into();
+        assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(e.problem().errors[0].pointer, "/model");
+    }
+
+    #[test]
+    fn client_faults_are_4xx_and_only_server_faults_are_5xx() {
+        let client = [
+            ApiError::Json(JsonError::Syntax("x".into())),
+            ApiError::Validation(ValidationError::single("/a", "b")),
+            ApiError::UnsupportedMediaType { got: None },
+            ApiError::PayloadTooLarge { limit: Some(1) },
+            ApiError::UnreadableBody("x".into()),
+            ApiError::NotFound { path: "/x".into() },
+            ApiError::MethodNotAllowed {
+                method: Method::PUT,
+                path: "/x".into(),
+            },
+        ];
+        for e in client {
+            assert!(e.status().is_client_error(), "{e:?}");
+        }
+        for e in [
+            ApiError::NoModel,
+            ApiError::Timeout(Duration::from_secs(1)),
+            ApiError::Internal("x".into()),
+        ] {
+            assert!(e.status().is_server_error(), "{e:?}");
+        }
+    }
+}
