@@ -502,7 +502,7 @@ pub fn report_markdown(
     fig_rel_dir: &str,
 ) -> String {
     let mut s = format!(
-        "# Evaluation of the policy `{model_label}`\n\n\
+        "# Evaluation of the policy {model_label}\n\n\
          Written by `{command}` (SPEC §7, paper §7 and Figure 4). Re-run it to reproduce\n\
          every number and image on this page.\n\n\
          ## Held-out set\n\n\
@@ -622,7 +622,7 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
         args.out.display()
     );
     let md = report_markdown(
-        &format!("{id}` (sha256 `{}", card.onnx_sha256),
+        &format!("`{id}` (sha256 `{}`)", card.onnx_sha256),
         &command,
         &held_out,
         &checks,
