@@ -25,6 +25,10 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Train a policy with PPO and export it as models/<id>.onnx + models/<id>.json.
+    Train(crate::train::TrainArgs),
+    /// Evaluate a policy against the optimiser and the SFM; write docs/evaluation.md.
+    Eval(crate::eval::EvalArgs),
     /// Serve the HTTP API (SPEC §9) on the models of a folder.
     Serve(crate::server::config::ServeArgs),
     /// Print the OpenAPI 3.1 document of the HTTP API (`pedplan openapi > openapi/openapi.json`).
@@ -97,6 +101,8 @@ impl From<anyhow::Error> for CliError {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Train(args) => crate::train::run_cli(&args).map_err(CliError::Other),
+        Command::Eval(args) => crate::eval::run_eval(&args).map_err(CliError::Other),
         Command::Evaluate(args) => run_evaluate(&args),
         Command::Plan(args) => run_plan(&args),
         Command::Plot(args) => run_plot(&args),

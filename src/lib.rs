@@ -22,6 +22,7 @@
 pub mod api;
 pub mod cli;
 pub mod error;
+pub mod eval;
 pub mod optimizer;
 pub mod path;
 pub mod personality;
@@ -32,3 +33,4 @@ pub mod reward;
 pub mod scene;
 pub mod server;
 pub mod sfm;
+pub mod train;
