@@ -511,7 +511,7 @@ pub fn report_markdown(
          y in [-10, 8], radius in [0.5, 2], danger in [0, 1]). Half the personalities are the presets\n\
          (keep-right included), half are drawn uniformly from the model card's weight ranges, either\n\
          walking side. {} scenes hold an obstacle of danger ≥ {COLLISION_DANGER}.\n\n\
-         The optimiser (CEM with restarts, seeded with the policy's path, so regret ≥ 0) is the\n\
+         The optimiser (dynamic programming on grids, box-search polish and CEM restarts, seeded with the policy's path, so regret ≥ 0) is the\n\
          reference. Regret is `R_opt − R`; the captured share is `Σ(R − R_straight) / Σ(R_opt − R_straight)`;\n\
          a collision is any sample of the path strictly inside an obstacle of danger ≥ {COLLISION_DANGER}.\n\n\
          | planner | mean reward | mean regret | 95th pct regret | captured share | collision rate (danger ≥ {COLLISION_DANGER}) |\n\
