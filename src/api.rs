@@ -18,12 +18,100 @@ use crate::scene::{GOAL_Y_M, Obstacle, Point, START_Y_M, Scene};
 /// Most queries one `/v1/plan/batch` request may carry by default.
 pub const DEFAULT_BATCH_LIMIT: usize = 10_000;
 
+/// Deserializers that accept only JSON objects where the API has objects.
+///
+/// serde's derived `Deserialize` of a struct also accepts a JSON array of its
+/// fields in order (`"weights": [0.1, null]`, `"start": [1, -12]`), which the
+/// API does not document and which would silently bind values by position.
+/// These reject anything but an object with "expected a JSON object", while
+/// keeping `serde_path_to_error`'s pointer into the fields.
+pub(crate) mod object_only {
+    use std::fmt;
+    use std::marker::PhantomData;
+
+    use serde::de::value::MapAccessDeserializer;
+    use serde::de::{Deserialize, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
+
+    /// A `T` read from a JSON object only.
+    pub struct Object<T>(pub PhantomData<T>);
+
+    impl<'de, T: Deserialize<'de>> DeserializeSeed<'de> for Object<T> {
+        type Value = T;
+        fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<T, D::Error> {
+            d.deserialize_any(self)
+        }
+    }
+
+    impl<'de, T: Deserialize<'de>> Visitor<'de> for Object<T> {
+        type Value = T;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a JSON object")
+        }
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            T::deserialize(MapAccessDeserializer::new(map))
+        }
+    }
+
+    struct OptObject<T>(PhantomData<T>);
+
+    impl<'de, T: Deserialize<'de>> Visitor<'de> for OptObject<T> {
+        type Value = Option<T>;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a JSON object or null")
+        }
+        fn visit_unit<E>(self) -> Result<Option<T>, E> {
+            Ok(None)
+        }
+        fn visit_none<E>(self) -> Result<Option<T>, E> {
+            Ok(None)
+        }
+        fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Option<T>, A::Error> {
+            T::deserialize(MapAccessDeserializer::new(map)).map(Some)
+        }
+    }
+
+    struct Objects<T>(PhantomData<T>);
+
+    impl<'de, T: Deserialize<'de>> Visitor<'de> for Objects<T> {
+        type Value = Vec<T>;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("an array of JSON objects")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<T>, A::Error> {
+            let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(1024));
+            while let Some(v) = seq.next_element_seed(Object::<T>(PhantomData))? {
+                out.push(v);
+            }
+            Ok(out)
+        }
+    }
+
+    /// A required object field.
+    pub fn object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<T, D::Error> {
+        d.deserialize_any(Object::<T>(PhantomData))
+    }
+
+    /// An optional object field (`null` or left out is `None`).
+    pub fn opt_object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Option<T>, D::Error> {
+        d.deserialize_any(OptObject::<T>(PhantomData))
+    }
+
+    /// An array of objects.
+    pub fn objects<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Vec<T>, D::Error> {
+        d.deserialize_seq(Objects::<T>(PhantomData))
+    }
+}
+
 /// A start or goal: `y` may be left out (it is -12 for the start, 10 for the goal).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EndPoint {
     /// Metres across the corridor, in `[-5, 5]`.
-    #[schema(example = -1.0)]
+    #[schema(example = -1.0, minimum = -5.0, maximum = 5.0)]
     pub x: f64,
     /// Must be -12 for the start and 10 for the goal when given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -60,16 +148,16 @@ pub struct TimedPoint {
 #[serde(deny_unknown_fields)]
 pub struct ObstacleDto {
     /// Centre, metres across, in `[-5, 5]`.
-    #[schema(example = -1.2)]
+    #[schema(example = -1.2, minimum = -5.0, maximum = 5.0)]
     pub x: f64,
     /// Centre, metres along, in `[-12, 10]`.
-    #[schema(example = 0.0)]
+    #[schema(example = 0.0, minimum = -12.0, maximum = 10.0)]
     pub y: f64,
     /// Radius of the felt spatial effect, metres, in `[0.5, 2]`.
-    #[schema(example = 1.0)]
+    #[schema(example = 1.0, minimum = 0.5, maximum = 2.0)]
     pub radius: f64,
     /// Danger level in `[0, 1]`.
-    #[schema(example = 0.8)]
+    #[schema(example = 0.8, minimum = 0.0, maximum = 1.0)]
     pub danger: f64,
 }
 
@@ -78,16 +166,22 @@ pub struct ObstacleDto {
 #[serde(deny_unknown_fields)]
 pub struct WeightsPatch {
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub shortest_path: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub direction_change: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub parallel: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub walking_side: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub boundary: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(minimum = 0.0, maximum = 1e6)]
     pub obstacle: Option<f64>,
 }
 
@@ -97,13 +191,13 @@ pub struct WeightsPatch {
 pub struct PersonalityDto {
     /// One of the presets of `GET /v1/personalities`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = "default")]
+    #[schema(example = "default", schema_with = preset_schema)]
     pub preset: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
     pub weights: Option<WeightsPatch>,
     /// The bias `b` of R1 (default 40).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 40.0)]
+    #[schema(example = 40.0, minimum = -1e9, maximum = 1e9)]
     pub bias: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub walking_side: Option<WalkingSide>,
@@ -120,15 +214,75 @@ pub enum PlannerKind {
     Optimizer,
 }
 
+/// The schema of a start or a goal: `x` in the corridor, `y` left out, null or
+/// exactly `y` (the OpenAPI form of [`EndPoint`] at that end).
+fn end_point_schema(what: &str, y: f64) -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, SchemaType, Type};
+    ObjectBuilder::new()
+        .schema_type(Type::Object)
+        .description(Some(format!(
+            "The {what}: `x` in metres across the corridor; `y` may be left out (it is {y})."
+        )))
+        .property(
+            "x",
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
+                    utoipa::openapi::KnownFormat::Double,
+                )))
+                .minimum(Some(-crate::scene::WALL_X_M))
+                .maximum(Some(crate::scene::WALL_X_M))
+                .examples([-1.0]),
+        )
+        .required("x")
+        .property(
+            "y",
+            ObjectBuilder::new()
+                .schema_type(SchemaType::Array(vec![Type::Number, Type::Null]))
+                .description(Some(format!("Must be {y} when given.")))
+                .enum_values(Some([serde_json::json!(y), serde_json::Value::Null])),
+        )
+        .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+        .build()
+}
+
+fn start_schema() -> utoipa::openapi::schema::Object {
+    end_point_schema("start", START_Y_M)
+}
+
+fn goal_schema() -> utoipa::openapi::schema::Object {
+    end_point_schema("goal", GOAL_Y_M)
+}
+
+/// A preset name: one of [`Preset::ALL`], or null for `default`.
+fn preset_schema() -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{ObjectBuilder, SchemaType, Type};
+    let mut names: Vec<serde_json::Value> = Preset::ALL
+        .iter()
+        .map(|p| serde_json::Value::from(p.name()))
+        .collect();
+    names.push(serde_json::Value::Null);
+    ObjectBuilder::new()
+        .schema_type(SchemaType::Array(vec![Type::String, Type::Null]))
+        .description(Some("One of the presets of `GET /v1/personalities`."))
+        .enum_values(Some(names))
+        .examples(["default"])
+        .build()
+}
+
 /// `POST /v1/plan`: plan one walker's path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanRequest {
+    #[serde(deserialize_with = "object_only::object")]
+    #[schema(schema_with = start_schema)]
     pub start: EndPoint,
+    #[serde(deserialize_with = "object_only::object")]
+    #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
     pub obstacle: Option<ObstacleDto>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
     pub personality: Option<PersonalityDto>,
     /// `policy` (default) or `optimizer`.
     #[serde(default)]
@@ -138,6 +292,7 @@ pub struct PlanRequest {
     pub sfm: bool,
     /// A model id from `GET /v1/models` (policy planner only); default: the server's default model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(min_length = 1, max_length = 128)]
     pub model: Option<String>,
 }
 
@@ -145,13 +300,19 @@ pub struct PlanRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluateRequest {
+    #[serde(deserialize_with = "object_only::object")]
+    #[schema(schema_with = start_schema)]
     pub start: EndPoint,
+    #[serde(deserialize_with = "object_only::object")]
+    #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
     pub obstacle: Option<ObstacleDto>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
     pub personality: Option<PersonalityDto>,
     /// 12 points: the start, one on each node line y = -10, -8, …, 8, the goal.
+    #[serde(deserialize_with = "object_only::objects")]
+    #[schema(min_items = 12, max_items = 12)]
     pub path: Vec<PointDto>,
 }
 
@@ -159,6 +320,9 @@ pub struct EvaluateRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BatchRequest {
+    /// At least one; at most the server's batch limit (10 000 by default).
+    #[serde(deserialize_with = "object_only::objects")]
+    #[schema(min_items = 1, max_items = 10_000)]
     pub queries: Vec<PlanRequest>,
 }
 

@@ -37,6 +37,23 @@ pub enum Command {
     Plan(PlanArgs),
     /// Draw a plan request's scene with the paths of every planner (SVG or PNG).
     Plot(PlotArgs),
+    /// Write a random-weights fixture model (for scripts and CI before a trained one exists).
+    #[command(hide = true)]
+    FixtureModel(FixtureModelArgs),
+}
+
+/// Where and which fixture model to write.
+#[derive(Debug, Args)]
+pub struct FixtureModelArgs {
+    /// Folder to write `<id>.onnx` + `<id>.json` into (created if missing).
+    #[arg(long = "models", default_value = "models")]
+    pub models_dir: PathBuf,
+    /// Model id.
+    #[arg(long, default_value = "default")]
+    pub id: String,
+    /// Seed of the random weights (the same seed writes the same bytes).
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
 }
 
 /// Where a JSON request comes from.
@@ -106,6 +123,7 @@ pub fn main() -> ExitCode {
             Ok(())
         }
         Command::Healthcheck(args) => crate::server::healthcheck(&args).map_err(CliError::Other),
+        Command::FixtureModel(args) => run_fixture_model(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -257,5 +275,22 @@ fn run_plot(args: &PlotArgs) -> Result<(), CliError> {
     };
     draw_scene(&args.output, &q.scene, &paths, &title)?;
     eprintln!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn run_fixture_model(args: &FixtureModelArgs) -> Result<(), CliError> {
+    std::fs::create_dir_all(&args.models_dir).map_err(|e| {
+        CliError::Other(anyhow::anyhow!(
+            "creating {}: {e}",
+            args.models_dir.display()
+        ))
+    })?;
+    crate::policy::testing::write_random_model(&args.models_dir, &args.id, args.seed)
+        .map_err(|e| CliError::Other(anyhow::anyhow!("writing the fixture model: {e}")))?;
+    eprintln!(
+        "wrote the random-weights fixture model {:?} to {}",
+        args.id,
+        args.models_dir.display()
+    );
     Ok(())
 }

@@ -211,13 +211,20 @@ fn pointer_of(path: &serde_path_to_error::Path) -> String {
     pointer
 }
 
-/// Reads `bytes` as a `T`, naming the field (as a JSON pointer) when a value
+/// Reads `bytes` (a JSON object) as a `T`, naming the field (as a JSON pointer) when a value
 /// has the wrong type, is missing or unknown, or is a number too large for a
 /// 64-bit float (`1e999`, which serde_json reports as a syntax error).
 /// Shared by the CLI and the server.
 pub fn from_json_slice<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
     let mut de = serde_json::Deserializer::from_slice(bytes);
-    match serde_path_to_error::deserialize::<_, T>(&mut de) {
+    let mut track = serde_path_to_error::Track::new();
+    let seed = crate::api::object_only::Object::<T>(std::marker::PhantomData);
+    let result = serde::de::DeserializeSeed::deserialize(
+        seed,
+        serde_path_to_error::Deserializer::new(&mut de, &mut track),
+    )
+    .map_err(|e| serde_path_to_error::Error::new(track.path(), e));
+    match result {
         Ok(v) => {
             // Trailing characters after the document.
             de.end().map_err(|_| {
