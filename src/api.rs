@@ -237,10 +237,16 @@ fn end_point_schema(what: &str, y: f64) -> utoipa::openapi::schema::Object {
         .required("x")
         .property(
             "y",
+            // minimum = maximum: the one value (an enum of a number and null
+            // is beyond some SDK generators).
             ObjectBuilder::new()
                 .schema_type(SchemaType::Array(vec![Type::Number, Type::Null]))
+                .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
+                    utoipa::openapi::KnownFormat::Double,
+                )))
                 .description(Some(format!("Must be {y} when given.")))
-                .enum_values(Some([serde_json::json!(y), serde_json::Value::Null])),
+                .minimum(Some(y))
+                .maximum(Some(y)),
         )
         .additional_properties(Some(AdditionalProperties::FreeForm(false)))
         .build()
@@ -255,19 +261,20 @@ fn goal_schema() -> utoipa::openapi::schema::Object {
 }
 
 /// A preset name: one of [`Preset::ALL`], or null for `default`.
-fn preset_schema() -> utoipa::openapi::schema::Object {
-    use utoipa::openapi::schema::{ObjectBuilder, SchemaType, Type};
-    let mut names: Vec<serde_json::Value> = Preset::ALL
-        .iter()
-        .map(|p| serde_json::Value::from(p.name()))
-        .collect();
-    names.push(serde_json::Value::Null);
-    ObjectBuilder::new()
-        .schema_type(SchemaType::Array(vec![Type::String, Type::Null]))
-        .description(Some("One of the presets of `GET /v1/personalities`."))
-        .enum_values(Some(names))
-        .examples(["default"])
+fn preset_schema() -> utoipa::openapi::schema::Schema {
+    use utoipa::openapi::schema::{ObjectBuilder, OneOfBuilder, Type};
+    let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+    OneOfBuilder::new()
+        .item(ObjectBuilder::new().schema_type(Type::Null))
+        .item(
+            ObjectBuilder::new()
+                .schema_type(Type::String)
+                .description(Some("One of the presets of `GET /v1/personalities`."))
+                .enum_values(Some(names))
+                .examples(["default"]),
+        )
         .build()
+        .into()
 }
 
 /// `POST /v1/plan`: plan one walker's path.

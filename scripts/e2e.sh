@@ -1,0 +1,110 @@
+#!/usr/bin/env bash
+# End-to-end checks against a live `pedplan serve` on loopback:
+#   sdk           generate the Python SDK from openapi/openapi.json, install it
+#                 in a throwaway venv, run scripts/sdk_roundtrip.py
+#   schemathesis  every schemathesis check, fixed seed (printed)
+#   soak          examples/soak.rs: mixed load, RSS, SIGTERM under load
+#   all           the three, in that order (the default)
+# Usage: scripts/e2e.sh [sdk|schemathesis|soak|all]
+# Environment: PEDPLAN_BIN (default target/debug/pedplan), E2E_VENV (.venv-e2e),
+# SCHEMATHESIS_SEED, SCHEMATHESIS_MAX_EXAMPLES, SOAK_SECONDS, SOAK_CONCURRENCY.
+# The models are models/ when it holds default.onnx, else a random-weights
+# fixture model written to a temp folder. The server is always stopped.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+what="${1:-all}"
+BIN="${PEDPLAN_BIN:-target/debug/pedplan}"
+VENV="${E2E_VENV:-.venv-e2e}"
+SEED="${SCHEMATHESIS_SEED:-20261214}"
+MAX_EXAMPLES="${SCHEMATHESIS_MAX_EXAMPLES:-100}"
+SOAK_SECONDS="${SOAK_SECONDS:-20}"
+SOAK_CONCURRENCY="${SOAK_CONCURRENCY:-16}"
+
+tmp="$(mktemp -d)"
+server_pid=""
+cleanup() {
+    if [[ -n "$server_pid" ]] && kill -0 "$server_pid" 2>/dev/null; then
+        kill -TERM "$server_pid" 2>/dev/null || true
+        wait "$server_pid" 2>/dev/null || true
+    fi
+    rm -rf "$tmp"
+}
+trap cleanup EXIT INT TERM
+
+[[ -x "$BIN" ]] || { echo "e2e: $BIN is missing; build it first (make e2e does)" >&2; exit 1; }
+
+if [[ -f models/default.onnx ]]; then
+    MODELS="models"
+else
+    MODELS="$tmp/models"
+    "$BIN" fixture-model --models "$MODELS" --id default --seed 7
+fi
+
+start_server() {
+    "$BIN" serve --addr 127.0.0.1:0 --models "$MODELS" --log-format json 2>"$tmp/server.log" &
+    server_pid=$!
+    for _ in $(seq 1 100); do
+        port="$(grep -o '"addr":"127.0.0.1:[0-9]*"' "$tmp/server.log" 2>/dev/null | head -1 | grep -o '[0-9]*"$' | tr -d '"' || true)"
+        if [[ -n "$port" ]]; then
+            BASE="http://127.0.0.1:$port"
+            echo "e2e: server pid $server_pid at $BASE (models: $MODELS)"
+            return 0
+        fi
+        kill -0 "$server_pid" 2>/dev/null || break
+        sleep 0.1
+    done
+    echo "e2e: the server did not start:" >&2
+    cat "$tmp/server.log" >&2
+    exit 1
+}
+
+stop_server() {
+    kill -TERM "$server_pid"
+    wait "$server_pid"
+    server_pid=""
+}
+
+run_sdk() {
+    echo "== SDK round trip (openapi-python-client) =="
+    "$VENV/bin/openapi-python-client" generate --path openapi/openapi.json \
+        --output-path "$tmp/sdk" --meta setup --config openapi/python-client.yaml 2>&1 | tee "$tmp/generate.log"
+    if grep -qi "warning\|error\|unable to" "$tmp/generate.log"; then
+        echo "e2e: openapi-python-client complained about openapi/openapi.json (see above)" >&2
+        exit 1
+    fi
+    python3 -m venv "$tmp/sdk-venv"
+    "$tmp/sdk-venv/bin/pip" install --quiet "$tmp/sdk"
+    "$tmp/sdk-venv/bin/python" scripts/sdk_roundtrip.py "$BASE"
+}
+
+run_schemathesis() {
+    echo "== schemathesis: all checks, seed $SEED, up to $MAX_EXAMPLES examples per operation =="
+    "$VENV/bin/schemathesis" --config-file schemathesis.toml run "$BASE/openapi.json" \
+        --checks all --max-examples "$MAX_EXAMPLES" --seed "$SEED" --workers 2 \
+        --request-timeout 60 --no-color
+}
+
+run_soak() {
+    echo "== soak: ${SOAK_SECONDS} s at concurrency $SOAK_CONCURRENCY =="
+    "${SOAK_BIN:-target/debug/examples/soak}" --server "$BIN" --models "$MODELS" \
+        --seconds "$SOAK_SECONDS" --concurrency "$SOAK_CONCURRENCY"
+}
+
+case "$what" in
+    sdk|schemathesis)
+        start_server
+        "run_$what"
+        stop_server
+        ;;
+    soak) run_soak ;;
+    all)
+        start_server
+        run_sdk
+        run_schemathesis
+        stop_server
+        run_soak
+        ;;
+    *) echo "usage: $0 [sdk|schemathesis|soak|all]" >&2; exit 2 ;;
+esac
+echo "e2e: $what passed"
