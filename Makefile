@@ -13,7 +13,7 @@ export ORT_DYLIB_PATH ?= $(abspath $(ORT_LIB))
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: run test ort build lint fmt clippy unit bench clean-ort venv
+.PHONY: run test ort build lint fmt clippy unit bench clean-ort venv e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -45,7 +45,7 @@ run: build
 	./target/release/pedplan serve
 
 ## Everything CI checks.
-test: ort venv fmt clippy unit
+test: ort venv fmt clippy unit e2e
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -55,6 +55,40 @@ clippy:
 
 unit:
 	PEDPLAN_REQUIRE_ONNX_CHECKER=1 PATH="$(abspath $(VENV))/bin:$$PATH" $(CARGO) test
+
+## End-to-end checks against a live server (scripts/e2e.sh): the generated
+## Python SDK, schemathesis, and a short load-and-soak run. After `unit`, whose
+## build they reuse: `cargo test --no-run` leaves target/debug/pedplan (test
+## profile, opt-level 1) and target/debug/examples/soak.
+E2E_VENV := .venv-e2e
+
+e2e-venv: $(E2E_VENV)/.done
+
+$(E2E_VENV)/.done: requirements-e2e.txt
+	$(PYTHON) -m venv $(E2E_VENV)
+	$(E2E_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(E2E_VENV)/bin/python -m pip install --quiet -r requirements-e2e.txt
+	@touch $@
+
+e2e-build: ort
+	$(CARGO) test --no-run --quiet
+
+e2e: e2e-build e2e-venv
+	scripts/e2e.sh all
+
+sdk-test: e2e-build e2e-venv
+	scripts/e2e.sh sdk
+
+schemathesis: e2e-build e2e-venv
+	scripts/e2e.sh schemathesis
+
+soak-short: e2e-build
+	SOAK_SECONDS=20 scripts/e2e.sh soak
+
+## The long soak of docs/benchmarks.md (release build, 60 s).
+soak: build
+	$(CARGO) build --release --example soak
+	PEDPLAN_BIN=target/release/pedplan SOAK_BIN=target/release/examples/soak SOAK_SECONDS=60 scripts/e2e.sh soak
 
 bench: ort
 	$(CARGO) bench

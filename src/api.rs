@@ -193,7 +193,11 @@ pub struct PersonalityDto {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(example = "default", schema_with = preset_schema)]
     pub preset: Option<String>,
-    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub weights: Option<WeightsPatch>,
     /// The bias `b` of R1 (default 40).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -287,9 +291,17 @@ pub struct PlanRequest {
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
-    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub obstacle: Option<ObstacleDto>,
-    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub personality: Option<PersonalityDto>,
     /// `policy` (default) or `optimizer`.
     #[serde(default)]
@@ -313,9 +325,17 @@ pub struct EvaluateRequest {
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
-    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub obstacle: Option<ObstacleDto>,
-    #[serde(default, deserialize_with = "object_only::opt_object", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub personality: Option<PersonalityDto>,
     /// 12 points: the start, one on each node line y = -10, -8, …, 8, the goal.
     #[serde(deserialize_with = "object_only::objects")]
