@@ -8,8 +8,10 @@
 //! every second, then sends SIGTERM while the load goes on. It fails (exit 1)
 //! unless: no 5xx; no dropped connection; every good request 200 and every bad
 //! one 4xx; the mean RSS of the last sixth of the run within 10 % of the mean
-//! of the second sixth (after warm-up); after SIGTERM every request that got a
-//! connection is answered and the server exits 0.
+//! of the second sixth (after warm-up); after SIGTERM every request the server
+//! read is answered (connections refused by the closed listener, and idle
+//! keep-alive connections reset as a request starts on them, were not
+//! accepted and are counted apart) and the server exits 0.
 //!
 //! ```text
 //! cargo build --example soak
@@ -94,6 +96,7 @@ struct Counters {
     wrong_status: AtomicU64,
     dropped: AtomicU64,
     refused_after_sigterm: AtomicU64,
+    reset_unread_after_sigterm: AtomicU64,
     lost_after_sigterm: AtomicU64,
     answered_after_sigterm: AtomicU64,
     latency_us_sum: AtomicU64,
@@ -338,10 +341,24 @@ async fn main() {
                             Err(e) => Err(format!("{e:?}")),
                         }
                     }
-                    Err(e) if after_sigterm && e.is_connect() => {
+                    Err(e) if sigterm_sent.load(Ordering::SeqCst) && e.is_connect() => {
                         // Not accepted: the listener is closed.
                         counters
                             .refused_after_sigterm
+                            .fetch_add(1, Ordering::Relaxed);
+                        break;
+                    }
+                    // The HTTP/1.1 keep-alive race: the server closes an idle
+                    // connection on SIGTERM as the client starts a request on
+                    // it; the server never read that request (hyper finishes
+                    // every request it has read), so it was not accepted.
+                    Err(e)
+                        if sigterm_sent.load(Ordering::SeqCst)
+                            && e.is_request()
+                            && format!("{e:?}").contains("ConnectionReset") =>
+                    {
+                        counters
+                            .reset_unread_after_sigterm
                             .fetch_add(1, Ordering::Relaxed);
                         break;
                     }
@@ -482,9 +499,10 @@ async fn main() {
         _ => failures.push("too few VmRSS samples (run at least 6 s)".to_string()),
     }
     println!(
-        "soak: after SIGTERM: {} answered, {} refused (listener closed), {lost} lost; server exited {exit:?} {shutdown_s:.2} s after SIGTERM",
+        "soak: after SIGTERM: {} answered, {} refused (listener closed), {} reset unread (idle keep-alive closed), {lost} lost; server exited {exit:?} {shutdown_s:.2} s after SIGTERM",
         c.answered_after_sigterm.load(Ordering::Relaxed),
-        c.refused_after_sigterm.load(Ordering::Relaxed)
+        c.refused_after_sigterm.load(Ordering::Relaxed),
+        c.reset_unread_after_sigterm.load(Ordering::Relaxed)
     );
     if five_xx > 0 {
         failures.push(format!("{five_xx} responses were 5xx"));
