@@ -10,7 +10,7 @@
 //! one 4xx; the mean RSS of the last sixth of the run within 10 % of the mean
 //! of the second sixth (after warm-up); after SIGTERM every request the server
 //! read is answered (connections refused by the closed listener, and idle
-//! keep-alive connections reset as a request starts on them, were not
+//! keep-alive connections closed as a request starts on them, were not
 //! accepted and are counted apart) and the server exits 0.
 //!
 //! ```text
@@ -96,7 +96,7 @@ struct Counters {
     wrong_status: AtomicU64,
     dropped: AtomicU64,
     refused_after_sigterm: AtomicU64,
-    reset_unread_after_sigterm: AtomicU64,
+    closed_unread_after_sigterm: AtomicU64,
     lost_after_sigterm: AtomicU64,
     answered_after_sigterm: AtomicU64,
     latency_us_sum: AtomicU64,
@@ -348,17 +348,22 @@ async fn main() {
                             .fetch_add(1, Ordering::Relaxed);
                         break;
                     }
-                    // The HTTP/1.1 keep-alive race: the server closes an idle
-                    // connection on SIGTERM as the client starts a request on
-                    // it; the server never read that request (hyper finishes
-                    // every request it has read), so it was not accepted.
+                    // The HTTP/1.1 keep-alive race: on SIGTERM the server closes
+                    // (FIN or RST) the connections that are idle, i.e. where it
+                    // has not read a request; a request the client starts on
+                    // one at that moment was never read (hyper finishes every
+                    // request it has read), so it was not accepted. A client
+                    // cannot tell this apart from a request dropped after it
+                    // was read; see docs/benchmarks.md "Soak".
                     Err(e)
                         if sigterm_sent.load(Ordering::SeqCst)
                             && e.is_request()
-                            && format!("{e:?}").contains("ConnectionReset") =>
+                            && ["ConnectionReset", "IncompleteMessage"]
+                                .iter()
+                                .any(|k| format!("{e:?}").contains(k)) =>
                     {
                         counters
-                            .reset_unread_after_sigterm
+                            .closed_unread_after_sigterm
                             .fetch_add(1, Ordering::Relaxed);
                         break;
                     }
@@ -499,10 +504,10 @@ async fn main() {
         _ => failures.push("too few VmRSS samples (run at least 6 s)".to_string()),
     }
     println!(
-        "soak: after SIGTERM: {} answered, {} refused (listener closed), {} reset unread (idle keep-alive closed), {lost} lost; server exited {exit:?} {shutdown_s:.2} s after SIGTERM",
+        "soak: after SIGTERM: {} answered, {} refused (listener closed), {} closed unread (idle keep-alive closed), {lost} lost; server exited {exit:?} {shutdown_s:.2} s after SIGTERM",
         c.answered_after_sigterm.load(Ordering::Relaxed),
         c.refused_after_sigterm.load(Ordering::Relaxed),
-        c.reset_unread_after_sigterm.load(Ordering::Relaxed)
+        c.closed_unread_after_sigterm.load(Ordering::Relaxed)
     );
     if five_xx > 0 {
         failures.push(format!("{five_xx} responses were 5xx"));
