@@ -13,7 +13,9 @@ export ORT_DYLIB_PATH ?= $(abspath $(ORT_LIB))
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: run test ort build lint fmt clippy unit bench clean-ort venv e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak
+.PHONY: run test ort build lint fmt clippy unit browser-test bench clean-ort venv \
+	openapi lint-openapi lint-docker lint-k8s lint-deploy bench-http \
+	e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -45,7 +47,7 @@ run: build
 	./target/release/pedplan serve
 
 ## Everything CI checks.
-test: ort venv fmt clippy unit e2e
+test: ort venv fmt clippy lint-deploy unit browser-test e2e
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -56,8 +58,20 @@ clippy:
 unit:
 	PEDPLAN_REQUIRE_ONNX_CHECKER=1 PATH="$(abspath $(VENV))/bin:$$PATH" $(CARGO) test
 
+## The path viewer (GET /) in headless chromium against a live server; the
+## screenshot is saved as target/browser/viewer.png. Installs Debian's chromium
+## (and a font for the text) only when /usr/bin/chromium is missing.
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+browser-test: ort
+	$(CARGO) build --bin pedplan --example fixture_model
+	@test -x /usr/bin/chromium || { $(SUDO) apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends chromium fonts-liberation; }
+	cd tests/browser && npm ci --no-audit --no-fund --loglevel=error
+	tests/browser/run.sh
+
 ## End-to-end checks against a live server (scripts/e2e.sh): the generated
-## Python SDK, schemathesis, and a short load-and-soak run. After `unit`, whose
+## Python SDK, schemathesis, and a 30 s load-and-soak run. After `unit`, whose
 ## build they reuse: `cargo test --no-run` leaves target/debug/pedplan (test
 ## profile, opt-level 1) and target/debug/examples/soak.
 E2E_VENV := .venv-e2e
@@ -83,15 +97,38 @@ schemathesis: e2e-build e2e-venv
 	scripts/e2e.sh schemathesis
 
 soak-short: e2e-build
-	SOAK_SECONDS=20 scripts/e2e.sh soak
+	SOAK_SECONDS=30 scripts/e2e.sh soak
 
 ## The long soak of docs/benchmarks.md (release build, 60 s).
 soak: build
-	$(CARGO) build --release --example soak
-	PEDPLAN_BIN=target/release/pedplan SOAK_BIN=target/release/examples/soak SOAK_SECONDS=60 scripts/e2e.sh soak
+	$(CARGO) build --release --example soak --example fixture_model
+	PEDPLAN_BIN=target/release/pedplan SOAK_BIN=target/release/examples/soak \
+	    FIXTURE_BIN=target/release/examples/fixture_model SOAK_SECONDS=60 scripts/e2e.sh soak
 
 bench: ort
 	$(CARGO) bench
+
+## The committed OpenAPI document, regenerated from the code.
+openapi:
+	$(CARGO) run --quiet -- openapi > openapi/openapi.json
+
+## Deployment checks: the OpenAPI document, the Dockerfile, the Kubernetes manifests.
+lint-deploy: lint-openapi lint-docker lint-k8s
+
+lint-openapi: venv
+	$(VENV)/bin/openapi-spec-validator openapi/openapi.json
+
+lint-docker: venv
+	$(VENV)/bin/hadolint Dockerfile
+
+lint-k8s: venv
+	$(VENV)/bin/yamllint -s deploy/k8s
+	$(VENV)/bin/kubernetes-validate --strict --quiet -k 1.30.0 \
+	    deploy/k8s/deployment.yaml deploy/k8s/service.yaml deploy/k8s/hpa.yaml
+
+## HTTP load benchmarks with wrk (docs/benchmarks.md, "HTTP service").
+bench-http: ort
+	scripts/bench_http.sh
 
 clean-ort:
 	rm -rf $(ORT_DIR)

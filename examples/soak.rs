@@ -8,7 +8,7 @@
 //! every second, then sends SIGTERM while the load goes on. It fails (exit 1)
 //! unless: no 5xx; no dropped connection; every good request 200 and every bad
 //! one 4xx; the mean RSS of the last sixth of the run within 10 % of the mean
-//! of the second sixth (after warm-up); after SIGTERM every request the server
+//! of the fourth sixth (after a warm-up of a third); after SIGTERM every request the server
 //! read is answered (connections refused by the closed listener, and idle
 //! keep-alive connections closed as a request starts on them, were not
 //! accepted and are counted apart) and the server exits 0.
@@ -472,7 +472,9 @@ async fn main() {
         (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
     };
     let d = args.seconds as f64;
-    let baseline = mean(d / 6.0, d / 3.0);
+    // Warm-up is the first third (the blocking pool and the allocator's
+    // arenas fill up); the baseline is the next sixth.
+    let baseline = mean(d / 3.0, d / 2.0);
     let last = mean(d - d / 6.0, d + 1.0);
     let peak = rss.iter().map(|(_, k)| *k).max().unwrap_or(0);
     let five_xx = c.server_errors.load(Ordering::Relaxed);
@@ -487,8 +489,8 @@ async fn main() {
             println!(
                 "soak: VmRSS mean {:.1} MiB over {:.0}-{:.0} s, {:.1} MiB over the last {:.0} s ({:+.1} %), peak {:.1} MiB",
                 b / 1024.0,
-                d / 6.0,
                 d / 3.0,
+                d / 2.0,
                 l / 1024.0,
                 d / 6.0,
                 change * 100.0,

@@ -9,7 +9,8 @@
 # Environment: PEDPLAN_BIN (default target/debug/pedplan), E2E_VENV (.venv-e2e),
 # SCHEMATHESIS_SEED, SCHEMATHESIS_MAX_EXAMPLES, SOAK_SECONDS, SOAK_CONCURRENCY.
 # The models are models/ when it holds default.onnx, else a random-weights
-# fixture model written to a temp folder. The server is always stopped.
+# fixture model (examples/fixture_model.rs, seed 7) written to a temp folder.
+# The server is always stopped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -18,7 +19,7 @@ BIN="${PEDPLAN_BIN:-target/debug/pedplan}"
 VENV="${E2E_VENV:-.venv-e2e}"
 SEED="${SCHEMATHESIS_SEED:-20261214}"
 MAX_EXAMPLES="${SCHEMATHESIS_MAX_EXAMPLES:-100}"
-SOAK_SECONDS="${SOAK_SECONDS:-20}"
+SOAK_SECONDS="${SOAK_SECONDS:-30}"
 SOAK_CONCURRENCY="${SOAK_CONCURRENCY:-16}"
 
 tmp="$(mktemp -d)"
@@ -38,7 +39,7 @@ if [[ -f models/default.onnx ]]; then
     MODELS="models"
 else
     MODELS="$tmp/models"
-    "$BIN" fixture-model --models "$MODELS" --id default --seed 7
+    "${FIXTURE_BIN:-target/debug/examples/fixture_model}" "$MODELS" default 7
 fi
 
 start_server() {
