@@ -71,7 +71,7 @@ browser-test: ort
 	tests/browser/run.sh
 
 ## End-to-end checks against a live server (scripts/e2e.sh): the generated
-## Python SDK, schemathesis, and a 30 s load-and-soak run. After `unit`, whose
+## Python SDK, schemathesis, and a 45 s load-and-soak run. After `unit`, whose
 ## build they reuse: `cargo test --no-run` leaves target/debug/pedplan (test
 ## profile, opt-level 1) and target/debug/examples/soak.
 E2E_VENV := .venv-e2e
@@ -97,7 +97,7 @@ schemathesis: e2e-build e2e-venv
 	scripts/e2e.sh schemathesis
 
 soak-short: e2e-build
-	SOAK_SECONDS=30 scripts/e2e.sh soak
+	SOAK_SECONDS=45 scripts/e2e.sh soak
 
 ## The long soak of docs/benchmarks.md (release build, 60 s).
 soak: build
