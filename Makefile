@@ -14,7 +14,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 
 .PHONY: run test ort build lint fmt clippy unit browser-test bench clean-ort venv \
-	openapi lint-openapi lint-docker lint-k8s lint-deploy bench-http
+	openapi lint-openapi lint-docker lint-k8s lint-deploy bench-http \
+	e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -46,7 +47,7 @@ run: build
 	./target/release/pedplan serve
 
 ## Everything CI checks.
-test: ort venv fmt clippy lint-deploy unit browser-test
+test: ort venv fmt clippy lint-deploy unit browser-test e2e
 
 fmt:
 	$(CARGO) fmt --all -- --check
@@ -68,6 +69,41 @@ browser-test: ort
 	    DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends chromium fonts-liberation; }
 	cd tests/browser && npm ci --no-audit --no-fund --loglevel=error
 	tests/browser/run.sh
+
+## End-to-end checks against a live server (scripts/e2e.sh): the generated
+## Python SDK, schemathesis, and a 45 s load-and-soak run. After `unit`, whose
+## build they reuse: `cargo test --no-run` leaves target/debug/pedplan (test
+## profile, opt-level 1) and target/debug/examples/soak.
+E2E_VENV := .venv-e2e
+
+e2e-venv: $(E2E_VENV)/.done
+
+$(E2E_VENV)/.done: requirements-e2e.txt
+	$(PYTHON) -m venv $(E2E_VENV)
+	$(E2E_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(E2E_VENV)/bin/python -m pip install --quiet -r requirements-e2e.txt
+	@touch $@
+
+e2e-build: ort
+	$(CARGO) test --no-run --quiet
+
+e2e: e2e-build e2e-venv
+	scripts/e2e.sh all
+
+sdk-test: e2e-build e2e-venv
+	scripts/e2e.sh sdk
+
+schemathesis: e2e-build e2e-venv
+	scripts/e2e.sh schemathesis
+
+soak-short: e2e-build
+	SOAK_SECONDS=45 scripts/e2e.sh soak
+
+## The long soak of docs/benchmarks.md (release build, 60 s).
+soak: build
+	$(CARGO) build --release --example soak --example fixture_model
+	PEDPLAN_BIN=target/release/pedplan SOAK_BIN=target/release/examples/soak \
+	    FIXTURE_BIN=target/release/examples/fixture_model SOAK_SECONDS=60 scripts/e2e.sh soak
 
 bench: ort
 	$(CARGO) bench
