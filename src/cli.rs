@@ -222,32 +222,19 @@ fn run_plot(args: &PlotArgs) -> Result<(), CliError> {
         dashed: true,
         markers: false,
     }];
-    let xy = |pts: &[crate::api::PointDto]| pts.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>();
     match &policy {
         Ok(policy) => {
             q.planner = PlannerKind::Policy;
             q.sfm = false;
             let r = plan_one(&q, Some(policy.as_ref())).map_err(plan_error)?;
-            paths.push(PlotPath {
-                label: format!("policy (R = {:.4})", r.reward.total),
-                color: POLICY_COLOR,
-                points: xy(&r.path),
-                dashed: false,
-                markers: true,
-            });
+            paths.push(planned_path("policy", POLICY_COLOR, &r));
         }
         Err(e) => eprintln!("note: not drawing the policy's path: {e:#}"),
     }
     q.planner = PlannerKind::Optimizer;
     q.sfm = true;
     let r = plan_one(&q, policy.as_ref().ok().map(|p| p.as_ref())).map_err(plan_error)?;
-    paths.push(PlotPath {
-        label: format!("optimiser (R = {:.4})", r.reward.total),
-        color: OPTIMIZER_COLOR,
-        points: xy(&r.path),
-        dashed: false,
-        markers: true,
-    });
+    paths.push(planned_path("optimiser", OPTIMIZER_COLOR, &r));
     if let Some(sfm) = &r.sfm {
         paths.push(PlotPath {
             label: format!("SFM (R = {:.4})", sfm.reward.total),
@@ -264,4 +251,19 @@ fn run_plot(args: &PlotArgs) -> Result<(), CliError> {
     draw_scene(&args.output, &q.scene, &paths, &title)?;
     eprintln!("wrote {}", args.output.display());
     Ok(())
+}
+
+/// A planner's 12-point path as a solid, marked line labelled with its reward.
+fn planned_path(
+    name: &str,
+    color: plotters::style::RGBColor,
+    r: &crate::api::PlanResponse,
+) -> PlotPath {
+    PlotPath {
+        label: format!("{name} (R = {:.4})", r.reward.total),
+        color,
+        points: r.path.iter().map(|p| (p.x, p.y)).collect(),
+        dashed: false,
+        markers: true,
+    }
 }

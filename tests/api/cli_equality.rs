@@ -32,6 +32,22 @@ fn pedplan(app: &TestApp, args: &[&str], stdin: &str) -> (i32, String, String) {
     )
 }
 
+/// Runs the CLI subcommand `args` on `request` and posts the same request to
+/// `route`; asserts the CLI succeeded and both gave the same JSON, and returns it.
+async fn assert_cli_matches_server(
+    app: &TestApp,
+    args: &[&str],
+    route: &str,
+    request: &Value,
+) -> Value {
+    let (code, out, err) = pedplan(app, args, &request.to_string());
+    assert_eq!(code, 0, "{err}");
+    let cli: Value = serde_json::from_str(&out).unwrap();
+    let server: Value = app.post_json(route, request).await.json().await.unwrap();
+    assert_eq!(cli, server);
+    cli
+}
+
 #[tokio::test]
 async fn a_policy_plan_gives_the_same_json_from_the_cli_and_the_server() {
     let app = spawn_app().await;
@@ -64,16 +80,7 @@ async fn an_optimizer_plan_without_models_gives_the_same_json_from_the_cli_and_t
         "personality": {"preset": "cautious", "weights": {"obstacle": 0.2}},
         "planner": "optimizer", "sfm": true
     });
-    let (code, out, err) = pedplan(&app, &["plan", "-", "--compact"], &request.to_string());
-    assert_eq!(code, 0, "{err}");
-    let cli: Value = serde_json::from_str(&out).unwrap();
-    let server: Value = app
-        .post_json("/v1/plan", &request)
-        .await
-        .json()
-        .await
-        .unwrap();
-    assert_eq!(cli, server);
+    assert_cli_matches_server(&app, &["plan", "-", "--compact"], "/v1/plan", &request).await;
     app.stop().await;
 }
 
@@ -82,20 +89,12 @@ async fn an_optimizer_plan_seeded_by_the_policy_gives_the_same_json_from_the_cli
     let app = spawn_app().await;
     let request = json!({"start": {"x": 2.0}, "goal": {"x": -1.0}, "planner": "optimizer",
                          "obstacle": {"x": 0.0, "y": 0.0, "radius": 1.5, "danger": 0.3}});
-    let (code, out, err) = pedplan(&app, &["plan", "-", "--compact"], &request.to_string());
-    assert_eq!(code, 0, "{err}");
-    let cli: Value = serde_json::from_str(&out).unwrap();
+    let cli =
+        assert_cli_matches_server(&app, &["plan", "-", "--compact"], "/v1/plan", &request).await;
     assert_eq!(
         cli["model"]["id"], "default",
         "the policy seeded the optimiser"
     );
-    let server: Value = app
-        .post_json("/v1/plan", &request)
-        .await
-        .json()
-        .await
-        .unwrap();
-    assert_eq!(cli, server);
     app.stop().await;
 }
 
@@ -107,16 +106,7 @@ async fn evaluate_gives_the_same_json_from_the_cli_and_the_server() {
         "obstacle": {"x": 1.0, "y": 0.0, "radius": 1.0, "danger": 0.5},
         "path": path_json(1.0, [1.0, 1.5, 2.0, 2.5, 3.0, 3.0, 2.5, 2.0, 2.0, 2.0], 2.0),
     });
-    let (code, out, err) = pedplan(&app, &["evaluate", "-"], &request.to_string());
-    assert_eq!(code, 0, "{err}");
-    let cli: Value = serde_json::from_str(&out).unwrap();
-    let server: Value = app
-        .post_json("/v1/evaluate", &request)
-        .await
-        .json()
-        .await
-        .unwrap();
-    assert_eq!(cli, server);
+    assert_cli_matches_server(&app, &["evaluate", "-"], "/v1/evaluate", &request).await;
     app.stop().await;
 }
 
