@@ -3,6 +3,11 @@
 //! many thorough runs with different seeds.
 //!
 //! `cargo run --release --example optimizer_check -- [problems=200] [runs=20] [threads=2]`
+//!
+//! With `OPTIMIZER_CHECK_CACHE=file`, the reference totals are read from that
+//! file when it holds them for the same problems and runs (and written to it
+//! otherwise), so that tuning the fast optimiser does not re-run the
+//! thorough ones.
 
 #[path = "../tests/common/optimizer_cases.rs"]
 mod optimizer_cases;
@@ -21,20 +26,31 @@ fn main() {
     let runs = args.get(1).copied().unwrap_or(20) as u64;
     let threads = args.get(2).copied().unwrap_or(2).max(1);
     let problems = problems(count, 42);
+    let cache = std::env::var_os("OPTIMIZER_CHECK_CACHE").map(std::path::PathBuf::from);
+    let cache_key = format!("{count} {runs}");
+    let cached: Option<Vec<f64>> = cache
+        .as_ref()
+        .and_then(|p| std::fs::read_to_string(p).ok())
+        .and_then(|text| {
+            let mut lines = text.lines();
+            (lines.next() == Some(cache_key.as_str()))
+                .then(|| lines.map(|l| l.parse().expect("cached total")).collect())
+        });
     let started = Instant::now();
     // (index, fast total, fast ms, reference total)
     let mut rows: Vec<(usize, f64, f64, f64)> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|t| {
                 let problems = &problems;
+                let cached = cached.as_ref();
                 s.spawn(move || {
                     let mut rows = Vec::new();
                     for (i, (scene, p)) in problems.iter().enumerate().skip(t).step_by(threads) {
                         let t0 = Instant::now();
                         let fast = optimize(scene, p, &[], &OptimizerConfig::default());
                         let ms = t0.elapsed().as_secs_f64() * 1e3;
-                        let best = reference(scene, p, runs);
-                        rows.push((i, fast.total, ms, best.total));
+                        let best = cached.map_or_else(|| reference(scene, p, runs).total, |c| c[i]);
+                        rows.push((i, fast.total, ms, best));
                     }
                     rows
                 })
@@ -46,6 +62,13 @@ fn main() {
             .collect()
     });
     rows.sort_by_key(|r| r.0);
+    if let (Some(path), None) = (&cache, &cached) {
+        let mut text = cache_key.clone();
+        for r in &rows {
+            text.push_str(&format!("\n{:e}", r.3));
+        }
+        std::fs::write(path, text).expect("writing the reference cache");
+    }
     let mut fails = 0;
     let mut better_or_equal = 0;
     let mut worst_rel: f64 = 0.0;

@@ -211,12 +211,17 @@ pub fn plan_batch(
     Ok(parallel_map(queries.len(), min_per_thread, answer))
 }
 
+/// The number of CPUs the process may use, read once: on Linux
+/// `available_parallelism` reads cgroup files on every call, which a
+/// per-request call would pay for.
+pub fn cpu_count() -> usize {
+    static CPUS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CPUS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+}
+
 /// `(0..n).map(f)` on all cores when there is enough work to share.
 fn parallel_map<T: Send>(n: usize, min_per_thread: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |t| t.get())
-        .min(n.div_ceil(min_per_thread.max(1)))
-        .max(1);
+    let threads = cpu_count().min(n.div_ceil(min_per_thread.max(1))).max(1);
     if threads == 1 {
         return (0..n).map(f).collect();
     }

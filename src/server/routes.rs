@@ -2,9 +2,10 @@
 //!
 //! Handlers are thin: read the body with [`ApiJson`], parse it into a validated
 //! query (`api`), hand the work to the planning core, answer with the core's
-//! DTO. Planning (policy inference, the optimiser, the SFM, batches) runs on
-//! tokio's blocking pool so that it cannot stall the async workers; scoring one
-//! given path (`/v1/evaluate`) takes microseconds and runs inline.
+//! DTO. The optimiser (milliseconds) and batches run on tokio's blocking pool
+//! so that they cannot stall the async workers; one policy plan (an inference
+//! of about 10 µs, with the SFM about 40 µs) and scoring one given path
+//! (`/v1/evaluate`) run inline, where a thread hop would cost more than the work.
 
 use std::time::Instant;
 
@@ -111,7 +112,14 @@ pub async fn plan(
     let planner = state.planner();
     let label = planner_label(&query);
     let started = Instant::now();
-    let response = blocking(move || plan_one(&query, planner.as_deref())).await??;
+    let response = if query.planner == PlannerKind::Policy {
+        // One inference on a pooled session plus scoring (and the SFM when
+        // asked) takes microseconds: the hop to the blocking pool and back
+        // would cost more than the work, so it runs here.
+        plan_one(&query, planner.as_deref())?
+    } else {
+        blocking(move || plan_one(&query, planner.as_deref())).await??
+    };
     metrics::record_planner("plan", label, started.elapsed());
     Ok(Json(response))
 }
@@ -182,8 +190,7 @@ const RESULTS_PER_THREAD: usize = 256;
 /// writes, serialised in chunks on all cores: a batch of 1 000 plans is
 /// about a megabyte of numbers, which one core takes milliseconds to format.
 pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
+    let threads = crate::plan::cpu_count()
         .min(results.len() / RESULTS_PER_THREAD)
         .max(1);
     let chunk = results.len().div_ceil(threads).max(1);
@@ -283,7 +290,7 @@ pub async fn personalities() -> Json<PersonalitiesResponse> {
     responses((status = 200, description = "The loaded models and the default one", body = ModelsResponse))
 )]
 pub async fn models(State(state): State<AppState>) -> Json<ModelsResponse> {
-    Json(state.policy.listing.clone())
+    Json(ModelsResponse::clone(&state.policy.listing))
 }
 
 /// Liveness: the process is up and answering.

@@ -28,7 +28,9 @@ pub struct ModelsResponse {
 #[derive(Clone, Default)]
 pub struct PolicyModels {
     pub planner: Option<Arc<dyn PolicyPlanner>>,
-    pub listing: ModelsResponse,
+    /// Behind an `Arc`: axum clones the state for every request, and the
+    /// cards hold whole training configurations.
+    pub listing: Arc<ModelsResponse>,
 }
 
 impl PolicyModels {
@@ -48,7 +50,7 @@ impl PolicyModels {
         };
         PolicyModels {
             planner: Some(Arc::new(runtime)),
-            listing,
+            listing: Arc::new(listing),
         }
     }
 

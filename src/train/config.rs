@@ -47,6 +47,8 @@ pub struct PpoConfig {
     pub norm_adv: bool,
     /// Divide rewards by their running standard deviation (and remove the running mean).
     pub norm_reward: bool,
+    /// The baseline subtracted from each reward to form its advantage.
+    pub baseline: Baseline,
     /// Width of each hidden layer of the policy network.
     pub hidden: Vec<usize>,
     /// Width of each hidden layer of the value network.
@@ -67,6 +69,11 @@ pub struct PpoConfig {
     pub initial_offset_m: f64,
     /// Probability that a scene has an obstacle.
     pub obstacle_probability: f64,
+    /// Width of the training-only safety margin around the obstacle, metres
+    /// (see [`super::env::SafetyMargin`]).
+    pub safety_margin_m: f64,
+    /// Strength of the safety margin's penalty (0: off, the plain SPEC reward).
+    pub safety_coef: f64,
     /// Keep a scene whose path entered the obstacle for another attempt (paper §4).
     pub reset_on_success: bool,
     /// At most this many attempts at one conflicting scene before it is replaced.
@@ -78,6 +85,22 @@ pub struct PpoConfig {
     pub weight_ranges: WeightRanges,
     /// Worker threads for rewards and rollouts (0: all cores).
     pub threads: usize,
+}
+
+/// The baseline of the advantage `A = R - b`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Baseline {
+    /// `b = V(obs)`, the value head's estimate (cleanrl's, one-step GAE).
+    Critic,
+    /// `b` = the mean reward of the other `samples_per_scene − 1` actions at
+    /// the same scene (the leave-one-out baseline, RLOO). Exact per scene, so
+    /// the advantage carries no critic error: with a small action noise, the
+    /// differences between actions at one scene are far smaller than the
+    /// critic's error across scenes. Needs `samples_per_scene ≥ 2`. The value
+    /// head is still trained and reported (explained variance).
+    #[default]
+    Group,
 }
 
 /// Values derived from a [`PpoConfig`], computed once.
@@ -114,6 +137,7 @@ impl PpoConfig {
             target_kl: None,
             norm_adv: true,
             norm_reward: true,
+            baseline: Baseline::Group,
             hidden: vec![128, 128],
             critic_hidden: vec![64, 64],
             initial_log_std: -0.5,
@@ -123,6 +147,8 @@ impl PpoConfig {
             offset_scale_m: 6.0,
             initial_offset_m: -1.0,
             obstacle_probability: 0.5,
+            safety_margin_m: 0.15,
+            safety_coef: 20.0,
             reset_on_success: true,
             max_attempts: 5,
             default_ratio_probability: 0.2,
@@ -178,6 +204,9 @@ impl PpoConfig {
                 self.buffer_size, self.minibatch_size
             ));
         }
+        if self.baseline == Baseline::Group && self.samples_per_scene < 2 {
+            bad.push("baseline \"group\" needs samples_per_scene ≥ 2".into());
+        }
         if self.total_timesteps == 0 {
             bad.push("total_timesteps must be positive".into());
         }
@@ -192,6 +221,9 @@ impl PpoConfig {
         }
         if self.offset_scale_m.is_nan() || self.offset_scale_m <= self.initial_offset_m.abs() {
             bad.push("offset_scale_m must exceed |initial_offset_m|".into());
+        }
+        if !(self.safety_margin_m >= 0.0 && self.safety_coef >= 0.0) {
+            bad.push("safety_margin_m and safety_coef must be ≥ 0".into());
         }
         if !(0.0..=1.0).contains(&self.obstacle_probability) {
             bad.push("obstacle_probability must lie in [0, 1]".into());

@@ -102,20 +102,49 @@ pub fn personality_from_ratios(rho: &[f64; 5]) -> Personality {
 /// Whether any sample of the path with free nodes `u` lies strictly inside
 /// the obstacle (`min_clearance_m < 0`).
 pub fn enters_obstacle(scene: &Scene, u: &[f64; FREE_NODES]) -> bool {
-    let Some(o) = scene.obstacle() else {
-        return false;
-    };
+    scene
+        .obstacle()
+        .is_some_and(|o| min_distance2(scene, o, u) < o.radius_m * o.radius_m)
+}
+
+/// The smallest squared distance from a sample of the path to the obstacle's centre.
+fn min_distance2(scene: &Scene, o: &Obstacle, u: &[f64; FREE_NODES]) -> f64 {
     let mut nodes = [Point::new(0.0, 0.0); NODE_COUNT];
     nodes[0] = scene.start();
     nodes[NODE_COUNT - 1] = scene.goal();
     for k in 0..FREE_NODES {
         nodes[k + 1] = Point::new(u[k], crate::path::node_y(k + 1));
     }
-    let r2 = o.radius_m * o.radius_m;
-    (0..=N).any(|j| {
-        let s = sample_of(&nodes, j);
-        (s - o.center).norm_squared() < r2
-    })
+    (0..=N)
+        .map(|j| (sample_of(&nodes, j) - o.center).norm_squared())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The trainer's safety margin (not part of SPEC's reward): while training,
+/// a path whose samples come within `margin_m` of the obstacle's edge loses
+/// `coef · w_obstacle · danger² · depth`, `depth` the deepest intrusion into
+/// the obstacle grown by `margin_m` (metres). The reward rewards hugging the
+/// edge, so a policy that is a few centimetres off grazes the obstacle; the
+/// margin makes it aim that much wide. It scales with the obstacle term's
+/// weight and danger², as R6 does, so a harmless obstacle (danger 0) or a
+/// walker who ignores obstacles is unaffected.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyMargin {
+    pub margin_m: f64,
+    pub coef: f64,
+}
+
+impl SafetyMargin {
+    /// The shaping penalty (≥ 0) of the path with free nodes `u`.
+    pub fn penalty(&self, task: &Task, u: &[f64; FREE_NODES]) -> f64 {
+        match task.scene.obstacle() {
+            Some(o) if self.coef > 0.0 && o.danger > 0.0 => {
+                let depth = o.radius_m + self.margin_m - min_distance2(&task.scene, o, u).sqrt();
+                self.coef * task.personality.weights.obstacle * o.danger * o.danger * depth.max(0.0)
+            }
+            _ => 0.0,
+        }
+    }
 }
 
 /// The outcome of one batched step.

@@ -10,8 +10,10 @@
 //! PPO's ratio, so the loss never evaluates `tanh` (slow on candle's CPU).
 //!
 //! One step per episode means no discounting and no bootstrapping: the value
-//! head estimates the expected (normalised) reward of the observation and the
-//! advantage is `R - V(obs)`.
+//! head estimates the expected (normalised) reward of the observation. The
+//! advantage is `R - V(obs)` (`baseline = "critic"`) or, by default, `R`
+//! minus the mean reward of the other actions sampled at the same scene
+//! (`baseline = "group"`, leave-one-out), which is free of critic error.
 //!
 //! The loop reads top to bottom in the phases of cleanrl's
 //! `ppo_continuous_action.py`: anneal → rollout → advantages → flatten (`b_`)
@@ -28,8 +30,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
-use super::config::PpoConfig;
-use super::env::{BatchEnv, SceneDistribution};
+use super::config::{Baseline, PpoConfig};
+use super::env::{BatchEnv, SafetyMargin, SceneDistribution};
 use crate::path::FREE_NODES;
 use crate::policy::graph::{Dense, PolicyGraph};
 use crate::policy::observation::{OBS_DIM, straight_line_prior};
@@ -389,6 +391,10 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         rng.random(),
     );
     let s = config.offset_scale_m;
+    let safety = SafetyMargin {
+        margin_m: config.safety_margin_m,
+        coef: config.safety_coef,
+    };
     let mut reward_stats = RunningStats {
         count: 0.0,
         mean: 0.0,
@@ -420,6 +426,9 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         let mut b_z: Vec<[f32; FREE_NODES]> = Vec::with_capacity(n);
         let mut b_logp: Vec<f32> = Vec::with_capacity(n);
         let mut b_rewards: Vec<f64> = Vec::with_capacity(n);
+        // The safety margin's penalties (empty when it is off): they enter
+        // the advantages, not the logged rewards.
+        let mut b_penalties: Vec<f64> = Vec::with_capacity(n);
         let (mut with_obstacle, mut collisions) = (0usize, 0usize);
         for _ in 0..derived.num_steps {
             let obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
@@ -446,6 +455,11 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                     .iter()
                     .filter(|t| t.scene.obstacle().is_some())
                     .count();
+            if safety.coef > 0.0 {
+                for (i, a) in actions.iter().enumerate() {
+                    b_penalties.push(safety.penalty(&env.tasks()[i / kk], a));
+                }
+            }
             let out = env.step(&actions);
             collisions += out.collided.iter().filter(|c| **c).count();
             b_obs.extend(obs);
@@ -453,7 +467,8 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         }
         global_step += n;
 
-        // Phase 3: advantages — `R - V(obs)` on normalised rewards.
+        // Phase 3: advantages — `R - b` on normalised rewards, `b` the
+        // critic's `V(obs)` or the other actions' mean at the same scene.
         if config.norm_reward {
             reward_stats.update(&b_rewards);
         }
@@ -464,14 +479,25 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         };
         let b_returns: Vec<f32> = b_rewards
             .iter()
-            .map(|r| ((r - r_mean) / r_std) as f32)
+            .enumerate()
+            .map(|(i, r)| ((r - b_penalties.get(i).unwrap_or(&0.0) - r_mean) / r_std) as f32)
             .collect();
         let b_values = model.values(&b_obs)?;
-        let b_advantages: Vec<f32> = b_returns
-            .iter()
-            .enumerate()
-            .map(|(i, r)| r - b_values[i / kk])
-            .collect();
+        let b_advantages: Vec<f32> = match config.baseline {
+            Baseline::Critic => b_returns
+                .iter()
+                .enumerate()
+                .map(|(i, r)| r - b_values[i / kk])
+                .collect(),
+            Baseline::Group => b_returns
+                .chunks(kk)
+                .flat_map(|g| {
+                    let sum: f32 = g.iter().sum();
+                    let others = (kk - 1) as f32;
+                    g.iter().map(move |r| r - (sum - r) / others)
+                })
+                .collect(),
+        };
 
         // Phase 4: flatten — the buffer is already flat (`b_` vectors); the
         // observations and actions become tensors once per update.

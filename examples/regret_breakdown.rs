@@ -1,0 +1,129 @@
+//! Where a policy loses reward against the optimiser on the held-out set:
+//! regret and collisions by scene kind and personality.
+//!
+//! `cargo run --release --example regret_breakdown -- models/default.onnx [queries]`
+use pedplan::eval::{HELD_OUT_SEED, held_out_set};
+use pedplan::optimizer::{OptimizerConfig, optimize};
+use pedplan::path::{FREE_NODES, Path, straight_free_nodes};
+use pedplan::plan::PolicyPlanner;
+use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
+use pedplan::reward::{evaluate, total_reward};
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let model = std::path::PathBuf::from(args.get(1).map_or("models/default.onnx", |s| s));
+    let n: usize = args.get(2).map_or(Ok(1000), |s| s.parse())?;
+    let id = model.file_stem().unwrap().to_str().unwrap().to_string();
+    let mut config = RuntimeConfig::new(model.parent().unwrap());
+    config.default_model = Some(id.clone());
+    let runtime = PolicyRuntime::load(&config)?;
+    let card = runtime
+        .models()
+        .into_iter()
+        .find(|m| m.id == id)
+        .unwrap()
+        .card;
+    let queries = held_out_set(n, HELD_OUT_SEED, &card.weight_ranges);
+    let pol = runtime.plan(Some(&id), &queries)?.1;
+    let cfg = OptimizerConfig::default();
+    let cfg = &cfg;
+    let opt: Vec<[f64; FREE_NODES]> = std::thread::scope(|s| {
+        let half = queries.len() / 2;
+        let (a, b) = queries.split_at(half);
+        let (pa, pb) = pol.split_at(half);
+        let h1 = s.spawn(move || {
+            a.iter()
+                .zip(pa)
+                .map(|((sc, p), u)| optimize(sc, p, &[*u], cfg).free_nodes)
+                .collect::<Vec<_>>()
+        });
+        let h2 = s.spawn(move || {
+            b.iter()
+                .zip(pb)
+                .map(|((sc, p), u)| optimize(sc, p, &[*u], cfg).free_nodes)
+                .collect::<Vec<_>>()
+        });
+        let mut v = h1.join().unwrap();
+        v.extend(h2.join().unwrap());
+        v
+    });
+    // group -> (count, sum regret, sum best gain, collisions, dangerous)
+    let mut groups: std::collections::BTreeMap<String, (usize, f64, f64, usize, usize)> =
+        Default::default();
+    let mut worst = Vec::new();
+    for (i, ((s, p), (u, o))) in queries.iter().zip(pol.iter().zip(&opt)).enumerate() {
+        let r = total_reward(s, p, u);
+        let ro = total_reward(s, p, o);
+        let rs = total_reward(s, p, &straight_free_nodes(s));
+        let m = evaluate(s, p, &Path::from_free_nodes(s, u).unwrap()).metrics;
+        let dang = s.obstacle().is_some_and(|o| o.danger >= 0.3);
+        let coll = dang && m.min_clearance_m.is_some_and(|c| c < 0.0);
+        if coll {
+            let mo = evaluate(s, p, &Path::from_free_nodes(s, o).unwrap()).metrics;
+            let rho = pedplan::policy::observation::weight_ratios(&p.weights).unwrap();
+            println!(
+                "COLL #{i} clearance {:.3} opt clearance {:.3} danger {:.2} rho_obs {:.2} regret {:.4}",
+                m.min_clearance_m.unwrap(),
+                mo.min_clearance_m.unwrap(),
+                s.obstacle().unwrap().danger,
+                rho[4],
+                ro - r
+            );
+        }
+        let kind = match s.obstacle() {
+            None => "no obstacle".to_string(),
+            Some(o) => format!("obstacle danger {:.1}-", (o.danger * 5.0).floor() / 5.0),
+        };
+        let pers = if i % 2 == 0 { "preset" } else { "random" };
+        let rho = pedplan::policy::observation::weight_ratios(&p.weights).unwrap();
+        let rho_obs = format!("rho_obstacle {:.0}-", rho[4].floor());
+        let rho_b = format!("rho_boundary {:.0}-", rho[3].floor());
+        for g in [
+            kind.clone(),
+            pers.to_string(),
+            format!("{kind} / {pers}"),
+            rho_obs,
+            rho_b,
+            "all".into(),
+        ] {
+            let e = groups.entry(g).or_default();
+            e.0 += 1;
+            e.1 += ro - r;
+            e.2 += ro - rs;
+            e.3 += coll as usize;
+            e.4 += dang as usize;
+        }
+        worst.push((ro - r, i, coll, kind, rho, *u, *o));
+    }
+    let total_gain = groups["all"].2;
+    println!(
+        "{:<40} {:>5} {:>10} {:>10} {:>10} {:>6}",
+        "group", "n", "regret", "share_lost", "gain", "coll"
+    );
+    for (g, (c, reg, gain, coll, dang)) in &groups {
+        println!(
+            "{g:<40} {c:>5} {:>10.4} {:>9.2}% {:>10.3} {coll}/{dang}",
+            reg / *c as f64,
+            100.0 * reg / total_gain,
+            gain
+        );
+    }
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (reg, i, coll, kind, rho, u, o) in worst.iter().take(15) {
+        let (s, _) = &queries[*i];
+        println!(
+            "#{i} regret {reg:.4} coll {coll} {kind} rho {:?} start {:.2} goal {:.2} obs {:?}",
+            rho.map(|v| (v * 100.0).round() / 100.0),
+            s.start().x,
+            s.goal().x,
+            s.obstacle()
+                .map(|o| (o.center.x, o.center.y, o.radius_m, o.danger))
+        );
+        println!(
+            "   pol {:?}\n   opt {:?}",
+            u.map(|v| (v * 100.0).round() / 100.0),
+            o.map(|v| (v * 100.0).round() / 100.0)
+        );
+    }
+    Ok(())
+}
