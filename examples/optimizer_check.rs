@@ -7,7 +7,9 @@
 //! With `OPTIMIZER_CHECK_CACHE=file`, the reference totals are read from that
 //! file when it holds them for the same problems and runs (and written to it
 //! otherwise), so that tuning the fast optimiser does not re-run the
-//! thorough ones.
+//! thorough ones. `OPTIMIZER_GRIDS`, `OPTIMIZER_RESTARTS` and
+//! `OPTIMIZER_POLISHED_STARTS` override those fields of the fast config, for
+//! tuning.
 
 #[path = "../tests/common/optimizer_cases.rs"]
 mod optimizer_cases;
@@ -26,6 +28,21 @@ fn main() {
     let runs = args.get(1).copied().unwrap_or(20) as u64;
     let threads = args.get(2).copied().unwrap_or(2).max(1);
     let problems = problems(count, 42);
+    let mut fast_config = OptimizerConfig::default();
+    let var = |name: &str| {
+        std::env::var(name)
+            .ok()
+            .map(|v| v.parse::<usize>().expect(name))
+    };
+    if let Some(v) = var("OPTIMIZER_GRIDS") {
+        fast_config.grids = v;
+    }
+    if let Some(v) = var("OPTIMIZER_RESTARTS") {
+        fast_config.restarts = v;
+    }
+    if let Some(v) = var("OPTIMIZER_POLISHED_STARTS") {
+        fast_config.polished_starts = v;
+    }
     let cache = std::env::var_os("OPTIMIZER_CHECK_CACHE").map(std::path::PathBuf::from);
     let cache_key = format!("{count} {runs}");
     let cached: Option<Vec<f64>> = cache
@@ -43,11 +60,12 @@ fn main() {
             .map(|t| {
                 let problems = &problems;
                 let cached = cached.as_ref();
+                let fast_config = &fast_config;
                 s.spawn(move || {
                     let mut rows = Vec::new();
                     for (i, (scene, p)) in problems.iter().enumerate().skip(t).step_by(threads) {
                         let t0 = Instant::now();
-                        let fast = optimize(scene, p, &[], &OptimizerConfig::default());
+                        let fast = optimize(scene, p, &[], fast_config);
                         let ms = t0.elapsed().as_secs_f64() * 1e3;
                         let best = cached.map_or_else(|| reference(scene, p, runs).total, |c| c[i]);
                         rows.push((i, fast.total, ms, best));

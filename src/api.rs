@@ -354,10 +354,14 @@ pub struct BatchRequest {
 }
 
 /// The model that planned a path.
+// Shared strings: a batch names the same model in every result, and cloning
+// these costs no allocation.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 pub struct ModelRef {
-    pub id: String,
-    pub sha256: String,
+    #[schema(value_type = String)]
+    pub id: std::sync::Arc<str>,
+    #[schema(value_type = String)]
+    pub sha256: std::sync::Arc<str>,
 }
 
 /// The SFM baseline's result.

@@ -83,7 +83,7 @@ impl Default for OptimizerConfig {
             grid_step_m: 0.07,
             polish_max_step_m: 0.5,
             polish_min_step_m: 1e-6,
-            grids: 5,
+            grids: 6,
             grid_growth: 0.37,
             polished_starts: 2,
             restarts: 2,

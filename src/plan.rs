@@ -170,7 +170,7 @@ pub fn plan_batch(
     // 2. One batched inference per model, for policy queries and optimiser seeds.
     let mut seeds: Vec<Option<[f64; FREE_NODES]>> = vec![None; queries.len()];
     if let Some(policy) = policy {
-        let mut by_model: Vec<(String, Vec<usize>)> = Vec::new();
+        let mut by_model: Vec<(std::sync::Arc<str>, Vec<usize>)> = Vec::new();
         for (i, r) in refs.iter().enumerate() {
             if let Some(r) = r {
                 match by_model.iter_mut().find(|(id, _)| *id == r.id) {

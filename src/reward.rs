@@ -9,7 +9,9 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, sample_of};
+use crate::path::{
+    FREE_NODES, N, NODE_COUNT, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, sample_of,
+};
 use crate::personality::{Personality, WalkingSide};
 use crate::scene::{Obstacle, Point, Scene};
 
@@ -114,14 +116,6 @@ pub struct RawRewards {
 }
 
 #[inline]
-fn wrong_side(x: f64, side: WalkingSide) -> f64 {
-    match side {
-        WalkingSide::Left => heaviside(x),
-        WalkingSide::Right => heaviside(-x),
-    }
-}
-
-#[inline]
 fn obstacle_term(s: &Point, o: &Obstacle) -> (f64, f64) {
     let dx = s.x - o.center.x;
     let dy = s.y - o.center.y;
@@ -159,30 +153,55 @@ pub fn raw_rewards(
     for i in 0..SEGMENT_COUNT - 1 {
         r2 -= heaviside(angle_deg(seg[i], seg[i + 1]) - DIRECTION_CHANGE_DEG);
     }
-    let (mut r3, mut r4, mut r5, mut r6) = (0.0, 0.0, 0.0, 0.0);
-    let mut min_dist2 = f64::INFINITY;
-    let mut prev_x = nodes[0].x;
-    let mut add_sample = |s: Point| {
-        r3 -= (s.x - prev_x).abs();
-        prev_x = s.x;
-        r4 -= wrong_side(s.x, side);
-        r5 -= heaviside(s.x.abs() - BOUNDARY_X_M);
-        if let Some(o) = obstacle {
-            let (g, dist2) = obstacle_term(&s, o);
-            r6 += g;
-            min_dist2 = min_dist2.min(dist2);
-        }
-    };
     // Samples j = 0..N in order, segment by segment: the same points as
-    // `sample_of` (s_j = P_i + t·p_i), without the per-sample division.
-    // For j = 0 the R3 term is |x_0 - x_0| = 0.
+    // `sample_of` (s_j = P_i + t·p_i, t = (j mod 20)/20, from a table of the
+    // same quotients), without the per-sample division. For j = 0 the R3 term
+    // is |x_0 - x_0| = 0. The counts of R4 and R5 are kept as integers and
+    // the loop is specialised for the walking side and the obstacle.
+    const T: [f64; SAMPLES_PER_SEGMENT] = {
+        let mut t = [0.0; SAMPLES_PER_SEGMENT];
+        let mut k = 0;
+        while k < SAMPLES_PER_SEGMENT {
+            t[k] = k as f64 / SAMPLES_PER_SEGMENT as f64;
+            k += 1;
+        }
+        t
+    };
+    let sign = match side {
+        WalkingSide::Left => 1.0,
+        WalkingSide::Right => -1.0,
+    };
+    let (mut r3, mut wrong, mut boundary) = (0.0, 0u32, 0u32);
+    let mut prev_x = nodes[0].x;
+    let mut xs = [0.0; SAMPLE_COUNT];
     for i in 0..SEGMENT_COUNT {
-        let p = nodes[i + 1] - nodes[i];
-        for t in 0..SAMPLES_PER_SEGMENT {
-            add_sample(nodes[i] + p * (t as f64 / SAMPLES_PER_SEGMENT as f64));
+        let (a, dx) = (nodes[i].x, nodes[i + 1].x - nodes[i].x);
+        for (k, t) in T.iter().enumerate() {
+            xs[i * SAMPLES_PER_SEGMENT + k] = a + dx * t;
         }
     }
-    add_sample(sample_of(nodes, N));
+    xs[N] = sample_of(nodes, N).x;
+    for &x in &xs {
+        r3 -= (x - prev_x).abs();
+        prev_x = x;
+        wrong += u32::from(sign * x >= 0.0);
+        boundary += u32::from(x.abs() - BOUNDARY_X_M >= 0.0);
+    }
+    let (mut r6, mut min_dist2) = (0.0, f64::INFINITY);
+    if let Some(o) = obstacle {
+        for i in 0..SEGMENT_COUNT {
+            let (a, p) = (nodes[i], nodes[i + 1] - nodes[i]);
+            for t in T {
+                let (g, dist2) = obstacle_term(&(a + p * t), o);
+                r6 += g;
+                min_dist2 = min_dist2.min(dist2);
+            }
+        }
+        let (g, dist2) = obstacle_term(&sample_of(nodes, N), o);
+        r6 += g;
+        min_dist2 = min_dist2.min(dist2);
+    }
+    let (r4, r5) = (-f64::from(wrong), -f64::from(boundary));
     RawRewards {
         shortest_path: r1,
         direction_change: r2,

@@ -322,10 +322,7 @@ fn the_runtime_plans_batches_as_a_policy_planner() {
     let answers = plan_batch(&queries, Some(&rt), true).unwrap();
     for (q, a) in queries.iter().zip(&answers) {
         let m = a.model.as_ref().unwrap();
-        assert_eq!(
-            (m.id.as_str(), m.sha256.as_str()),
-            ("default", card.onnx_sha256.as_str())
-        );
+        assert_eq!((&*m.id, &*m.sha256), ("default", card.onnx_sha256.as_str()));
         assert_eq!(a.path.len(), 12);
         assert_eq!(a.path[0].x, q.scene.start().x);
         assert!(a.path.iter().all(|p| p.x.abs() <= 5.0));

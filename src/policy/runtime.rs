@@ -302,6 +302,8 @@ impl SessionPool {
 
 struct ModelEntry {
     loaded: LoadedModel,
+    /// What each answer names (shared strings, cloned without allocating).
+    model_ref: ModelRef,
     pool: SessionPool,
 }
 
@@ -409,12 +411,14 @@ fn load_model(
             .map_err(refuse)?;
         pool.push(Mutex::new(session));
     }
+    let loaded = LoadedModel {
+        id: id.into(),
+        sha256,
+        card,
+    };
     Ok(ModelEntry {
-        loaded: LoadedModel {
-            id: id.into(),
-            sha256,
-            card,
-        },
+        model_ref: model_ref(&loaded),
+        loaded,
         pool: SessionPool {
             sessions: pool,
             next: AtomicUsize::new(0),
@@ -564,8 +568,8 @@ impl PolicyRuntime {
 
 fn model_ref(m: &LoadedModel) -> ModelRef {
     ModelRef {
-        id: m.id.clone(),
-        sha256: m.sha256.clone(),
+        id: m.id.as_str().into(),
+        sha256: m.sha256.as_str().into(),
     }
 }
 
@@ -582,7 +586,7 @@ impl PolicyPlanner for PolicyRuntime {
             .weight_ranges
             .check(&entry.loaded.id, personality)
             .map_err(PolicyError::OutOfRange)?;
-        Ok(model_ref(&entry.loaded))
+        Ok(entry.model_ref.clone())
     }
 
     /// Expects queries that passed [`PolicyPlanner::check`]; a personality
@@ -611,6 +615,6 @@ impl PolicyPlanner for PolicyRuntime {
             .zip(out.chunks_exact(FREE_NODES))
             .map(|(e, row)| decode(e, row))
             .collect();
-        Ok((model_ref(&entry.loaded), paths))
+        Ok((entry.model_ref.clone(), paths))
     }
 }

@@ -122,7 +122,7 @@ impl PpoConfig {
     pub fn default_config() -> Self {
         PpoConfig {
             seed: 1,
-            total_timesteps: 20_000_000,
+            total_timesteps: 40_000_000,
             learning_rate: 1e-3,
             anneal_lr: true,
             num_envs: 512,
