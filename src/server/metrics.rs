@@ -8,6 +8,8 @@
 //! - `pedplan_planner_duration_seconds{endpoint,planner}` (histogram): time spent
 //!   planning in the blocking pool, per endpoint and planner.
 //! - `pedplan_batch_queries` (histogram): queries per batch.
+//! - `pedplan_policy_batch_queries` (histogram): lone `/v1/plan` policy
+//!   queries answered together by one ONNX Runtime call (the micro-batcher).
 //! - `pedplan_models_loaded` (gauge).
 //!
 //! The recorder is process-global (the `metrics` facade is), installed once;
@@ -30,6 +32,8 @@ const SECONDS_BUCKETS: &[f64] = &[
 ];
 /// Batch-size buckets, queries.
 const BATCH_BUCKETS: &[f64] = &[1.0, 10.0, 100.0, 1000.0, 10000.0];
+/// Micro-batch buckets, queries (at most `batcher::MAX_BATCH`).
+const MICRO_BATCH_BUCKETS: &[f64] = &[1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
 
 /// The route label of requests that matched no route.
 const UNMATCHED: &str = "unmatched";
@@ -45,6 +49,12 @@ pub fn handle() -> PrometheusHandle {
                     b.set_buckets_for_metric(
                         Matcher::Full("pedplan_batch_queries".into()),
                         BATCH_BUCKETS,
+                    )
+                })
+                .and_then(|b| {
+                    b.set_buckets_for_metric(
+                        Matcher::Full("pedplan_policy_batch_queries".into()),
+                        MICRO_BATCH_BUCKETS,
                     )
                 })
                 .expect("bucket lists are non-empty")
@@ -80,6 +90,10 @@ fn describe() {
     metrics::describe_histogram!(
         "pedplan_batch_queries",
         "Queries per /v1/plan/batch request"
+    );
+    metrics::describe_histogram!(
+        "pedplan_policy_batch_queries",
+        "Lone /v1/plan policy queries answered by one shared inference"
     );
     metrics::describe_gauge!("pedplan_models_loaded", "Policy models loaded at start");
 }
@@ -146,6 +160,11 @@ pub fn record_planner(endpoint: &'static str, planner: &'static str, elapsed: Du
 /// Records the size of one batch.
 pub fn record_batch_size(queries: usize) {
     metrics::histogram!("pedplan_batch_queries").record(queries as f64);
+}
+
+/// Records the size of one micro-batch of lone policy plans.
+pub fn record_policy_batch(queries: usize) {
+    metrics::histogram!("pedplan_policy_batch_queries").record(queries as f64);
 }
 
 /// Records how many models the server loaded.

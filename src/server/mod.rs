@@ -22,6 +22,7 @@
 //! turn any bare error status into a problem → request timeout → routes (each
 //! with its body limit).
 
+pub mod batcher;
 pub mod config;
 pub mod metrics;
 pub mod openapi;
@@ -33,6 +34,7 @@ pub mod viewer;
 use std::future::Future;
 use std::io::{Read, Write};
 use std::net::{IpAddr, Ipv4Addr, Ipv6Addr, SocketAddr, TcpStream};
+use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
@@ -285,8 +287,16 @@ impl Application {
     pub async fn build_with(args: &ServeArgs, policy: PolicyModels) -> anyhow::Result<Self> {
         let _ = metrics::handle();
         metrics::set_models_loaded(policy.listing.models.len());
+        let batcher = match &policy.planner {
+            Some(planner) => Some(Arc::new(
+                batcher::PolicyBatcher::start(planner.clone())
+                    .context("cannot start the policy batching thread")?,
+            )),
+            None => None,
+        };
         let state = AppState {
             policy,
+            batcher,
             batch_limit: args.batch_limit,
         };
         let router = router(state, &RouterSettings::from(args))?;

@@ -112,7 +112,15 @@ pub async fn plan(
     let planner = state.planner();
     let label = planner_label(&query);
     let started = Instant::now();
-    let response = if query.planner == PlannerKind::Policy {
+    let response = if let (PlannerKind::Policy, false, Some(batcher)) =
+        (query.planner, query.sfm, state.batcher.as_ref())
+    {
+        // Lone policy plans share ONNX Runtime calls (see `batcher`).
+        batcher
+            .plan(query)
+            .await
+            .map_err(|_| ApiError::Internal("the policy batching thread is gone".into()))??
+    } else if query.planner == PlannerKind::Policy {
         // One inference on a pooled session plus scoring (and the SFM when
         // asked) takes microseconds: the hop to the blocking pool and back
         // would cost more than the work, so it runs here.

@@ -64,6 +64,8 @@ impl PolicyModels {
 #[derive(Clone)]
 pub struct AppState {
     pub policy: PolicyModels,
+    /// Micro-batches lone policy plans (present when a model is loaded).
+    pub batcher: Option<Arc<crate::server::batcher::PolicyBatcher>>,
     /// Most queries one batch may hold.
     pub batch_limit: usize,
 }

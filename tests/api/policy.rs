@@ -246,3 +246,48 @@ async fn startup_fails_naming_the_folder_when_it_does_not_exist() {
         "{err:#}"
     );
 }
+
+#[tokio::test]
+async fn concurrent_single_plans_share_inferences_yet_each_gets_its_own_answer() {
+    // Lone policy plans are micro-batched (server::batcher); a batch that
+    // holds a bad query must still answer every other query as if alone.
+    let app = spawn_app().await;
+    let bodies: Vec<Value> = (0..48)
+        .map(|i| {
+            let t = i as f64 / 47.0;
+            match i % 8 {
+                3 => json!({"start": {"x": 0.0}, "goal": {"x": 0.0}, "personality": {"weights": {"obstacle": 100.0}}}),
+                5 => json!({"start": {"x": 1.0}, "goal": {"x": 1.0}, "model": "nope"}),
+                _ => json!({"start": {"x": -4.0 + 8.0 * t}, "goal": {"x": 3.0 - 6.0 * t},
+                            "obstacle": {"x": 2.0 - 4.0 * t, "y": -2.0 + 4.0 * t, "radius": 0.5 + t, "danger": t},
+                            "personality": {"walking_side": if i % 2 == 0 { "left" } else { "right" }}}),
+            }
+        })
+        .collect();
+    let mut alone = Vec::new();
+    for b in &bodies {
+        let r = app.post_json("/v1/plan", b).await;
+        alone.push((r.status().as_u16(), r.json::<Value>().await.unwrap()));
+    }
+    let client = reqwest::Client::new();
+    for _round in 0..3 {
+        let tasks: Vec<_> = bodies
+            .iter()
+            .map(|b| {
+                let (client, url, b) = (client.clone(), app.url("/v1/plan"), b.clone());
+                tokio::spawn(async move {
+                    let r = client.post(url).json(&b).send().await.unwrap();
+                    (r.status().as_u16(), r.json::<Value>().await.unwrap())
+                })
+            })
+            .collect();
+        for (i, t) in tasks.into_iter().enumerate() {
+            let got = t.await.unwrap();
+            assert_eq!(got, alone[i], "request {i}");
+        }
+    }
+    assert_eq!(alone[3].0, 422);
+    assert_eq!(alone[5].0, 422);
+    assert_eq!(alone[0].0, 200);
+    app.stop().await;
+}

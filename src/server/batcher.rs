@@ -1,0 +1,200 @@
+//! Opportunistic micro-batching of lone policy plans (`POST /v1/plan`).
+//!
+//! One ONNX Runtime call costs about 6 µs of fixed overhead and 0.35 µs per
+//! row, so under load most of a single plan's inference time is overhead.
+//! Handlers hand lone policy queries (without the SFM) to one batching thread;
+//! it takes every query waiting at that moment (up to [`MAX_BATCH`]), plans
+//! them with one batched inference per model ([`plan_batch`]) and answers
+//! each handler. Nothing ever waits for a batch to fill: a query that finds
+//! the thread idle is planned alone at once, so light load pays only the
+//! thread hop, and heavy load forms batches by itself.
+//!
+//! Results are exactly those of [`plan_one`]: a batch whose planning fails
+//! as a whole (for example a personality outside a model's ranges) is
+//! replanned query by query, so each query gets its own answer or error.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+use std::sync::mpsc;
+
+use tokio::sync::oneshot;
+
+use crate::api::{PlanQuery, PlanResponse};
+use crate::plan::{PlanError, PolicyPlanner, plan_batch, plan_one};
+
+/// Most queries planned together (below `plan_batch`'s threshold for
+/// spreading answers over threads, so the batching thread stays one thread).
+pub const MAX_BATCH: usize = 64;
+
+type Reply = oneshot::Sender<Result<PlanResponse, PlanError>>;
+
+struct Job {
+    query: PlanQuery,
+    reply: Reply,
+}
+
+/// The handle of the batching thread; the thread ends when the last handle is dropped.
+pub struct PolicyBatcher {
+    jobs: mpsc::Sender<Job>,
+}
+
+/// Why a batched plan got no answer: the batching thread is gone (a fault).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BatcherGone;
+
+impl PolicyBatcher {
+    /// Starts the batching thread for `planner`.
+    pub fn start(planner: Arc<dyn PolicyPlanner>) -> std::io::Result<Self> {
+        let (jobs, queue) = mpsc::channel::<Job>();
+        std::thread::Builder::new()
+            .name("pedplan-batcher".into())
+            .spawn(move || {
+                let mut batch = Vec::with_capacity(MAX_BATCH);
+                while let Ok(first) = queue.recv() {
+                    batch.push(first);
+                    while batch.len() < MAX_BATCH {
+                        match queue.try_recv() {
+                            Ok(job) => batch.push(job),
+                            Err(_) => break,
+                        }
+                    }
+                    // A panic drops this batch's reply senders (their handlers
+                    // answer 500) and the thread goes on with the next batch.
+                    let _ = catch_unwind(AssertUnwindSafe(|| answer(planner.as_ref(), &mut batch)));
+                    batch.clear();
+                }
+            })?;
+        Ok(PolicyBatcher { jobs })
+    }
+
+    /// Plans `query` (a policy query) in the next batch.
+    pub async fn plan(
+        &self,
+        query: PlanQuery,
+    ) -> Result<Result<PlanResponse, PlanError>, BatcherGone> {
+        let (reply, answer) = oneshot::channel();
+        self.jobs
+            .send(Job { query, reply })
+            .map_err(|_| BatcherGone)?;
+        answer.await.map_err(|_| BatcherGone)
+    }
+}
+
+fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
+    crate::server::metrics::record_policy_batch(batch.len());
+    if let [job] = batch.as_slice() {
+        let result = plan_one(&job.query, Some(planner));
+        if let Some(job) = batch.pop() {
+            let _ = job.reply.send(result);
+        }
+        return;
+    }
+    let queries: Vec<PlanQuery> = batch.iter().map(|j| j.query.clone()).collect();
+    match plan_batch(&queries, Some(planner), false) {
+        Ok(results) => {
+            for (job, result) in batch.drain(..).zip(results) {
+                let _ = job.reply.send(Ok(result));
+            }
+        }
+        Err(_) => {
+            for job in batch.drain(..) {
+                let result = plan_one(&job.query, Some(planner));
+                let _ = job.reply.send(result);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::api::{ModelRef, PlannerKind};
+    use crate::error::ValidationError;
+    use crate::path::{FREE_NODES, straight_free_nodes};
+    use crate::personality::Personality;
+    use crate::plan::PolicyError;
+    use crate::scene::Scene;
+
+    /// Plans the straight line; refuses an obstacle weight above 1.
+    struct Straight;
+
+    impl PolicyPlanner for Straight {
+        fn check(&self, _: Option<&str>, p: &Personality) -> Result<ModelRef, PolicyError> {
+            if p.weights.obstacle > 1.0 {
+                return Err(PolicyError::OutOfRange(ValidationError::single(
+                    "/personality/weights/obstacle",
+                    "too large",
+                )));
+            }
+            Ok(ModelRef {
+                id: "straight".into(),
+                sha256: "0".into(),
+            })
+        }
+
+        fn plan(
+            &self,
+            model: Option<&str>,
+            queries: &[(Scene, Personality)],
+        ) -> Result<(ModelRef, Vec<[f64; FREE_NODES]>), PolicyError> {
+            let r = self.check(model, &Personality::default())?;
+            Ok((
+                r,
+                queries
+                    .iter()
+                    .map(|(s, _)| straight_free_nodes(s))
+                    .collect(),
+            ))
+        }
+    }
+
+    fn query(x: f64, obstacle_weight: f64) -> PlanQuery {
+        let mut personality = Personality::default();
+        personality.weights.obstacle = obstacle_weight;
+        PlanQuery {
+            scene: Scene::new(x, -x, None).unwrap(),
+            personality,
+            planner: PlannerKind::Policy,
+            sfm: false,
+            model: None,
+        }
+    }
+
+    #[test]
+    fn a_batch_with_a_bad_query_answers_every_query_as_plan_one_would() {
+        let queries = [query(-1.0, 0.1), query(2.0, 5.0), query(3.0, 0.1)];
+        let mut batch = Vec::new();
+        let mut answers = Vec::new();
+        for q in &queries {
+            let (reply, answer) = oneshot::channel();
+            batch.push(Job {
+                query: q.clone(),
+                reply,
+            });
+            answers.push(answer);
+        }
+        answer(&Straight, &mut batch);
+        assert!(batch.is_empty());
+        for (q, mut a) in queries.iter().zip(answers) {
+            assert_eq!(a.try_recv().unwrap(), plan_one(q, Some(&Straight)));
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn the_thread_answers_concurrent_queries_each_with_its_own_result() {
+        let batcher = Arc::new(PolicyBatcher::start(Arc::new(Straight)).unwrap());
+        let queries: Vec<PlanQuery> = (0..40)
+            .map(|i| query(-4.0 + 0.2 * i as f64, if i % 7 == 3 { 5.0 } else { 0.1 }))
+            .collect();
+        let tasks: Vec<_> = queries
+            .iter()
+            .map(|q| {
+                let (b, q) = (batcher.clone(), q.clone());
+                tokio::spawn(async move { b.plan(q).await })
+            })
+            .collect();
+        for (q, t) in queries.iter().zip(tasks) {
+            assert_eq!(t.await.unwrap().unwrap(), plan_one(q, Some(&Straight)));
+        }
+    }
+}
