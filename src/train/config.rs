@@ -158,9 +158,9 @@ impl PpoConfig {
     }
 
     /// The paper's §7 hyperparameters (batch 20 480, buffer 204 800, learning
-    /// rate 1.5e-3, 3 000 000 steps, 3 epochs) on the same network, action
-    /// parameterisation and environment as `default`: only what the paper
-    /// names differs.
+    /// rate 1.5e-3, 3 000 000 steps, 3 epochs) and its PPO's critic baseline,
+    /// without the safety margin, on the same network, action
+    /// parameterisation and environment as `default`.
     pub fn paper() -> Self {
         PpoConfig {
             total_timesteps: 3_000_000,
@@ -169,6 +169,10 @@ impl PpoConfig {
             buffer_size: 204_800,
             minibatch_size: 20_480,
             update_epochs: 3,
+            // The paper's PPO (ML-Agents) subtracts the critic's value and
+            // knows no safety margin.
+            baseline: Baseline::Critic,
+            safety_coef: 0.0,
             ..Self::default_config()
         }
     }
