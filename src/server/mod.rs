@@ -395,8 +395,13 @@ fn init_tracing(format: LogFormat) {
 /// `pedplan serve`: logs, models, listener, then serve until stopped.
 pub fn serve(args: ServeArgs) -> anyhow::Result<()> {
     init_tracing(args.log_format);
+    // The blocking pool runs CPU-bound work (optimiser queries, batches): more
+    // threads than a few per core only add memory (a stack and a malloc arena
+    // each) and switching, so it is capped and further work waits its turn
+    // (within the request timeout) instead of tokio's default of 512 threads.
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
+        .max_blocking_threads(4 * crate::plan::cpu_count())
         .thread_name("pedplan-worker")
         .build()
         .context("cannot start the tokio runtime")?;
