@@ -146,7 +146,10 @@ impl PpoConfig {
             mode_std_decay: 1.0,
             offset_scale_m: 6.0,
             initial_offset_m: -1.0,
-            obstacle_probability: 0.5,
+            // Three scenes in four hold an obstacle (the authors' code: one in
+            // two): they are where the policy loses reward, and the held-out
+            // set keeps the authors' one in two.
+            obstacle_probability: 0.75,
             safety_margin_m: 0.15,
             safety_coef: 20.0,
             reset_on_success: true,
@@ -159,7 +162,8 @@ impl PpoConfig {
 
     /// The paper's §7 hyperparameters (batch 20 480, buffer 204 800, learning
     /// rate 1.5e-3, 3 000 000 steps, 3 epochs) and its PPO's critic baseline,
-    /// without the safety margin, on the same network, action
+    /// without the safety margin, with the authors' obstacle probability of
+    /// 0.5, on the same network, action
     /// parameterisation and environment as `default`.
     pub fn paper() -> Self {
         PpoConfig {
@@ -173,6 +177,7 @@ impl PpoConfig {
             // knows no safety margin.
             baseline: Baseline::Critic,
             safety_coef: 0.0,
+            obstacle_probability: 0.5,
             ..Self::default_config()
         }
     }
