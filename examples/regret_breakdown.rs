@@ -2,51 +2,19 @@
 //! regret and collisions by scene kind and personality.
 //!
 //! `cargo run --release --example regret_breakdown -- models/default.onnx [queries]`
-use pedplan::eval::{HELD_OUT_SEED, held_out_set};
-use pedplan::optimizer::{OptimizerConfig, optimize};
-use pedplan::path::{FREE_NODES, Path, straight_free_nodes};
+use pedplan::eval::{HELD_OUT_SEED, held_out_set, optimum_paths};
+use pedplan::path::{Path, straight_free_nodes};
 use pedplan::plan::PolicyPlanner;
-use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
 use pedplan::reward::{evaluate, total_reward};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let model = std::path::PathBuf::from(args.get(1).map_or("models/default.onnx", |s| s));
     let n: usize = args.get(2).map_or(Ok(1000), |s| s.parse())?;
-    let id = model.file_stem().unwrap().to_str().unwrap().to_string();
-    let mut config = RuntimeConfig::new(model.parent().unwrap());
-    config.default_model = Some(id.clone());
-    let runtime = PolicyRuntime::load(&config)?;
-    let card = runtime
-        .models()
-        .into_iter()
-        .find(|m| m.id == id)
-        .unwrap()
-        .card;
+    let (runtime, id, card) = pedplan::eval::load_model(&model, None)?;
     let queries = held_out_set(n, HELD_OUT_SEED, &card.weight_ranges);
     let pol = runtime.plan(Some(&id), &queries)?.1;
-    let cfg = OptimizerConfig::default();
-    let cfg = &cfg;
-    let opt: Vec<[f64; FREE_NODES]> = std::thread::scope(|s| {
-        let half = queries.len() / 2;
-        let (a, b) = queries.split_at(half);
-        let (pa, pb) = pol.split_at(half);
-        let h1 = s.spawn(move || {
-            a.iter()
-                .zip(pa)
-                .map(|((sc, p), u)| optimize(sc, p, &[*u], cfg).free_nodes)
-                .collect::<Vec<_>>()
-        });
-        let h2 = s.spawn(move || {
-            b.iter()
-                .zip(pb)
-                .map(|((sc, p), u)| optimize(sc, p, &[*u], cfg).free_nodes)
-                .collect::<Vec<_>>()
-        });
-        let mut v = h1.join().unwrap();
-        v.extend(h2.join().unwrap());
-        v
-    });
+    let opt = optimum_paths(&queries, &pol);
     // group -> (count, sum regret, sum best gain, collisions, dangerous)
     let mut groups: std::collections::BTreeMap<String, (usize, f64, f64, usize, usize)> =
         Default::default();

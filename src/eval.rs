@@ -112,26 +112,18 @@ fn par_map<T: Send>(
     queries: &[(Scene, Personality)],
     f: impl Fn(&Scene, &Personality, usize) -> T + Sync,
 ) -> Vec<T> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let chunk = queries.len().div_ceil(threads).max(1);
-    std::thread::scope(|s| {
-        let handles: Vec<_> = queries
-            .chunks(chunk)
-            .enumerate()
-            .map(|(c, part)| {
-                let f = &f;
-                s.spawn(move || {
-                    part.iter()
-                        .enumerate()
-                        .map(|(i, (sc, p))| f(sc, p, c * chunk + i))
-                        .collect::<Vec<T>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("worker panicked"))
-            .collect()
+    crate::plan::parallel_map(queries.len(), 1, |i| f(&queries[i].0, &queries[i].1, i))
+}
+
+/// The optimiser's paths for `queries`, each seeded with `seeds[i]` (the
+/// policy's path, so the optimum is never worse than it), over all cores.
+pub fn optimum_paths(
+    queries: &[(Scene, Personality)],
+    seeds: &[[f64; FREE_NODES]],
+) -> Vec<[f64; FREE_NODES]> {
+    let config = OptimizerConfig::default();
+    par_map(queries, |scene, p, i| {
+        optimize(scene, p, &[seeds[i]], &config).free_nodes
     })
 }
 
@@ -164,10 +156,7 @@ fn summarise(outcomes: &[Outcome], optimum: &[f64], straight: &[f64], dangerous:
 /// straight line and the SFM on `queries`.
 pub fn compare(queries: &[(Scene, Personality)], policy: &PlanFn) -> anyhow::Result<HeldOut> {
     let policy_u = policy(queries)?;
-    let config = OptimizerConfig::default();
-    let optimum_u: Vec<[f64; FREE_NODES]> = par_map(queries, |scene, p, i| {
-        optimize(scene, p, &[policy_u[i]], &config).free_nodes
-    });
+    let optimum_u = optimum_paths(queries, &policy_u);
     let sfm_u: Vec<[f64; FREE_NODES]> = par_map(queries, |scene, p, _| {
         simulate(scene, p.walking_side, &SfmParams::default())
             .path
@@ -574,34 +563,48 @@ pub struct EvalArgs {
     pub ort_library: Option<std::path::PathBuf>,
 }
 
-/// `pedplan eval`: runs the model through ONNX Runtime on the held-out set
-/// and the SPEC §7 scenes, prints the tables and writes the report.
-pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
+/// Loads the single model `<folder>/<id>.onnx` (its card beside it) through
+/// ONNX Runtime: the runtime, the model's id and its card.
+pub fn load_model(
+    model: &std::path::Path,
+    ort_library: Option<std::path::PathBuf>,
+) -> anyhow::Result<(
+    crate::policy::runtime::PolicyRuntime,
+    String,
+    crate::policy::card::ModelCard,
+)> {
     use anyhow::Context;
 
-    use crate::plan::PolicyPlanner;
     use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};
-    let id = args
-        .model
+    let id = model
         .file_stem()
         .and_then(|s| s.to_str())
         .context("--model must name a <id>.onnx file")?
         .to_string();
-    let dir = args
-        .model
+    let dir = model
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(std::path::Path::new("."));
     let mut config = RuntimeConfig::new(dir);
-    config.ort_library = args.ort_library.clone();
+    config.ort_library = ort_library;
     config.default_model = Some(id.clone());
     let runtime = PolicyRuntime::load(&config)?;
     let card = runtime
         .models()
         .into_iter()
         .find(|m| m.id == id)
-        .with_context(|| format!("{} was not loaded", args.model.display()))?
+        .with_context(|| format!("{} was not loaded", model.display()))?
         .card;
+    Ok((runtime, id, card))
+}
+
+/// `pedplan eval`: runs the model through ONNX Runtime on the held-out set
+/// and the SPEC §7 scenes, prints the tables and writes the report.
+pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
+    use anyhow::Context;
+
+    use crate::plan::PolicyPlanner;
+    let (runtime, id, card) = load_model(&args.model, args.ort_library.clone())?;
     let planner = |queries: &[(Scene, Personality)]| -> anyhow::Result<Vec<[f64; FREE_NODES]>> {
         Ok(runtime.plan(Some(&id), queries)?.1)
     };

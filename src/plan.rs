@@ -220,7 +220,11 @@ pub fn cpu_count() -> usize {
 }
 
 /// `(0..n).map(f)` on all cores when there is enough work to share.
-fn parallel_map<T: Send>(n: usize, min_per_thread: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+pub fn parallel_map<T: Send>(
+    n: usize,
+    min_per_thread: usize,
+    f: impl Fn(usize) -> T + Sync,
+) -> Vec<T> {
     let threads = cpu_count().min(n.div_ceil(min_per_thread.max(1))).max(1);
     if threads == 1 {
         return (0..n).map(f).collect();

@@ -82,18 +82,17 @@ impl PolicyBatcher {
 
 fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
     crate::server::metrics::record_policy_batch(batch.len());
-    if let [job] = batch.as_slice() {
-        let result = plan_one(&job.query, Some(planner));
-        if let Some(job) = batch.pop() {
-            let _ = job.reply.send(result);
-        }
-        return;
-    }
     let queries: Vec<PlanQuery> = batch.iter().map(|j| j.query.clone()).collect();
     match plan_batch(&queries, Some(planner), false) {
         Ok(results) => {
             for (job, result) in batch.drain(..).zip(results) {
                 let _ = job.reply.send(Ok(result));
+            }
+        }
+        // A lone query's error is its own answer (`plan_one` is `plan_batch` of one).
+        Err(e) if batch.len() == 1 => {
+            for job in batch.drain(..) {
+                let _ = job.reply.send(Err(e.clone()));
             }
         }
         Err(_) => {
