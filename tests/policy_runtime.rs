@@ -15,13 +15,14 @@ use pedplan::api::{PlanQuery, PlannerKind};
 use pedplan::personality::{Personality, Preset, WalkingSide};
 use pedplan::plan::{PlanError, PolicyError, PolicyPlanner, plan_batch};
 use pedplan::policy::card::ModelCard;
+use pedplan::policy::graph::PolicyGraph;
 use pedplan::policy::observation::OBS_DIM;
 use pedplan::policy::onnx::{graph_to_model_proto, graph_to_onnx, sha256_hex, write_model};
 use pedplan::policy::runtime::{
     PolicyRuntime, RuntimeConfig, RuntimeError, init_ort, resolve_ort_library,
 };
 use pedplan::policy::testing::{
-    fixture_card, random_graph, random_observations, write_random_model,
+    fixture_card, random_graph, random_mixture_graph, random_observations, write_random_model,
 };
 use pedplan::scene::{Obstacle, Scene};
 
@@ -94,6 +95,52 @@ fn onnx_runtime_reproduces_the_plain_rust_forward_pass_within_1e_5() {
     for (a, b) in one.iter().zip(&out[..10]) {
         assert!((a - b).abs() <= 1e-6);
     }
+}
+
+#[test]
+fn a_two_mode_policy_picks_the_same_component_in_onnx_runtime_and_in_rust() {
+    let dir = tempfile::tempdir().unwrap();
+    let graph = random_mixture_graph(21, OBS_DIM, &[32, 32], 5.0);
+    let alt = graph.alternative.clone().unwrap();
+    write_model(dir.path(), "mixture", &graph, &fixture_card()).unwrap();
+    let rt = PolicyRuntime::load(&config(dir.path())).unwrap();
+    let n = 1000;
+    let obs = random_observations(22, n, OBS_DIM);
+    let out = rt.infer(Some("mixture"), &obs, n).unwrap();
+    // The single-mode graph with the second mean in place of the first: the
+    // rows where the gate picks the second component must match it.
+    let second = PolicyGraph {
+        layers: {
+            let mut l = graph.layers.clone();
+            *l.last_mut().unwrap() = alt.mean.clone();
+            l
+        },
+        alternative: None,
+        ..graph.clone()
+    };
+    let first = PolicyGraph {
+        alternative: None,
+        ..graph.clone()
+    };
+    let (mut worst, mut picked_second) = (0f32, 0);
+    for (row, got) in obs.chunks_exact(OBS_DIM).zip(out.chunks_exact(10)) {
+        let want = graph.forward(row);
+        for (g, w) in got.iter().zip(&want) {
+            worst = worst.max((g - w).abs());
+        }
+        let (a, b) = (first.forward(row), second.forward(row));
+        if want == b && want != a {
+            picked_second += 1;
+        } else {
+            assert_eq!(want, a);
+        }
+    }
+    assert!(worst <= 1e-5, "largest difference {worst}");
+    // Both components are used on these observations.
+    assert!(
+        picked_second > n / 10 && picked_second < n * 9 / 10,
+        "{picked_second} of {n} rows took the second component"
+    );
 }
 
 /// A Python with the `onnx` package: `PEDPLAN_PYTHON`, else `.venv/bin/python`

@@ -10,6 +10,12 @@
 //! u    = clip(obs · A + c + s ⊙ tanh(m), -5, 5) node positions in metres
 //! ```
 //!
+//! A two-component mixture policy ([`PolicyGraph::alternative`]) adds a
+//! second mean `m_b = h_L · W_bᵀ + b_b` and a gate `g = h_L · w_gᵀ + b_g`
+//! (float32[N, 1]) on the last hidden layer; the deterministic action takes
+//! `m` where `g > 0` (the first component is the likelier) and `m_b`
+//! elsewhere.
+//!
 //! `A` (D×10) and `c` let the action be parameterised around a prior path
 //! computed from the observation (e.g. the straight line S→G), and `s` scales
 //! the squashed offset. Keep-right mirroring happens outside the graph.
@@ -22,6 +28,28 @@ pub struct Dense {
     /// Row-major, `out_dim × in_dim`.
     pub weight: Vec<f32>,
     pub bias: Vec<f32>,
+}
+
+/// The second component of a two-component mixture policy: its mean and the
+/// gate that picks between the components, both on the last hidden layer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlternativeMode {
+    /// `out_dim` 10: the second component's (pre-squash) mean.
+    pub mean: Dense,
+    /// `out_dim` 1: the first component's logit; the first mean is used where
+    /// it is positive.
+    pub gate: Dense,
+}
+
+impl Dense {
+    fn apply(&self, h: &[f32]) -> Vec<f32> {
+        let mut y = self.bias.clone();
+        for (o, yo) in y.iter_mut().enumerate() {
+            let row = &self.weight[o * self.in_dim..(o + 1) * self.in_dim];
+            *yo += row.iter().zip(h).map(|(w, x)| w * x).sum::<f32>();
+        }
+        y
+    }
 }
 
 /// The whole deterministic policy: an MLP (ReLU between layers, none after the
@@ -38,26 +66,39 @@ pub struct PolicyGraph {
     pub prior_offset: Vec<f32>,
     /// Length 10.
     pub offset_scale: Vec<f32>,
+    /// The second mixture component, for a two-component policy.
+    pub alternative: Option<AlternativeMode>,
 }
 
 impl PolicyGraph {
+    /// The last hidden layer's activations for one observation.
+    fn last_hidden(&self, obs: &[f32]) -> Vec<f32> {
+        let mut h = obs.to_vec();
+        for layer in &self.layers[..self.layers.len() - 1] {
+            h = layer.apply(&h);
+            h.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
+        h
+    }
+
+    /// The gate's logit for one observation (a two-mode policy picks its
+    /// first component where it is positive); `None` for a one-mode policy.
+    pub fn gate(&self, obs: &[f32]) -> Option<f32> {
+        assert_eq!(obs.len(), self.obs_dim);
+        let alt = self.alternative.as_ref()?;
+        Some(alt.gate.apply(&self.last_hidden(obs))[0])
+    }
+
     /// The graph's output for one observation, in plain Rust (f32, the same
     /// operation order as the ONNX graph): the reference for parity tests.
     pub fn forward(&self, obs: &[f32]) -> Vec<f32> {
         assert_eq!(obs.len(), self.obs_dim);
-        let mut h = obs.to_vec();
-        let last = self.layers.len() - 1;
-        for (l, layer) in self.layers.iter().enumerate() {
-            let mut y = layer.bias.clone();
-            for (o, yo) in y.iter_mut().enumerate() {
-                let row = &layer.weight[o * layer.in_dim..(o + 1) * layer.in_dim];
-                *yo += row.iter().zip(&h).map(|(w, x)| w * x).sum::<f32>();
-            }
-            if l != last {
-                y.iter_mut().for_each(|v| *v = v.max(0.0));
-            }
-            h = y;
-        }
+        let h = self.last_hidden(obs);
+        let out = self.layers.last().expect("at least one layer");
+        let h = match &self.alternative {
+            Some(alt) if alt.gate.apply(&h)[0] <= 0.0 => alt.mean.apply(&h),
+            _ => out.apply(&h),
+        };
         (0..10)
             .map(|k| {
                 let prior: f32 = (0..self.obs_dim)

@@ -17,6 +17,9 @@
 //! prior  = Gemm(obs, A, c)                             prior path
 //! action = Clip(prior + s * Tanh(m), -5, 5)            float32[batch, 10]
 //! ```
+//!
+//! A two-component mixture policy replaces `m` by
+//! `Where(Greater(Gemm(h_L, w_g, b_g), 0), Gemm(h_L, W_out, b_out), Gemm(h_L, W_b, b_b))`.
 
 use std::fs;
 use std::io::Write;
@@ -26,7 +29,7 @@ use prost::Message;
 use sha2::{Digest, Sha256};
 
 use super::card::ModelCard;
-use super::graph::PolicyGraph;
+use super::graph::{Dense, PolicyGraph};
 use super::observation::OBS_VERSION;
 use crate::path::FREE_NODES;
 use crate::scene::WALL_X_M;
@@ -277,6 +280,20 @@ pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
             "the last layer has {width} outputs, expected {FREE_NODES}"
         ));
     }
+    if let Some(alt) = &g.alternative {
+        let in_dim = g.layers.last().map_or(0, |d| d.in_dim);
+        for (name, d, out) in [("mean", &alt.mean, FREE_NODES), ("gate", &alt.gate, 1)] {
+            if d.in_dim != in_dim
+                || d.out_dim != out
+                || d.weight.len() != in_dim * out
+                || d.bias.len() != out
+            {
+                return Err(format!(
+                    "the alternative mode's {name} must map {in_dim} inputs to {out} outputs"
+                ));
+            }
+        }
+    }
     if g.prior_matrix.len() != g.obs_dim * FREE_NODES {
         return Err(format!(
             "prior_matrix has {} numbers, expected {}×{FREE_NODES}",
@@ -293,6 +310,14 @@ pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
         .layers
         .iter()
         .flat_map(|d| d.weight.iter().chain(&d.bias))
+        .chain(g.alternative.iter().flat_map(|a| {
+            a.mean
+                .weight
+                .iter()
+                .chain(&a.mean.bias)
+                .chain(&a.gate.weight)
+                .chain(&a.gate.bias)
+        }))
         .chain(&g.prior_matrix)
         .chain(&g.prior_offset)
         .chain(&g.offset_scale);
@@ -321,6 +346,24 @@ fn node(op: &str, name: &str, inputs: &[&str], output: &str) -> NodeProto {
         op_type: op.into(),
         ..Default::default()
     }
+}
+
+/// Appends `output = Gemm(input, W, b, transB=1)`, with `W` and `b` as the
+/// initializers `prefix.weight` and `prefix.bias`.
+fn push_gemm(
+    nodes: &mut Vec<NodeProto>,
+    inits: &mut Vec<TensorProto>,
+    prefix: &str,
+    input: &str,
+    d: &Dense,
+    output: &str,
+) {
+    let (w, b) = (format!("{prefix}.weight"), format!("{prefix}.bias"));
+    inits.push(tensor(&w, &[d.out_dim, d.in_dim], &d.weight));
+    inits.push(tensor(&b, &[d.out_dim], &d.bias));
+    let mut n = node("Gemm", &format!("{prefix}.gemm"), &[input, &w, &b], output);
+    n.attribute.push(int_attr("transB", 1));
+    nodes.push(n);
 }
 
 fn int_attr(name: &str, i: i64) -> AttributeProto {
@@ -368,27 +411,44 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
     let mut nodes = Vec::new();
     let mut inits = Vec::new();
     let mut h = INPUT_NAME.to_string();
-    let last = g.layers.len() - 1;
-    for (l, d) in g.layers.iter().enumerate() {
-        let (w, b) = (format!("layer{l}.weight"), format!("layer{l}.bias"));
-        inits.push(tensor(&w, &[d.out_dim, d.in_dim], &d.weight));
-        inits.push(tensor(&b, &[d.out_dim], &d.bias));
-        let lin = if l == last {
-            "mean".to_string()
-        } else {
-            format!("layer{l}.linear")
-        };
-        let mut gemm = node("Gemm", &format!("layer{l}.gemm"), &[&h, &w, &b], &lin);
-        gemm.attribute.push(int_attr("transB", 1));
-        nodes.push(gemm);
-        if l == last {
-            h = lin;
-        } else {
-            let act = format!("layer{l}.relu");
-            nodes.push(node("Relu", &act, &[&lin], &act));
-            h = act;
+    let (out, hidden) = g.layers.split_last().expect("checked: at least one layer");
+    for (l, d) in hidden.iter().enumerate() {
+        let lin = format!("layer{l}.linear");
+        push_gemm(&mut nodes, &mut inits, &format!("layer{l}"), &h, d, &lin);
+        let act = format!("layer{l}.relu");
+        nodes.push(node("Relu", &act, &[&lin], &act));
+        h = act;
+    }
+    let out_prefix = format!("layer{}", hidden.len());
+    match &g.alternative {
+        None => push_gemm(&mut nodes, &mut inits, &out_prefix, &h, out, "mean"),
+        Some(alt) => {
+            push_gemm(&mut nodes, &mut inits, &out_prefix, &h, out, "mean.a");
+            push_gemm(
+                &mut nodes,
+                &mut inits,
+                "alternative",
+                &h,
+                &alt.mean,
+                "mean.b",
+            );
+            push_gemm(&mut nodes, &mut inits, "gate", &h, &alt.gate, "gate");
+            inits.push(tensor("gate.zero", &[], &[0.0]));
+            nodes.push(node(
+                "Greater",
+                "gate.greater",
+                &["gate", "gate.zero"],
+                "gate.first",
+            ));
+            nodes.push(node(
+                "Where",
+                "gate.where",
+                &["gate.first", "mean.a", "mean.b"],
+                "mean",
+            ));
         }
     }
+    h = "mean".to_string();
     inits.push(tensor(
         "prior.matrix",
         &[g.obs_dim, FREE_NODES],

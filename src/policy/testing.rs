@@ -13,7 +13,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::card::{ModelCard, TrainingInfo};
-use super::graph::{Dense, PolicyGraph};
+use super::graph::{AlternativeMode, Dense, PolicyGraph};
 use super::observation::{OBS_DIM, RatioRange, WeightRanges, straight_line_prior};
 use super::onnx::{ExportError, write_model};
 use crate::path::FREE_NODES;
@@ -78,7 +78,43 @@ pub fn random_graph(seed: u64, obs_dim: usize, hidden: &[usize], offset_scale: f
         prior_matrix,
         prior_offset,
         offset_scale: vec![offset_scale; FREE_NODES],
+        alternative: None,
     }
+}
+
+/// [`random_graph`] turned into a two-component mixture policy: a seeded
+/// random second mean and gate on the last hidden layer (the gate's weights
+/// bias is centred so that both components win on random observations).
+pub fn random_mixture_graph(
+    seed: u64,
+    obs_dim: usize,
+    hidden: &[usize],
+    offset_scale: f32,
+) -> PolicyGraph {
+    let mut g = random_graph(seed, obs_dim, hidden, offset_scale);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let in_dim = g.layers.last().expect("at least one layer").in_dim;
+    let mut dense = |out_dim: usize, limit: f32| Dense {
+        in_dim,
+        out_dim,
+        weight: (0..in_dim * out_dim)
+            .map(|_| rng.random_range(-limit..limit))
+            .collect(),
+        bias: (0..out_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
+    };
+    let mean = dense(FREE_NODES, (6.0 / (in_dim + FREE_NODES) as f32).sqrt());
+    let gate = dense(1, (6.0 / (in_dim + 1) as f32).sqrt());
+    g.alternative = Some(AlternativeMode { mean, gate });
+    // Centre the gate on random observations, so both components win often.
+    let mut logits: Vec<f32> = random_observations(seed ^ 0x9a7e, 201, obs_dim)
+        .chunks_exact(obs_dim)
+        .map(|o| g.gate(o).expect("two modes"))
+        .collect();
+    logits.sort_by(f32::total_cmp);
+    if let Some(alt) = &mut g.alternative {
+        alt.gate.bias[0] -= logits[100];
+    }
+    g
 }
 
 /// A card for a fixture model (id and hash are filled in by `write_model`).

@@ -67,6 +67,12 @@ pub struct PpoConfig {
     /// Initial offset of the mean path from the straight line, metres (negative:
     /// towards the left). Makes the mean commit to one side of an obstacle.
     pub initial_offset_m: f64,
+    /// Components of the policy's Gaussian mixture: 1 (one Gaussian), or 2
+    /// (two means and a gate; the deterministic action is the mean of the
+    /// likelier component). Two let the policy commit to one side of an
+    /// obstacle where the better side flips between nearby scenes, instead of
+    /// averaging the two sides into a path through the obstacle.
+    pub action_modes: usize,
     /// Probability that a scene has an obstacle.
     pub obstacle_probability: f64,
     /// Width of the training-only safety margin around the obstacle, metres
@@ -146,6 +152,7 @@ impl PpoConfig {
             mode_std_decay: 1.0,
             offset_scale_m: 6.0,
             initial_offset_m: -1.0,
+            action_modes: 2,
             // Three scenes in four hold an obstacle (the authors' code: one in
             // two): they are where the policy loses reward, and the held-out
             // set keeps the authors' one in two.
@@ -176,6 +183,7 @@ impl PpoConfig {
             // The paper's PPO (ML-Agents) subtracts the critic's value and
             // knows no safety margin.
             baseline: Baseline::Critic,
+            action_modes: 1,
             safety_coef: 0.0,
             obstacle_probability: 0.5,
             ..Self::default_config()
@@ -236,6 +244,9 @@ impl PpoConfig {
         }
         if !(0.0..=1.0).contains(&self.obstacle_probability) {
             bad.push("obstacle_probability must lie in [0, 1]".into());
+        }
+        if !(1..=2).contains(&self.action_modes) {
+            bad.push("action_modes must be 1 or 2".into());
         }
         if self.max_attempts == 0 {
             bad.push("max_attempts must be at least 1".into());

@@ -9,6 +9,12 @@
 //! The log-probabilities are those of `z`: the squash's Jacobian cancels in
 //! PPO's ratio, so the loss never evaluates `tanh` (slow on candle's CPU).
 //!
+//! With `action_modes = 2` the policy is a mixture of two such Gaussians
+//! (two means and a gate logit from the same MLP, one shared standard
+//! deviation): one starts left of the straight line, the other right, and the
+//! deterministic action is the mean of the likelier one, so the policy
+//! commits to a side instead of averaging both sides into the obstacle.
+//!
 //! One step per episode means no discounting and no bootstrapping: the value
 //! head estimates the expected (normalised) reward of the observation. The
 //! advantage is `R - V(obs)` (`baseline = "critic"`) or, by default, `R`
@@ -33,7 +39,7 @@ use serde::Serialize;
 use super::config::{Baseline, PpoConfig};
 use super::env::{BatchEnv, SafetyMargin, SceneDistribution};
 use crate::path::FREE_NODES;
-use crate::policy::graph::{Dense, PolicyGraph};
+use crate::policy::graph::{AlternativeMode, Dense, PolicyGraph};
 use crate::policy::observation::{OBS_DIM, straight_line_prior};
 use crate::scene::WALL_X_M;
 
@@ -109,7 +115,11 @@ impl Mlp {
 /// The actor-critic being trained.
 #[derive(Debug)]
 pub struct ActorCritic {
+    /// Outputs the first mean (10), then with two modes the second mean (10)
+    /// and the gate logit (1).
     actor: Mlp,
+    /// Components of the Gaussian mixture (1 or 2).
+    modes: usize,
     critic: Mlp,
     log_std: Var,
     offset_scale_m: f64,
@@ -135,6 +145,48 @@ fn identity() -> [[f64; FREE_NODES]; FREE_NODES] {
     std::array::from_fn(|j| std::array::from_fn(|k| if j == k { 1.0 } else { 0.0 }))
 }
 
+/// One row of the actor's output: the first component's mean, and with two
+/// modes the second component's mean and the first's logit.
+#[derive(Debug, Clone, Copy)]
+pub struct Heads {
+    pub a: [f32; FREE_NODES],
+    pub b: Option<([f32; FREE_NODES], f32)>,
+}
+
+impl Heads {
+    fn from_row(row: &[f32]) -> Self {
+        let a = row[..FREE_NODES].try_into().expect("10 means");
+        let b = (row.len() > FREE_NODES).then(|| {
+            (
+                row[FREE_NODES..2 * FREE_NODES]
+                    .try_into()
+                    .expect("10 means"),
+                row[2 * FREE_NODES],
+            )
+        });
+        Heads { a, b }
+    }
+
+    /// The deterministic action's mean: the likelier component's.
+    pub fn deterministic(&self) -> &[f32; FREE_NODES] {
+        match &self.b {
+            Some((b, gate)) if *gate <= 0.0 => b,
+            _ => &self.a,
+        }
+    }
+}
+
+/// `ln σ(x)`, stably: `min(x, 0) − ln(1 + e^{−|x|})`.
+fn ln_sigmoid(x: f64) -> f64 {
+    x.min(0.0) - (-x.abs()).exp().ln_1p()
+}
+
+/// `ln σ(x)` on a tensor.
+fn ln_sigmoid_t(x: &Tensor) -> Result<Tensor> {
+    let soft = (x.abs()?.neg()?.exp()? + 1.0)?.log()?;
+    Ok(((x - x.relu()?)? - soft)?)
+}
+
 /// `z · Q` for one row.
 fn to_nodes(q: &[[f64; FREE_NODES]; FREE_NODES], z: &[f32; FREE_NODES]) -> [f32; FREE_NODES] {
     std::array::from_fn(|k| (0..FREE_NODES).map(|j| z[j] as f64 * q[j][k]).sum::<f64>() as f32)
@@ -143,9 +195,10 @@ fn to_nodes(q: &[[f64; FREE_NODES]; FREE_NODES], z: &[f32; FREE_NODES]) -> [f32;
 impl ActorCritic {
     pub fn new(config: &PpoConfig, rng: &mut impl Rng) -> Result<Self> {
         let device = Device::Cpu;
+        let modes = config.action_modes.clamp(1, 2);
         let mut dims = vec![OBS_DIM];
         dims.extend(&config.hidden);
-        dims.push(FREE_NODES);
+        dims.push(FREE_NODES * modes + (modes - 1));
         let actor = Mlp::new(&dims, 0.01, rng, &device)?;
         let basis = if config.smooth_basis {
             sine_basis()
@@ -154,12 +207,21 @@ impl ActorCritic {
         };
         // Start the mean path `initial_offset_m` from the straight line: the
         // node-space shift is constant, in the Gaussian's coordinates `shift · Q`.
-        let shift = (config.initial_offset_m / config.offset_scale_m).atanh();
-        let shift_z: Vec<f32> = (0..FREE_NODES)
-            .map(|j| (0..FREE_NODES).map(|k| shift * basis[k][j]).sum::<f64>() as f32)
-            .collect();
+        // A second component starts as far on the other side.
+        let shift_z = |offset_m: f64| -> Vec<f32> {
+            let shift = (offset_m / config.offset_scale_m).atanh();
+            (0..FREE_NODES)
+                .map(|j| (0..FREE_NODES).map(|k| shift * basis[k][j]).sum::<f64>() as f32)
+                .collect()
+        };
+        let mut shifts = shift_z(config.initial_offset_m);
+        if modes == 2 {
+            shifts.extend(shift_z(-config.initial_offset_m));
+            shifts.push(0.0);
+        }
         let (_, b) = actor.layers.last().expect("at least one layer");
-        b.set(&(b.as_tensor() + Tensor::from_vec(shift_z, FREE_NODES, &device)?)?)?;
+        let width = shifts.len();
+        b.set(&(b.as_tensor() + Tensor::from_vec(shifts, width, &device)?)?)?;
         let mut cdims = vec![OBS_DIM];
         cdims.extend(&config.critic_hidden);
         cdims.push(1);
@@ -174,6 +236,7 @@ impl ActorCritic {
             actor,
             critic,
             log_std,
+            modes,
             offset_scale_m: config.offset_scale_m,
             basis,
             device,
@@ -185,22 +248,20 @@ impl ActorCritic {
         Ok(Tensor::from_vec(flat, (obs.len(), OBS_DIM), &self.device)?)
     }
 
-    /// The Gaussian means (pre-squash) of a batch of observations.
-    pub fn mean(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<[f32; FREE_NODES]>> {
+    /// The actor's outputs (pre-squash means, gate) for a batch of observations.
+    pub fn heads(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<Heads>> {
         let m = self.actor.forward(&self.obs_tensor(obs)?)?;
         let flat: Vec<f32> = m.flatten_all()?.to_vec1()?;
-        Ok(flat
-            .chunks_exact(FREE_NODES)
-            .map(|c| c.try_into().expect("10 per row"))
-            .collect())
+        let width = FREE_NODES * self.modes + (self.modes - 1);
+        Ok(flat.chunks_exact(width).map(Heads::from_row).collect())
     }
 
     /// The pre-squash node offsets of the deterministic action (`mean · Q`).
     pub fn node_mean(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<[f32; FREE_NODES]>> {
         Ok(self
-            .mean(obs)?
+            .heads(obs)?
             .iter()
-            .map(|m| to_nodes(&self.basis, m))
+            .map(|h| to_nodes(&self.basis, h.deterministic()))
             .collect())
     }
 
@@ -234,9 +295,20 @@ impl ActorCritic {
         let a = Tensor::from_vec(a, (OBS_DIM, FREE_NODES), &self.device)?;
         let c = Tensor::from_vec(c, FREE_NODES, &self.device)?;
         let s = Tensor::full(self.offset_scale_m as f32, FREE_NODES, &self.device)?;
-        let offset = self
-            .actor
-            .forward(&x)?
+        let out = self.actor.forward(&x)?;
+        let mean = if self.modes == 2 {
+            let a = out.narrow(1, 0, FREE_NODES)?;
+            let b = out.narrow(1, FREE_NODES, FREE_NODES)?;
+            let first = out
+                .narrow(1, 2 * FREE_NODES, 1)?
+                .gt(0f32)?
+                .broadcast_as(a.shape())?
+                .contiguous()?;
+            first.where_cond(&a.contiguous()?, &b.contiguous()?)?
+        } else {
+            out
+        };
+        let offset = mean
             .matmul(&self.basis_tensor()?)?
             .tanh()?
             .broadcast_mul(&s)?;
@@ -256,29 +328,44 @@ impl ActorCritic {
     pub fn to_graph(&self) -> Result<PolicyGraph> {
         let (prior_matrix, prior_offset) = straight_line_prior();
         let mut layers = self.actor.to_dense()?;
-        // Fold the basis into the output layer: `W' = Qᵀ W`, `b' = Qᵀ b`.
-        let last = layers.last_mut().expect("at least one layer");
+        let out = layers.pop().expect("at least one layer");
+        let in_dim = out.in_dim;
+        // Output rows `first..first + len` of the output layer as a layer.
+        let rows = |first: usize, len: usize| Dense {
+            in_dim,
+            out_dim: len,
+            weight: out.weight[first * in_dim..(first + len) * in_dim].to_vec(),
+            bias: out.bias[first..first + len].to_vec(),
+        };
+        // Fold the basis into a mean's layer: `W' = Qᵀ W`, `b' = Qᵀ b`.
         let q = &self.basis;
-        let mut weight = vec![0f32; last.weight.len()];
-        let mut bias = vec![0f32; FREE_NODES];
-        for k in 0..FREE_NODES {
-            for i in 0..last.in_dim {
-                weight[k * last.in_dim + i] = (0..FREE_NODES)
-                    .map(|j| q[j][k] * last.weight[j * last.in_dim + i] as f64)
+        let fold = |d: Dense| {
+            let mut weight = vec![0f32; d.weight.len()];
+            let mut bias = vec![0f32; FREE_NODES];
+            for k in 0..FREE_NODES {
+                for i in 0..in_dim {
+                    weight[k * in_dim + i] = (0..FREE_NODES)
+                        .map(|j| q[j][k] * d.weight[j * in_dim + i] as f64)
+                        .sum::<f64>() as f32;
+                }
+                bias[k] = (0..FREE_NODES)
+                    .map(|j| q[j][k] * d.bias[j] as f64)
                     .sum::<f64>() as f32;
             }
-            bias[k] = (0..FREE_NODES)
-                .map(|j| q[j][k] * last.bias[j] as f64)
-                .sum::<f64>() as f32;
-        }
-        last.weight = weight;
-        last.bias = bias;
+            Dense { weight, bias, ..d }
+        };
+        layers.push(fold(rows(0, FREE_NODES)));
+        let alternative = (self.modes == 2).then(|| AlternativeMode {
+            mean: fold(rows(FREE_NODES, FREE_NODES)),
+            gate: rows(2 * FREE_NODES, 1),
+        });
         Ok(PolicyGraph {
             obs_dim: OBS_DIM,
             layers,
             prior_matrix,
             prior_offset,
             offset_scale: vec![self.offset_scale_m as f32; FREE_NODES],
+            alternative,
         })
     }
 }
@@ -432,17 +519,42 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         let (mut with_obstacle, mut collisions) = (0usize, 0usize);
         for _ in 0..derived.num_steps {
             let obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
-            let means = model.mean(&obs)?;
+            let heads = model.heads(&obs)?;
             let mut actions = Vec::with_capacity(obs.len() * kk);
-            for (task, m) in env.tasks().iter().zip(&means) {
+            let norm = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
+            for (task, h) in env.tasks().iter().zip(&heads) {
                 let prior = crate::path::straight_free_nodes(&task.scene);
                 for _ in 0..kk {
+                    // Pick the component, then draw from its Gaussian; the
+                    // log-probability is the mixture's.
+                    let (m, other) = match &h.b {
+                        Some((b, gate)) => {
+                            let first = rng.random::<f64>() < 1.0 / (1.0 + (-*gate as f64).exp());
+                            if first {
+                                (&h.a, Some((b, *gate as f64)))
+                            } else {
+                                (b, Some((&h.a, -*gate as f64)))
+                            }
+                        }
+                        None => (&h.a, None),
+                    };
                     let mut z = [0f32; FREE_NODES];
-                    let mut logp = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
+                    let mut sq = 0.0;
                     for k in 0..FREE_NODES {
                         let eps: f64 = StandardNormal.sample(&mut rng);
                         z[k] = (m[k] as f64 + std[k] * eps) as f32;
-                        logp -= 0.5 * eps * eps;
+                        sq += eps * eps;
+                    }
+                    let mut logp = norm - 0.5 * sq;
+                    if let Some((o, logit)) = other {
+                        // `logit` is the picked component's logit.
+                        let sq_other: f64 = (0..FREE_NODES)
+                            .map(|k| ((z[k] - o[k]) as f64 / std[k]).powi(2))
+                            .sum();
+                        let la = ln_sigmoid(logit) + logp;
+                        let lb = ln_sigmoid(-logit) + norm - 0.5 * sq_other;
+                        let hi = la.max(lb);
+                        logp = hi + ((la - hi).exp() + (lb - hi).exp()).ln();
                     }
                     actions.push(squash(&prior, &to_nodes(&model.basis, &z), s));
                     b_z.push(z);
@@ -545,16 +657,33 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                 let mb_adv = Tensor::from_vec(mb_adv, (rows, kk), dev)?;
                 let mb_ret = Tensor::from_vec(mb_ret, (rows, kk), dev)?;
 
-                let mean = model.actor.forward(&mb_obs)?.unsqueeze(1)?;
+                let out = model.actor.forward(&mb_obs)?;
                 let log_std = model.log_std.as_tensor();
                 let inv_std = log_std.neg()?.exp()?;
-                let diff = mb_z.broadcast_sub(&mean)?.broadcast_mul(&inv_std)?;
                 let log_std_total = log_std.sum_all()?;
-                let new_logp = diff
-                    .sqr()?
-                    .sum(2)?
-                    .affine(-0.5, -0.5 * LN_2PI * FREE_NODES as f64)?
-                    .broadcast_sub(&log_std_total)?;
+                // `ln N(z; mean, σ)` for every stored action, `[rows, kk]`.
+                let gaussian = |mean: &Tensor| -> Result<Tensor> {
+                    let diff = mb_z
+                        .broadcast_sub(&mean.unsqueeze(1)?)?
+                        .broadcast_mul(&inv_std)?;
+                    Ok(diff
+                        .sqr()?
+                        .sum(2)?
+                        .affine(-0.5, -0.5 * LN_2PI * FREE_NODES as f64)?
+                        .broadcast_sub(&log_std_total)?)
+                };
+                let new_logp = if model.modes == 2 {
+                    let la = gaussian(&out.narrow(1, 0, FREE_NODES)?)?;
+                    let lb = gaussian(&out.narrow(1, FREE_NODES, FREE_NODES)?)?;
+                    let gate = out.narrow(1, 2 * FREE_NODES, 1)?;
+                    let la = la.broadcast_add(&ln_sigmoid_t(&gate)?)?;
+                    let lb = lb.broadcast_add(&ln_sigmoid_t(&gate.neg()?)?)?;
+                    let hi = la.maximum(&lb)?.detach();
+                    let sum = ((la - &hi)?.exp()? + (lb - &hi)?.exp()?)?;
+                    (sum.log()? + hi)?
+                } else {
+                    gaussian(&out)?
+                };
                 let logratio = (new_logp - &mb_logp)?;
                 let ratio = logratio.exp()?;
                 let pg1 = (mb_adv.neg()? * &ratio)?;
