@@ -1,6 +1,6 @@
 //! Policy inference in-process: one plan (observation → ONNX Runtime → path →
-//! reward breakdown) and a batch of 1 000, on a random 16-128-128-10 graph
-//! (the trained model has this shape). Results and command: docs/benchmarks.md,
+//! reward breakdown) and a batch of 1 000, on a random two-mode graph with
+//! hidden layers 128-128 (the bundled model's shape: two means and a gate). Results and command: docs/benchmarks.md,
 //! section "Policy inference".
 //!
 //! Run with `make bench` or `cargo bench --bench policy` (needs `make ort`).
@@ -18,7 +18,7 @@ use pedplan::plan::{PolicyPlanner, plan_batch, plan_one};
 use pedplan::policy::observation::{OBS_DIM, encode};
 use pedplan::policy::onnx::write_model;
 use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
-use pedplan::policy::testing::{fixture_card, random_graph};
+use pedplan::policy::testing::{fixture_card, random_mixture_graph};
 use pedplan::reward::evaluate;
 use pedplan::scene::{Obstacle, Scene};
 
@@ -58,7 +58,7 @@ fn queries(n: usize) -> Vec<PlanQuery> {
 
 fn bench_policy(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
-    let graph = random_graph(2024, OBS_DIM, &[128, 128], 5.0);
+    let graph = random_mixture_graph(2024, OBS_DIM, &[128, 128], 5.0);
     write_model(dir.path(), "default", &graph, &fixture_card()).unwrap();
     let mut config = RuntimeConfig::new(dir.path());
     config.sessions = 1;

@@ -216,6 +216,16 @@ fn pointer_of(path: &serde_path_to_error::Path) -> String {
 /// 64-bit float (`1e999`, which serde_json reports as a syntax error).
 /// Shared by the CLI and the server.
 pub fn from_json_slice<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
+    // Fast path: a plain parse. Tracking the path allocates for every key
+    // read, so it runs only to name the field of a document that failed (the
+    // parse is deterministic, so it fails at the same place).
+    let mut plain = serde_json::Deserializer::from_slice(bytes);
+    let seed = crate::api::object_only::Object::<T>(std::marker::PhantomData);
+    if let Ok(v) = serde::de::DeserializeSeed::deserialize(seed, &mut plain)
+        && plain.end().is_ok()
+    {
+        return Ok(v);
+    }
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let mut track = serde_path_to_error::Track::new();
     let seed = crate::api::object_only::Object::<T>(std::marker::PhantomData);

@@ -107,8 +107,9 @@ fn planner_label(q: &PlanQuery) -> &'static str {
 pub async fn plan(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<PlanRequest>,
-) -> Result<Json<PlanResponse>, ApiError> {
+) -> Result<Response, ApiError> {
     let query = PlanQuery::try_from(&request)?;
+    let query_sfm = query.sfm;
     let planner = state.planner();
     let label = planner_label(&query);
     let started = Instant::now();
@@ -129,7 +130,29 @@ pub async fn plan(
         blocking(move || plan_one(&query, planner.as_deref())).await??
     };
     metrics::record_planner("plan", label, started.elapsed());
-    Ok(Json(response))
+    // A plan without the SFM serialises to about 1.2 kB: one allocation
+    // instead of the doublings from axum's 128-byte start.
+    Ok(json_response(
+        &response,
+        if query_sfm { 4096 } else { 2048 },
+    ))
+}
+
+/// `value` as an `application/json` response, serialised into a buffer of
+/// `capacity` bytes to start with.
+fn json_response<T: Serialize>(value: &T, capacity: usize) -> Response {
+    let mut body = Vec::with_capacity(capacity);
+    match serde_json::to_writer(&mut body, value) {
+        Ok(()) => (
+            [(
+                header::CONTENT_TYPE,
+                header::HeaderValue::from_static("application/json"),
+            )],
+            body,
+        )
+            .into_response(),
+        Err(e) => ApiError::Internal(format!("cannot serialise the response: {e}")).into_response(),
+    }
 }
 
 /// Plan many walkers' paths at once, all or nothing.

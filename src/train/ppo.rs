@@ -823,3 +823,62 @@ fn keep_freed_memory() {
         libc::mallopt(libc::M_TOP_PAD, 256 << 20);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ln_sigmoid_is_stable_and_agrees_with_its_tensor_form() {
+        let xs = [-800.0, -30.0, -2.5, -1e-3, 0.0, 1e-3, 2.5, 30.0, 800.0];
+        for &x in &xs {
+            let got = ln_sigmoid(x);
+            assert!(got.is_finite() && got <= 0.0, "ln σ({x}) = {got}");
+            if x.abs() < 30.0 {
+                let naive = (1.0 / (1.0 + (-x).exp())).ln();
+                assert!((got - naive).abs() < 1e-12, "ln σ({x}): {got} vs {naive}");
+            }
+        }
+        // Far out: ln σ(x) ≈ x for x ≪ 0, ≈ −e^{−x} for x ≫ 0.
+        assert_eq!(ln_sigmoid(-800.0), -800.0);
+        assert!(ln_sigmoid(30.0).abs() < 1e-12);
+        let t = Tensor::from_vec(xs.map(|x| x as f32).to_vec(), xs.len(), &Device::Cpu).unwrap();
+        let tensor: Vec<f32> = ln_sigmoid_t(&t).unwrap().to_vec1().unwrap();
+        for (x, v) in xs.iter().zip(tensor) {
+            let want = ln_sigmoid(*x) as f32;
+            assert!(
+                (v - want).abs() <= 1e-5 * want.abs().max(1.0),
+                "{x}: {v} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_two_modes_start_on_either_side_and_the_gate_picks_the_likelier() {
+        let config = PpoConfig {
+            hidden: vec![16],
+            ..PpoConfig::default_config()
+        };
+        let model = ActorCritic::new(&config, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
+        let obs = [[0.1f32; OBS_DIM]; 3];
+        for h in model.heads(&obs).unwrap() {
+            let (b, gate) = h.b.expect("two modes");
+            let a_nodes = to_nodes(&model.basis, &h.a);
+            let b_nodes = to_nodes(&model.basis, &b);
+            // −1 m and +1 m from the straight line (tanh⁻¹ of ∓1/6 each).
+            let s = config.offset_scale_m;
+            for k in 0..FREE_NODES {
+                assert!((s * (a_nodes[k] as f64).tanh() + 1.0).abs() < 0.1);
+                assert!((s * (b_nodes[k] as f64).tanh() - 1.0).abs() < 0.1);
+            }
+            assert!(gate.abs() < 0.1, "the gate starts undecided: {gate}");
+            let want = if gate > 0.0 { h.a } else { b };
+            assert_eq!(*h.deterministic(), want);
+        }
+        let forced = Heads {
+            a: [1.0; FREE_NODES],
+            b: Some(([2.0; FREE_NODES], -0.5)),
+        };
+        assert_eq!(*forced.deterministic(), [2.0; FREE_NODES]);
+    }
+}
