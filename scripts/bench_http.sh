@@ -5,7 +5,8 @@
 #      64 connections, keep-alive, same server, same run;
 #   2. POST /v1/plan/batch with 1 000 policy queries, one connection:
 #      server-side time from the server's own http_request_duration_seconds;
-#   3. resident memory (VmRSS) every 5 s over a 60 s POST /v1/plan load run.
+#   3. resident memory (VmRSS) every 5 s over a 60 s POST /v1/plan load run
+#      on a fresh server, after 5 s of the same load.
 # Uses models/default.onnx when present, else a random-weights fixture model.
 #
 #   scripts/bench_http.sh            # results in target/bench-http/results.md
@@ -60,14 +61,18 @@ PY
 lua_post "$PLAN_BODY" "$OUT/plan.lua"
 lua_post "$OUT/batch.json" "$OUT/batch.lua"
 
-"$BIN" serve --addr "$ADDR" --models "$MODELS" 2>"$OUT/server.log" &
-SERVER=$!
-trap 'kill $SERVER 2>/dev/null || true; wait $SERVER 2>/dev/null || true' EXIT
-for _ in $(seq 100); do
-    curl -sf "http://$ADDR/readyz" >/dev/null && break
-    sleep 0.1
-done
-curl -sf "http://$ADDR/readyz" >/dev/null || { echo "server not ready" >&2; cat "$OUT/server.log" >&2; exit 1; }
+start_server() {
+    "$BIN" serve --addr "$ADDR" --models "$MODELS" 2>"$OUT/server.log" &
+    SERVER=$!
+    for _ in $(seq 100); do
+        curl -sf "http://$ADDR/readyz" >/dev/null && break
+        sleep 0.1
+    done
+    curl -sf "http://$ADDR/readyz" >/dev/null || { echo "server not ready" >&2; cat "$OUT/server.log" >&2; exit 1; }
+}
+stop_server() { kill $SERVER 2>/dev/null || true; wait $SERVER 2>/dev/null || true; }
+start_server
+trap stop_server EXIT
 # The plan request must succeed before it is measured.
 curl -sf -H 'content-type: application/json' -d "$PLAN_BODY" "http://$ADDR/v1/plan" >/dev/null
 
@@ -105,8 +110,13 @@ BATCH_PLAN_MS=$(python3 -c "print(f'{($psum1-$psum0)/($cnt1-$cnt0)*1e3:.2f}')")
 BATCH_N=$(python3 -c "print(int($cnt1-$cnt0))")
 echo "server-side mean over $BATCH_N batches: $BATCH_MEAN_MS ms (planning alone: $BATCH_PLAN_MS ms)"
 
-echo "== memory: POST /v1/plan, $CONNS connections, ${LONG}s, VmRSS every 5 s"
+echo "== memory: a fresh server, 5 s of POST /v1/plan load, then ${LONG}s more, VmRSS every 5 s"
+# A fresh server, so that the memory the batch runs above used and the
+# allocator hands back later does not count as a change under this load.
+stop_server
+start_server
 RSS_IDLE=$(rss_kib)
+wrk -t"$THREADS" -c"$CONNS" -d5s -s "$OUT/plan.lua" "http://$ADDR/v1/plan" >/dev/null
 wrk -t"$THREADS" -c"$CONNS" -d"${LONG}s" -s "$OUT/plan.lua" "http://$ADDR/v1/plan" > "$OUT/memory_wrk.txt" &
 WRK=$!
 : > "$OUT/rss.txt"
