@@ -38,6 +38,19 @@ pub const FIXTURE_WEIGHT_RANGES: WeightRanges = {
     }
 };
 
+/// A random dense layer: Glorot-uniform weights, biases uniform in ±0.1.
+fn random_dense(rng: &mut impl Rng, in_dim: usize, out_dim: usize) -> Dense {
+    let limit = (6.0 / (in_dim + out_dim) as f32).sqrt();
+    Dense {
+        in_dim,
+        out_dim,
+        weight: (0..in_dim * out_dim)
+            .map(|_| rng.random_range(-limit..limit))
+            .collect(),
+        bias: (0..out_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
+    }
+}
+
 /// A seeded random MLP `obs_dim → hidden… → 10` (Glorot-uniform weights,
 /// small random biases) with the straight-line prior when `obs_dim` is
 /// [`OBS_DIM`] (a small random prior otherwise) and every offset scale
@@ -49,18 +62,7 @@ pub fn random_graph(seed: u64, obs_dim: usize, hidden: &[usize], offset_scale: f
     widths.push(FREE_NODES);
     let layers = widths
         .windows(2)
-        .map(|w| {
-            let (in_dim, out_dim) = (w[0], w[1]);
-            let limit = (6.0 / (in_dim + out_dim) as f32).sqrt();
-            Dense {
-                in_dim,
-                out_dim,
-                weight: (0..in_dim * out_dim)
-                    .map(|_| rng.random_range(-limit..limit))
-                    .collect(),
-                bias: (0..out_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
-            }
-        })
+        .map(|w| random_dense(&mut rng, w[0], w[1]))
         .collect();
     let (prior_matrix, prior_offset) = if obs_dim == OBS_DIM {
         straight_line_prior()
@@ -83,8 +85,8 @@ pub fn random_graph(seed: u64, obs_dim: usize, hidden: &[usize], offset_scale: f
 }
 
 /// [`random_graph`] turned into a two-component mixture policy: a seeded
-/// random second mean and gate on the last hidden layer (the gate's weights
-/// bias is centred so that both components win on random observations).
+/// random second mean and gate on the last hidden layer (the gate's bias is
+/// centred so that both components win on random observations).
 pub fn random_mixture_graph(
     seed: u64,
     obs_dim: usize,
@@ -94,16 +96,8 @@ pub fn random_mixture_graph(
     let mut g = random_graph(seed, obs_dim, hidden, offset_scale);
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
     let in_dim = g.layers.last().expect("at least one layer").in_dim;
-    let mut dense = |out_dim: usize, limit: f32| Dense {
-        in_dim,
-        out_dim,
-        weight: (0..in_dim * out_dim)
-            .map(|_| rng.random_range(-limit..limit))
-            .collect(),
-        bias: (0..out_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
-    };
-    let mean = dense(FREE_NODES, (6.0 / (in_dim + FREE_NODES) as f32).sqrt());
-    let gate = dense(1, (6.0 / (in_dim + 1) as f32).sqrt());
+    let mean = random_dense(&mut rng, in_dim, FREE_NODES);
+    let gate = random_dense(&mut rng, in_dim, 1);
     g.alternative = Some(AlternativeMode { mean, gate });
     // Centre the gate on random observations, so both components win often.
     let mut logits: Vec<f32> = random_observations(seed ^ 0x9a7e, 201, obs_dim)

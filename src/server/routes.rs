@@ -143,14 +143,7 @@ pub async fn plan(
 fn json_response<T: Serialize>(value: &T, capacity: usize) -> Response {
     let mut body = Vec::with_capacity(capacity);
     match serde_json::to_writer(&mut body, value) {
-        Ok(()) => (
-            [(
-                header::CONTENT_TYPE,
-                header::HeaderValue::from_static("application/json"),
-            )],
-            body,
-        )
-            .into_response(),
+        Ok(()) => ([(header::CONTENT_TYPE, "application/json")], body).into_response(),
         Err(e) => ApiError::Internal(format!("cannot serialise the response: {e}")).into_response(),
     }
 }
