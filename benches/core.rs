@@ -16,12 +16,7 @@ use pedplan::sfm::{SfmParams, simulate};
 
 /// The README's example scene: an obstacle on the default walker's line.
 fn scene() -> Scene {
-    Scene::new(
-        -1.0,
-        -2.0,
-        Some(Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap()),
-    )
-    .unwrap()
+    Scene::new(-1.0, -2.0, &[Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap()]).unwrap()
 }
 
 fn reward(c: &mut Criterion) {
@@ -54,7 +49,7 @@ fn optimiser(c: &mut Criterion) {
     group.bench_function("optimize_default", |b| {
         b.iter(|| optimize(black_box(&scene), black_box(&p), &[], &config))
     });
-    let free = Scene::new(2.0, -3.0, None).unwrap();
+    let free = Scene::new(2.0, -3.0, &[]).unwrap();
     group.bench_function("optimize_no_obstacle", |b| {
         b.iter(|| optimize(black_box(&free), black_box(&p), &[], &config))
     });

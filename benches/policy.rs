@@ -36,7 +36,7 @@ fn queries(n: usize) -> Vec<PlanQuery> {
         let Ok(scene) = Scene::new(
             rng.random_range(-5.0..5.0),
             rng.random_range(-5.0..5.0),
-            Some(o),
+            &[o],
         ) else {
             continue;
         };

@@ -24,24 +24,26 @@ fn main() -> anyhow::Result<()> {
         let ro = total_reward(s, p, o);
         let rs = total_reward(s, p, &straight_free_nodes(s));
         let m = evaluate(s, p, &Path::from_free_nodes(s, u).unwrap()).metrics;
-        let dang = s.obstacle().is_some_and(|o| o.danger >= 0.3);
-        let coll = dang && m.min_clearance_m.is_some_and(|c| c < 0.0);
+        let mo = evaluate(s, p, &Path::from_free_nodes(s, o).unwrap()).metrics;
+        // Collisions as docs/model.md §8.3 counts them: with an obstacle of
+        // danger >= 0.3 that the optimum stays clear of.
+        let avoidable: Vec<usize> = (0..s.obstacles().len())
+            .filter(|&k| s.obstacles()[k].danger >= 0.3 && mo.obstacle_clearances_m[k] >= 0.0)
+            .collect();
+        let dang = !avoidable.is_empty();
+        let coll = avoidable.iter().any(|&k| m.obstacle_clearances_m[k] < 0.0);
         if coll {
-            let mo = evaluate(s, p, &Path::from_free_nodes(s, o).unwrap()).metrics;
             let rho = pedplan::policy::observation::weight_ratios(&p.weights).unwrap();
             println!(
-                "COLL #{i} clearance {:.3} opt clearance {:.3} danger {:.2} rho_obs {:.2} regret {:.4}",
-                m.min_clearance_m.unwrap(),
-                mo.min_clearance_m.unwrap(),
-                s.obstacle().unwrap().danger,
+                "COLL #{i} clearances {:?} opt clearances {:?} dangers {:?} rho_obs {:.2} regret {:.4}",
+                m.obstacle_clearances_m,
+                mo.obstacle_clearances_m,
+                s.obstacles().iter().map(|o| o.danger).collect::<Vec<_>>(),
                 rho[4],
                 ro - r
             );
         }
-        let kind = match s.obstacle() {
-            None => "no obstacle".to_string(),
-            Some(o) => format!("obstacle danger {:.1}-", (o.danger * 5.0).floor() / 5.0),
-        };
+        let kind = format!("{} obstacles", s.obstacles().len());
         let pers = if i % 2 == 0 { "preset" } else { "random" };
         let rho = pedplan::policy::observation::weight_ratios(&p.weights).unwrap();
         let rho_obs = format!("rho_obstacle {:.0}-", rho[4].floor());
@@ -84,8 +86,10 @@ fn main() -> anyhow::Result<()> {
             rho.map(|v| (v * 100.0).round() / 100.0),
             s.start().x,
             s.goal().x,
-            s.obstacle()
+            s.obstacles()
+                .iter()
                 .map(|o| (o.center.x, o.center.y, o.radius_m, o.danger))
+                .collect::<Vec<_>>()
         );
         println!(
             "   pol {:?}\n   opt {:?}",

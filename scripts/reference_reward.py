@@ -6,14 +6,15 @@ implementation (`tests/reference_reward.rs` pipes cases through it).
 
 Input (stdin): a JSON array of cases, each
     {"start_x": float, "goal_x": float,
-     "obstacle": {"x": float, "y": float, "radius": float, "danger": float} | null,
+     "obstacles": [{"x": float, "y": float, "radius": float, "danger": float}, ...],
      "weights": {"shortest_path": float, "direction_change": float, "parallel": float,
                  "walking_side": float, "boundary": float, "obstacle": float},
      "bias": float, "walking_side": "left" | "right",
      "path": [[x, y], ... 12 points: S, P_1..P_10, G]}
 Output (stdout): a JSON array, one object per case:
     {"raw": {six API keys: R_i}, "total": R,
-     "metrics": {"length_m", "min_clearance_m" (null without obstacle),
+     "metrics": {"length_m", "min_clearance_m" (null without obstacles),
+                 "obstacle_clearances_m" (one per obstacle, in order),
                  "direction_changes", "wrong_side_samples", "boundary_samples"}}
 
 Usage: python3 scripts/reference_reward.py < cases.json
@@ -60,7 +61,7 @@ def score(case):
     segs = [(pts[i + 1][0] - pts[i][0], pts[i + 1][1] - pts[i][1]) for i in range(11)]
     s = samples(pts)
     side = case["walking_side"]
-    obs = case.get("obstacle")
+    obstacles = case.get("obstacles", [])
 
     r1 = -sum(p[0] * p[0] + p[1] * p[1] for p in segs) + case["bias"]
     r2 = -sum(theta(unsigned_angle_deg(segs[i], segs[i + 1]) - 30.0) for i in range(10))
@@ -72,18 +73,24 @@ def score(case):
     else:
         raise ValueError("walking_side must be left or right")
     r5 = -sum(theta(abs(x) - 4.5) for x, _ in s)
+    # R6 = sum over obstacles of the sum over samples (SPEC §4, §10).
     r6 = 0.0
-    min_clearance = None
-    if obs is not None:
+    clearances = []
+    for obs in obstacles:
         ox, oy, r, d = obs["x"], obs["y"], obs["radius"], obs["danger"]
+        r6_o = 0.0
+        own = None
         for x, y in s:
             delta = (x - ox) * (x - ox) + (y - oy) * (y - oy) - r * r
             if delta < 0:
-                r6 += delta / (r * r) * d * d
+                r6_o += delta / (r * r) * d * d
             elif delta > 0:
-                r6 += 0.01 * d * d
+                r6_o += 0.01 * d * d
             clearance = math.hypot(x - ox, y - oy) - r
-            min_clearance = clearance if min_clearance is None else min(min_clearance, clearance)
+            own = clearance if own is None else min(own, clearance)
+        r6 += r6_o
+        clearances.append(own)
+    min_clearance = min(clearances) if clearances else None
 
     raw = dict(zip(KEYS, [r1, float(r2), r3, float(r4), float(r5), r6]))
     w = case["weights"]
@@ -94,6 +101,7 @@ def score(case):
         "metrics": {
             "length_m": sum(math.hypot(p[0], p[1]) for p in segs),
             "min_clearance_m": min_clearance,
+            "obstacle_clearances_m": clearances,
             "direction_changes": -r2,
             "wrong_side_samples": -r4,
             "boundary_samples": -r5,

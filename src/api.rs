@@ -13,7 +13,7 @@ use crate::error::ValidationError;
 use crate::path::{NODE_COUNT, Path};
 use crate::personality::{COMPONENT_KEYS, Personality, Preset, WalkingSide, Weights};
 use crate::reward::{Evaluation, Metrics, Reward};
-use crate::scene::{GOAL_Y_M, Obstacle, Point, START_Y_M, Scene};
+use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene};
 
 /// Most queries one `/v1/plan/batch` request may carry by default.
 pub const DEFAULT_BATCH_LIMIT: usize = 10_000;
@@ -98,6 +98,31 @@ pub(crate) mod object_only {
         d.deserialize_any(OptObject::<T>(PhantomData))
     }
 
+    struct OptObjects<T>(PhantomData<T>);
+
+    impl<'de, T: Deserialize<'de>> Visitor<'de> for OptObjects<T> {
+        type Value = Option<Vec<T>>;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("an array of JSON objects or null")
+        }
+        fn visit_unit<E>(self) -> Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_none<E>(self) -> Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
+            Objects::<T>(PhantomData).visit_seq(seq).map(Some)
+        }
+    }
+
+    /// An optional array of objects (`null` or left out is `None`).
+    pub fn opt_objects<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Option<Vec<T>>, D::Error> {
+        d.deserialize_any(OptObjects::<T>(PhantomData))
+    }
+
     /// An array of objects.
     pub fn objects<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
         d: D,
@@ -143,7 +168,9 @@ pub struct TimedPoint {
     pub t: f64,
 }
 
-/// The obstacle of a request.
+/// An obstacle of a request: a disc of felt danger. Its radius is the reach of
+/// the felt spatial effect, not only the physical object; obstacles may
+/// overlap each other and the walls.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleDto {
@@ -291,12 +318,22 @@ pub struct PlanRequest {
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
+    /// One obstacle: the one-element form of `obstacles` (give one or the other, not both).
     #[serde(
         default,
         deserialize_with = "object_only::opt_object",
         skip_serializing_if = "Option::is_none"
     )]
     pub obstacle: Option<ObstacleDto>,
+    /// The scene's obstacles, up to 16, in any order (kept in every answer).
+    /// R6 of the reward sums over all of them.
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_objects",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(max_items = 16)]
+    pub obstacles: Option<Vec<ObstacleDto>>,
     #[serde(
         default,
         deserialize_with = "object_only::opt_object",
@@ -325,12 +362,22 @@ pub struct EvaluateRequest {
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
+    /// One obstacle: the one-element form of `obstacles` (give one or the other, not both).
     #[serde(
         default,
         deserialize_with = "object_only::opt_object",
         skip_serializing_if = "Option::is_none"
     )]
     pub obstacle: Option<ObstacleDto>,
+    /// The scene's obstacles, up to 16, in any order (kept in every answer).
+    /// R6 of the reward sums over all of them.
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_objects",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(max_items = 16)]
+    pub obstacles: Option<Vec<ObstacleDto>>,
     #[serde(
         default,
         deserialize_with = "object_only::opt_object",
@@ -476,21 +523,55 @@ fn parse_scene(
     start: &EndPoint,
     goal: &EndPoint,
     obstacle: Option<&ObstacleDto>,
+    obstacles: Option<&[ObstacleDto]>,
 ) -> Result<Scene, ValidationError> {
     let mut e = ValidationError::new();
     check_end_y(&mut e, "start", start, START_Y_M);
     check_end_y(&mut e, "goal", goal, GOAL_Y_M);
-    let obstacle = match obstacle {
-        None => None,
-        Some(o) => match Obstacle::new(o.x, o.y, o.radius, o.danger) {
-            Ok(o) => Some(o),
-            Err(oe) => {
-                e.extend(oe.prefixed("/obstacle"));
-                None
-            }
-        },
+    if obstacle.is_some() && obstacles.is_some() {
+        e.push(
+            "/obstacle",
+            "give either \"obstacle\" (one obstacle) or \"obstacles\" (a list of up to 16), not both: move this obstacle into the \"obstacles\" list",
+        );
+    }
+    // The one-element form names its obstacle `/obstacle`, the list `/obstacles/i`.
+    let (dtos, base, indexed): (&[ObstacleDto], &str, bool) = match (obstacle, obstacles) {
+        (_, Some(list)) => (list, "/obstacles", true),
+        (Some(one), None) => (std::slice::from_ref(one), "/obstacle", false),
+        (None, None) => (&[], "/obstacles", true),
     };
-    match Scene::new(start.x, goal.x, obstacle) {
+    if dtos.len() > MAX_OBSTACLES {
+        e.push(
+            "/obstacles",
+            format!(
+                "at most {MAX_OBSTACLES} obstacles per scene; got {}. Merge nearby obstacles into one, or drop those far from the walker's way",
+                dtos.len()
+            ),
+        );
+        return Err(e);
+    }
+    let mut parsed = Vec::with_capacity(dtos.len());
+    for (i, o) in dtos.iter().enumerate() {
+        match Obstacle::new(o.x, o.y, o.radius, o.danger) {
+            Ok(o) => parsed.push(o),
+            Err(oe) => {
+                let prefix = if indexed {
+                    format!("{base}/{i}")
+                } else {
+                    base.to_string()
+                };
+                e.extend(oe.prefixed(&prefix));
+            }
+        }
+    }
+    if parsed.len() < dtos.len() {
+        // Bad obstacles: still check the ends' own ranges.
+        if let Err(se) = Scene::new(start.x, goal.x, &[]) {
+            e.extend(se);
+        }
+        return Err(e);
+    }
+    match Scene::with_pointers(start.x, goal.x, &parsed, base, indexed) {
         Ok(scene) => e.into_result(scene),
         Err(se) => {
             e.extend(se);
@@ -546,7 +627,12 @@ impl TryFrom<&PlanRequest> for PlanQuery {
     type Error = ValidationError;
 
     fn try_from(r: &PlanRequest) -> Result<Self, ValidationError> {
-        let scene = parse_scene(&r.start, &r.goal, r.obstacle.as_ref());
+        let scene = parse_scene(
+            &r.start,
+            &r.goal,
+            r.obstacle.as_ref(),
+            r.obstacles.as_deref(),
+        );
         let personality = parse_personality(r.personality.as_ref());
         let mut e = ValidationError::new();
         if let Some(m) = &r.model
@@ -582,7 +668,12 @@ impl TryFrom<&EvaluateRequest> for EvaluateQuery {
     type Error = ValidationError;
 
     fn try_from(r: &EvaluateRequest) -> Result<Self, ValidationError> {
-        let scene = parse_scene(&r.start, &r.goal, r.obstacle.as_ref());
+        let scene = parse_scene(
+            &r.start,
+            &r.goal,
+            r.obstacle.as_ref(),
+            r.obstacles.as_deref(),
+        );
         let personality = parse_personality(r.personality.as_ref());
         let mut e = ValidationError::new();
         let path = match &scene {
@@ -708,8 +799,59 @@ mod tests {
     #[test]
     fn unknown_fields_are_refused_rather_than_ignored() {
         let r: Result<PlanRequest, _> =
-            serde_json::from_str(r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[]}"#);
+            serde_json::from_str(r#"{"start":{"x":0},"goal":{"x":0},"obstacls":[]}"#);
         assert!(r.unwrap_err().to_string().contains("unknown field"));
+    }
+
+    #[test]
+    fn several_obstacles_are_kept_in_order_and_a_bad_entry_is_named_by_index() {
+        let q = PlanQuery::try_from(&req(
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":1,"y":0,"radius":1,"danger":0.5},{"x":-2,"y":3,"radius":0.5,"danger":1}]}"#,
+        ))
+        .unwrap();
+        let xs: Vec<f64> = q.scene.obstacles().iter().map(|o| o.center.x).collect();
+        assert_eq!(xs, [1.0, -2.0]);
+        let err = PlanQuery::try_from(&req(
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":1,"y":0,"radius":1,"danger":0.5},{"x":1,"y":0,"radius":1,"danger":0.5},{"x":1,"y":0,"radius":1,"danger":0.5},{"x":1,"y":0,"radius":3,"danger":0.5}]}"#,
+        ))
+        .unwrap_err();
+        assert_eq!(err.errors[0].pointer, "/obstacles/3/radius");
+    }
+
+    #[test]
+    fn both_obstacle_forms_at_once_are_refused_naming_obstacle() {
+        let err = PlanQuery::try_from(&req(
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacle":{"x":1,"y":0,"radius":1,"danger":0.5},"obstacles":[]}"#,
+        ))
+        .unwrap_err();
+        assert_eq!(err.errors[0].pointer, "/obstacle");
+    }
+
+    #[test]
+    fn an_end_inside_a_listed_obstacle_names_it_and_the_one_element_form_names_obstacle() {
+        let err = PlanQuery::try_from(&req(
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":4,"y":0,"radius":1,"danger":0.5},{"x":0,"y":9.5,"radius":1,"danger":0.5}]}"#,
+        ))
+        .unwrap_err();
+        assert_eq!(err.errors[0].pointer, "/goal");
+        assert!(err.errors[0].message.contains("/obstacles/1"));
+        let err = PlanQuery::try_from(&req(
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacle":{"x":0,"y":9.5,"radius":1,"danger":0.5}}"#,
+        ))
+        .unwrap_err();
+        assert_eq!(err.errors[0].pointer, "/goal");
+        assert!(err.errors[0].message.contains("obstacle /obstacle "));
+    }
+
+    #[test]
+    fn seventeen_obstacles_are_refused_naming_the_list() {
+        let one = r#"{"x":1,"y":0,"radius":1,"danger":0.5}"#;
+        let list = vec![one; 17].join(",");
+        let err = PlanQuery::try_from(&req(&format!(
+            r#"{{"start":{{"x":0}},"goal":{{"x":0}},"obstacles":[{list}]}}"#
+        )))
+        .unwrap_err();
+        assert_eq!(err.errors[0].pointer, "/obstacles");
     }
 
     #[test]

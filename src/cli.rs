@@ -244,9 +244,17 @@ fn run_plot(args: &PlotArgs) -> Result<(), CliError> {
             markers: false,
         });
     }
-    let title = match q.scene.obstacle() {
-        Some(o) => format!("danger {:.2}, radius {:.2} m", o.danger, o.radius_m),
-        None => "no obstacle".to_string(),
+    let title = match q.scene.obstacles() {
+        [] => "no obstacle".to_string(),
+        [o] => format!("danger {:.2}, radius {:.2} m", o.danger, o.radius_m),
+        many => format!(
+            "{} obstacles, danger {}",
+            many.len(),
+            many.iter()
+                .map(|o| format!("{:.2}", o.danger))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
     draw_scene(&args.output, &q.scene, &paths, &title)?;
     eprintln!("wrote {}", args.output.display());

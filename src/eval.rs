@@ -20,6 +20,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::distribution::{SceneDistribution, personality_from_ratios};
 use crate::optimizer::{OptimizerConfig, optimize};
 use crate::path::{FREE_NODES, Path, straight_free_nodes};
 use crate::personality::{Personality, Preset, WalkingSide};
@@ -27,7 +28,6 @@ use crate::policy::observation::WeightRanges;
 use crate::reward::{evaluate, total_reward};
 use crate::scene::{Obstacle, Scene};
 use crate::sfm::{SfmParams, simulate};
-use crate::train::env::{SceneDistribution, personality_from_ratios};
 
 /// The seed of the held-out set (never used by the trainer's configs).
 pub const HELD_OUT_SEED: u64 = 0x4e1d_0e57;
@@ -38,13 +38,12 @@ pub const COLLISION_DANGER: f64 = 0.3;
 pub type PlanFn<'a> =
     dyn Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a;
 
+/// The most obstacles of a held-out scene (counts 0..=4 equally likely).
+pub const HELD_OUT_MAX_OBSTACLES: usize = 4;
+
 /// The held-out queries.
 pub fn held_out_set(n: usize, seed: u64, ranges: &WeightRanges) -> Vec<(Scene, Personality)> {
-    let dist = SceneDistribution {
-        obstacle_probability: 0.5,
-        default_ratio_probability: 0.0,
-        weight_ranges: *ranges,
-    };
+    let dist = SceneDistribution::uniform_counts(HELD_OUT_MAX_OBSTACLES, *ranges);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
         .map(|i| {
@@ -65,14 +64,14 @@ pub fn held_out_set(n: usize, seed: u64, ranges: &WeightRanges) -> Vec<(Scene, P
 }
 
 /// The per-query numbers of one planner.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
     pub reward: f64,
-    /// Whether the path enters an obstacle of danger ≥ 0.3.
-    pub dangerous_collision: bool,
+    /// Each obstacle's clearance (`‖s_j − o‖ − r` at its closest sample).
+    pub clearances: Vec<f64>,
 }
 
-/// Summary of one planner over the held-out set.
+/// Summary of one planner over the held-out set (or one part of it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Summary {
     pub mean_reward: f64,
@@ -80,31 +79,57 @@ pub struct Summary {
     pub p95_regret: f64,
     /// `Σ(R − R_straight) / Σ(R_opt − R_straight)`.
     pub captured_share: f64,
-    /// Share of scenes with an obstacle of danger ≥ 0.3 whose path enters it.
+    /// Share of the queries with an avoidable dangerous obstacle whose path
+    /// collides with one (docs/model.md §8.3).
     pub collision_rate: f64,
+}
+
+/// One planner's summary over every query and per obstacle count.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summaries {
+    pub all: Summary,
+    /// Index = obstacle count.
+    pub by_count: Vec<Summary>,
 }
 
 /// The whole held-out comparison.
 #[derive(Debug, Clone)]
 pub struct HeldOut {
     pub queries: usize,
+    /// Queries with an avoidable dangerous obstacle (where collisions count).
     pub dangerous_scenes: usize,
-    pub policy: Summary,
-    pub optimizer: Summary,
-    pub straight: Summary,
-    pub sfm: Summary,
+    /// Queries per obstacle count, and of those with an avoidable dangerous obstacle.
+    pub by_count: Vec<(usize, usize)>,
+    pub policy: Summaries,
+    pub optimizer: Summaries,
+    pub straight: Summaries,
+    pub sfm: Summaries,
 }
 
 fn outcome(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Outcome {
     let path = Path::from_free_nodes_unchecked(scene, u);
-    let m = evaluate(scene, p, &path).metrics;
-    let dangerous = scene
-        .obstacle()
-        .is_some_and(|o| o.danger >= COLLISION_DANGER);
     Outcome {
         reward: total_reward(scene, p, u),
-        dangerous_collision: dangerous && m.min_clearance_m.is_some_and(|c| c < 0.0),
+        clearances: evaluate(scene, p, &path).metrics.obstacle_clearances_m,
     }
+}
+
+/// The obstacles of `scene` where a collision counts (docs/model.md §8.3):
+/// danger ≥ 0.3 and the best known path (`best`) stays clear of it.
+pub fn avoidable_dangerous(scene: &Scene, best: &Outcome) -> Vec<usize> {
+    scene
+        .obstacles()
+        .iter()
+        .zip(&best.clearances)
+        .enumerate()
+        .filter(|(_, (o, c))| o.danger >= COLLISION_DANGER && **c >= 0.0)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Whether `o` collides with one of the obstacles `avoidable`.
+fn collides(o: &Outcome, avoidable: &[usize]) -> bool {
+    avoidable.iter().any(|&i| o.clearances[i] < 0.0)
 }
 
 /// Runs `f` on every query over all cores.
@@ -127,28 +152,53 @@ pub fn optimum_paths(
     })
 }
 
-fn summarise(outcomes: &[Outcome], optimum: &[f64], straight: &[f64], dangerous: usize) -> Summary {
-    let n = outcomes.len() as f64;
-    let mut regrets: Vec<f64> = outcomes
+/// Summarises the queries `idx` of one planner.
+fn summarise(
+    idx: &[usize],
+    outcomes: &[Outcome],
+    optimum: &[f64],
+    straight: &[f64],
+    avoidable: &[Vec<usize>],
+) -> Summary {
+    if idx.is_empty() {
+        return Summary {
+            mean_reward: f64::NAN,
+            mean_regret: f64::NAN,
+            p95_regret: f64::NAN,
+            captured_share: f64::NAN,
+            collision_rate: f64::NAN,
+        };
+    }
+    let n = idx.len() as f64;
+    let mut regrets: Vec<f64> = idx
         .iter()
-        .zip(optimum)
-        .map(|(o, r)| r - o.reward)
+        .map(|&i| optimum[i] - outcomes[i].reward)
         .collect();
     regrets.sort_by(f64::total_cmp);
     let p95 = regrets[((regrets.len() as f64 * 0.95).ceil() as usize).clamp(1, regrets.len()) - 1];
-    let gain: f64 = outcomes
+    let gain: f64 = idx.iter().map(|&i| outcomes[i].reward - straight[i]).sum();
+    let best_gain: f64 = idx.iter().map(|&i| optimum[i] - straight[i]).sum();
+    let dangerous: Vec<usize> = idx
         .iter()
-        .zip(straight)
-        .map(|(o, s)| o.reward - s)
-        .sum();
-    let best_gain: f64 = optimum.iter().zip(straight).map(|(o, s)| o - s).sum();
+        .copied()
+        .filter(|&i| !avoidable[i].is_empty())
+        .collect();
+    let collided = dangerous
+        .iter()
+        .filter(|&&i| collides(&outcomes[i], &avoidable[i]))
+        .count();
     Summary {
-        mean_reward: outcomes.iter().map(|o| o.reward).sum::<f64>() / n,
+        mean_reward: idx.iter().map(|&i| outcomes[i].reward).sum::<f64>() / n,
         mean_regret: regrets.iter().sum::<f64>() / n,
         p95_regret: p95,
-        captured_share: gain / best_gain,
-        collision_rate: outcomes.iter().filter(|o| o.dangerous_collision).count() as f64
-            / dangerous.max(1) as f64,
+        // Without anything to gain (e.g. every straight line optimal) the
+        // share is 1.
+        captured_share: if best_gain > 0.0 {
+            gain / best_gain
+        } else {
+            1.0
+        },
+        collision_rate: collided as f64 / dangerous.len().max(1) as f64,
     }
 }
 
@@ -174,19 +224,56 @@ pub fn compare(queries: &[(Scene, Personality)], policy: &PlanFn) -> anyhow::Res
         .map(|(s, _)| straight_free_nodes(s))
         .collect();
     let (pol, opt, st, sfm) = (of(&policy_u), of(&optimum_u), of(&straight_u), of(&sfm_u));
-    let optimum: Vec<f64> = opt.iter().map(|o| o.reward).collect();
-    let straight: Vec<f64> = st.iter().map(|o| o.reward).collect();
-    let dangerous = queries
+    // The best known path of each query: the optimiser's, or the policy's
+    // where it is better (docs/model.md §8.3).
+    let best: Vec<&Outcome> = opt
         .iter()
-        .filter(|(s, _)| s.obstacle().is_some_and(|o| o.danger >= COLLISION_DANGER))
-        .count();
+        .zip(&pol)
+        .map(|(o, p)| if p.reward > o.reward { p } else { o })
+        .collect();
+    let optimum: Vec<f64> = best.iter().map(|o| o.reward).collect();
+    let straight: Vec<f64> = st.iter().map(|o| o.reward).collect();
+    let avoidable: Vec<Vec<usize>> = queries
+        .iter()
+        .zip(&best)
+        .map(|((s, _), b)| avoidable_dangerous(s, b))
+        .collect();
+    let max_count = queries
+        .iter()
+        .map(|(s, _)| s.obstacles().len())
+        .max()
+        .unwrap_or(0);
+    let all: Vec<usize> = (0..queries.len()).collect();
+    let groups: Vec<Vec<usize>> = (0..=max_count)
+        .map(|c| {
+            (0..queries.len())
+                .filter(|&i| queries[i].0.obstacles().len() == c)
+                .collect()
+        })
+        .collect();
+    let summaries = |outcomes: &[Outcome]| Summaries {
+        all: summarise(&all, outcomes, &optimum, &straight, &avoidable),
+        by_count: groups
+            .iter()
+            .map(|g| summarise(g, outcomes, &optimum, &straight, &avoidable))
+            .collect(),
+    };
     Ok(HeldOut {
         queries: queries.len(),
-        dangerous_scenes: dangerous,
-        policy: summarise(&pol, &optimum, &straight, dangerous),
-        optimizer: summarise(&opt, &optimum, &straight, dangerous),
-        straight: summarise(&st, &optimum, &straight, dangerous),
-        sfm: summarise(&sfm, &optimum, &straight, dangerous),
+        dangerous_scenes: avoidable.iter().filter(|a| !a.is_empty()).count(),
+        by_count: groups
+            .iter()
+            .map(|g| {
+                (
+                    g.len(),
+                    g.iter().filter(|&&i| !avoidable[i].is_empty()).count(),
+                )
+            })
+            .collect(),
+        policy: summaries(&pol),
+        optimizer: summaries(&opt),
+        straight: summaries(&st),
+        sfm: summaries(&sfm),
     })
 }
 
@@ -221,16 +308,14 @@ const FIG_RADIUS_M: f64 = 1.0;
 impl FigureScenes {
     /// The scenes, the (c)/(d) obstacle centred on (a)'s path `a_path`.
     pub fn new(a_path: &[f64; FREE_NODES]) -> Self {
-        let a = Scene::new(FIG_START_X, FIG_GOAL_X, None).expect("valid");
+        let a = Scene::new(FIG_START_X, FIG_GOAL_X, &[]).expect("valid");
         let b = a
-            .with_obstacle(Some(Obstacle::new(3.0, 2.0, 1.0, 0.8).expect("valid")))
+            .with_obstacles(&[Obstacle::new(3.0, 2.0, 1.0, 0.8).expect("valid")])
             .expect("valid");
         let x = path_x_at(&a, a_path, FIG_OBSTACLE_Y);
         let on = |d| {
-            a.with_obstacle(Some(
-                Obstacle::new(x, FIG_OBSTACLE_Y, FIG_RADIUS_M, d).expect("valid"),
-            ))
-            .expect("valid")
+            a.with_obstacles(&[Obstacle::new(x, FIG_OBSTACLE_Y, FIG_RADIUS_M, d).expect("valid")])
+                .expect("valid")
         };
         FigureScenes {
             a,
@@ -242,11 +327,11 @@ impl FigureScenes {
 
     /// The (c)/(d) scene at another danger.
     pub fn at_danger(&self, danger: f64) -> Scene {
-        let o = *self.c.obstacle().expect("c has an obstacle");
+        let o = self.c.obstacles()[0];
         self.c
-            .with_obstacle(Some(
-                Obstacle::new(o.center.x, o.center.y, o.radius_m, danger).expect("valid"),
-            ))
+            .with_obstacles(&[
+                Obstacle::new(o.center.x, o.center.y, o.radius_m, danger).expect("valid")
+            ])
             .expect("valid")
     }
 }
@@ -268,7 +353,7 @@ fn max_node_shift(a: &[f64; FREE_NODES], b: &[f64; FREE_NODES]) -> f64 {
 /// Checks every behaviour of SPEC §7 for `policy` (default personality, keep-left).
 pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
     let p = Preset::Default.personality();
-    let plain = Scene::new(FIG_START_X, FIG_GOAL_X, None).expect("valid");
+    let plain = Scene::new(FIG_START_X, FIG_GOAL_X, &[]).expect("valid");
     let a_u = policy(&[(plain, p)])?[0];
     let fig = FigureScenes::new(&a_u);
     let dangers: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
@@ -375,9 +460,11 @@ pub fn graph_planner(
             .map(|(s, p)| {
                 let e = crate::policy::observation::encode(s, p)
                     .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))?;
-                Ok(crate::policy::observation::decode(
+                Ok(crate::policy::runtime::best_candidate(
                     &e,
                     &graph.forward(&e.obs),
+                    s,
+                    p,
                 ))
             })
             .collect()
@@ -387,7 +474,7 @@ pub fn graph_planner(
 /// A plain-text report of a comparison and the behaviours (for the terminal).
 pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
     let mut s = format!(
-        "{} held-out queries ({} with an obstacle of danger >= 0.3)\n{:<10} {:>11} {:>11} {:>11} {:>9} {:>10}\n",
+        "{} held-out queries ({} with an avoidable obstacle of danger >= 0.3)\n{:<10} {:>11} {:>11} {:>11} {:>9} {:>10}\n",
         h.queries,
         h.dangerous_scenes,
         "planner",
@@ -403,12 +490,22 @@ pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
         ("straight", &h.straight),
         ("sfm", &h.sfm),
     ] {
+        let x = &x.all;
         s.push_str(&format!(
             "{name:<10} {:>11.4} {:>11.4} {:>11.4} {:>8.1}% {:>9.2}%\n",
             x.mean_reward,
             x.mean_regret,
             x.p95_regret,
             x.captured_share * 100.0,
+            x.collision_rate * 100.0
+        ));
+    }
+    s.push_str("policy by obstacle count:\n");
+    for (c, (x, (n, d))) in h.policy.by_count.iter().zip(&h.by_count).enumerate() {
+        s.push_str(&format!(
+            "  {c} obstacles: {n:>4} queries, captured {:>5.1}%, mean regret {:.4}, collisions {:.2}% of {d}\n",
+            x.captured_share * 100.0,
+            x.mean_regret,
             x.collision_rate * 100.0
         ));
     }
@@ -432,7 +529,7 @@ pub fn draw_figure4(
     use crate::plot::{POLICY_COLOR, PlotPath, SFM_COLOR, draw_scene};
     std::fs::create_dir_all(fig_dir)?;
     let p = Preset::Default.personality();
-    let plain = Scene::new(FIG_START_X, FIG_GOAL_X, None).expect("valid");
+    let plain = Scene::new(FIG_START_X, FIG_GOAL_X, &[]).expect("valid");
     let a_u = policy(&[(plain, p)])?[0];
     let fig = FigureScenes::new(&a_u);
     let panels = [
@@ -492,18 +589,21 @@ pub fn report_markdown(
 ) -> String {
     let mut s = format!(
         "# Evaluation of the policy {model_label}\n\n\
-         Written by `{command}` (SPEC §7, paper §7 and Figure 4). Re-run it to reproduce\n\
+         Written by `{command}` (docs/model.md §8, paper §7 and Figure 4). Re-run it to reproduce\n\
          every number and image on this page.\n\n\
          ## Held-out set\n\n\
-         {} queries drawn with seed `{HELD_OUT_SEED:#x}` from the training distribution of scenes\n\
-         (start and goal x uniform in [-5, 5]; an obstacle with probability 0.5, centre x in [-5, 5],\n\
-         y in [-10, 8], radius in [0.5, 2], danger in [0, 1]). Half the personalities are the presets\n\
-         (keep-right included), half are drawn uniformly from the model card's weight ranges, either\n\
-         walking side. {} scenes hold an obstacle of danger ≥ {COLLISION_DANGER}.\n\n\
-         The optimiser (dynamic programming on grids, box-search polish and CEM restarts, seeded with the policy's path, so regret ≥ 0) is the\n\
-         reference. Regret is `R_opt − R`; the captured share is `Σ(R − R_straight) / Σ(R_opt − R_straight)`;\n\
-         a collision is any sample of the path strictly inside an obstacle of danger ≥ {COLLISION_DANGER}.\n\n\
-         | planner | mean reward | mean regret | 95th pct regret | captured share | collision rate (danger ≥ {COLLISION_DANGER}) |\n\
+         {} queries drawn with seed `{HELD_OUT_SEED:#x}` (start and goal x uniform in [-5, 5]; the\n\
+         obstacle count uniform in 0–{HELD_OUT_MAX_OBSTACLES}, each obstacle with centre x in [-5, 5], y in [-10, 8],\n\
+         radius in [0.5, 2], danger in [0, 1], drawn independently, so they may overlap). Half the\n\
+         personalities are the presets (keep-right included), half are drawn uniformly from the model\n\
+         card's weight ranges, either walking side.\n\n\
+         The optimiser (dynamic programming on grids, box-search polish and CEM restarts, seeded with\n\
+         the policy's path, so regret ≥ 0) is the reference. Regret is `R_best − R`, `R_best` the better\n\
+         of the optimiser's and the policy's; the captured share is `Σ(R − R_straight) / Σ(R_best − R_straight)`.\n\
+         A collision (docs/model.md §8.3) is a sample strictly inside an obstacle of danger ≥ {COLLISION_DANGER}\n\
+         that the best known path stays clear of; the rate is over the {} queries that have such an\n\
+         obstacle (where every good path must cross one, crossing the least bad one is right).\n\n\
+         | planner | mean reward | mean regret | 95th pct regret | captured share | collision rate |\n\
          |---|---:|---:|---:|---:|---:|\n",
         h.queries, h.dangerous_scenes
     );
@@ -513,6 +613,7 @@ pub fn report_markdown(
         ("straight line S→G", &h.straight),
         ("SFM", &h.sfm),
     ] {
+        let x = &x.all;
         s.push_str(&format!(
             "| {name} | {:.4} | {:.4} | {:.4} | {:.1} % | {:.2} % |\n",
             x.mean_reward,
@@ -520,6 +621,26 @@ pub fn report_markdown(
             x.p95_regret,
             x.captured_share * 100.0,
             x.collision_rate * 100.0
+        ));
+    }
+    s.push_str(
+        "\n### By obstacle count\n\n| obstacles | queries | with an avoidable dangerous obstacle | policy captured share | policy mean regret | policy collisions | SFM captured share | SFM collisions |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for (c, ((p, f), (n, d))) in h
+        .policy
+        .by_count
+        .iter()
+        .zip(&h.sfm.by_count)
+        .zip(&h.by_count)
+        .enumerate()
+    {
+        s.push_str(&format!(
+            "| {c} | {n} | {d} | {:.1} % | {:.4} | {:.2} % | {:.1} % | {:.2} % |\n",
+            p.captured_share * 100.0,
+            p.mean_regret,
+            p.collision_rate * 100.0,
+            f.captured_share * 100.0,
+            f.collision_rate * 100.0
         ));
     }
     s.push_str(

@@ -9,6 +9,7 @@
 //! - [`path`] — the 12-point path and its 221 index-based samples (SPEC §2–§3).
 //! - [`reward`] — the six reward components, their breakdown and the metrics (SPEC §4, §9).
 //! - [`personality`] — weights, bias, walking side and the named presets (SPEC §5).
+//! - [`distribution`] — the seeded distribution of scenes and personalities (trainer and eval).
 //! - [`api`] — the JSON of SPEC §9 and its parsing into the types above.
 //! - [`sfm`] — the Social Force Model baseline (SPEC §6).
 //! - [`optimizer`] — the per-request reward optimiser, the reference optimum (SPEC §6).
@@ -21,6 +22,7 @@
 
 pub mod api;
 pub mod cli;
+pub mod distribution;
 pub mod error;
 pub mod eval;
 pub mod optimizer;

@@ -229,7 +229,7 @@ fn grid_points(step: f64) -> Vec<f64> {
 fn heuristic_starts(scene: &Scene, personality: &Personality) -> Vec<[f64; FREE_NODES]> {
     let straight = straight_free_nodes(scene);
     let mut out = vec![straight];
-    if let Some(o) = scene.obstacle() {
+    for o in scene.obstacles().iter().filter(|o| o.danger > 0.0) {
         for side in [-1.0, 1.0] {
             let pass_x = o.center.x + side * (o.radius_m + 0.3);
             out.push(std::array::from_fn(|k| {
@@ -358,8 +358,9 @@ struct Chain {
     goal_x: f64,
     w: [f64; 6],
     side: WalkingSide,
-    /// `(o_x, o_y, r, r², d²)`.
-    obstacle: Option<(f64, f64, f64, f64, f64)>,
+    /// `(o_x, o_y, r, r², d²)` of each obstacle that can change the reward
+    /// (danger > 0, obstacle weight > 0); the others add exactly 0.
+    obstacles: Vec<(f64, f64, f64, f64, f64)>,
     /// Terms that no node moves: `κ1·b` and the last sample `s_N = G`.
     constant: f64,
     /// `cos²(30°)` for the sqrt-free angle test.
@@ -370,21 +371,26 @@ struct Chain {
 impl Chain {
     fn new(scene: &Scene, p: &Personality) -> Self {
         let w = p.weights.as_array();
-        let obstacle = scene.obstacle().map(|o| {
-            (
-                o.center.x,
-                o.center.y,
-                o.radius_m,
-                o.radius_m * o.radius_m,
-                o.danger * o.danger,
-            )
-        });
+        let obstacles = scene
+            .obstacles()
+            .iter()
+            .filter(|o| o.danger > 0.0 && w[5] != 0.0)
+            .map(|o| {
+                (
+                    o.center.x,
+                    o.center.y,
+                    o.radius_m,
+                    o.radius_m * o.radius_m,
+                    o.danger * o.danger,
+                )
+            })
+            .collect();
         let mut chain = Chain {
             start_x: scene.start().x,
             goal_x: scene.goal().x,
             w,
             side: p.walking_side,
-            obstacle,
+            obstacles,
             constant: 0.0,
             cos2_limit: DIRECTION_CHANGE_DEG.to_radians().cos().powi(2),
             segment_evaluations: std::cell::Cell::new(0),
@@ -408,7 +414,7 @@ impl Chain {
         if x.abs() - BOUNDARY_X_M >= 0.0 {
             v -= self.w[4];
         }
-        if let Some((ox, oy, _, r2, d2)) = self.obstacle {
+        for &(ox, oy, _, r2, d2) in &self.obstacles {
             let (dx, dy) = (x - ox, y - oy);
             let delta = dx * dx + dy * dy - r2;
             if delta < 0.0 {
@@ -446,30 +452,45 @@ impl Chain {
         v - (self.w[3] * wrong as f64 + self.w[4] * boundary as f64)
     }
 
-    /// Whether segment `i`'s samples can come within the obstacle's radius
-    /// in `y` (otherwise its R6 terms are the constant `20·0.01·d²`).
-    fn obstacle_rows(&self, i: usize) -> Option<std::ops::RangeInclusive<usize>> {
-        match self.obstacle {
-            None => None,
-            Some((_, oy, r, _, _)) => {
-                let (y0, n) = (node_y(i), SAMPLES_PER_SEGMENT as f64);
-                let first = (((oy - r - y0) / NODE_SPACING_M * n).floor() - 1.0).max(0.0);
-                let last = (((oy + r - y0) / NODE_SPACING_M * n).ceil() + 1.0).min(n - 1.0);
-                (first <= last).then_some(first as usize..=last as usize)
-            }
-        }
+    /// The rows (sample offsets in segment `i`) that can come within the
+    /// obstacle `(_, o_y, r, _, _)`'s radius in `y`; outside them its R6 terms
+    /// are the constant `0.01·d²` each.
+    fn obstacle_rows(
+        i: usize,
+        &(_, oy, r, _, _): &(f64, f64, f64, f64, f64),
+    ) -> Option<std::ops::RangeInclusive<usize>> {
+        let (y0, n) = (node_y(i), SAMPLES_PER_SEGMENT as f64);
+        let first = (((oy - r - y0) / NODE_SPACING_M * n).floor() - 1.0).max(0.0);
+        let last = (((oy + r - y0) / NODE_SPACING_M * n).ceil() + 1.0).min(n - 1.0);
+        (first <= last).then_some(first as usize..=last as usize)
     }
 
-    /// The R6 terms of segment `i`'s samples, weighted.
+    /// Whether no obstacle can reach segment `i` (its R6 terms are then a
+    /// constant, whatever the nodes).
+    fn segment_far(&self, i: usize) -> bool {
+        self.obstacles
+            .iter()
+            .all(|o| Self::obstacle_rows(i, o).is_none())
+    }
+
+    /// The R6 terms of segment `i`'s samples, weighted, summed over the
+    /// obstacles.
     fn segment_obstacle(&self, i: usize, a: f64, b: f64) -> f64 {
-        let Some((ox, oy, r, r2, d2)) = self.obstacle else {
-            return 0.0;
-        };
+        let mut total = 0.0;
+        for o in &self.obstacles {
+            total += Self::one_obstacle(i, a, b, o);
+        }
+        self.w[5] * total
+    }
+
+    /// The R6 terms of segment `i`'s samples for one obstacle, unweighted.
+    fn one_obstacle(i: usize, a: f64, b: f64, o: &(f64, f64, f64, f64, f64)) -> f64 {
+        let &(ox, oy, r, r2, d2) = o;
         let outside = OUTSIDE_OBSTACLE_REWARD * d2;
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let rows = match self.obstacle_rows(i) {
+        let rows = match Self::obstacle_rows(i, o) {
             Some(rows) if lo <= ox + r + 1e-9 && hi >= ox - r - 1e-9 => rows,
-            _ => return self.w[5] * (SAMPLES_PER_SEGMENT as f64 * outside),
+            _ => return SAMPLES_PER_SEGMENT as f64 * outside,
         };
         let (dx, y0, n) = (b - a, node_y(i), SAMPLES_PER_SEGMENT as f64);
         let mut obstacle = (SAMPLES_PER_SEGMENT - rows.clone().count()) as f64 * outside;
@@ -483,7 +504,7 @@ impl Chain {
                 obstacle += outside;
             }
         }
-        self.w[5] * obstacle
+        obstacle
     }
 
     /// `-κ2` if the turn at the middle node exceeds 30°, else 0 (R2).
@@ -654,7 +675,7 @@ impl Dp {
         for i in 0..SEGMENT_COUNT {
             let (la, lb) = (layer(i), layer(i + 1));
             if shared && (1..SEGMENT_COUNT - 1).contains(&i) {
-                let far = chain.obstacle_rows(i).is_none();
+                let far = chain.segment_far(i);
                 let constant = chain.segment_obstacle(i, 0.0, 0.0);
                 for (ia, &a) in la.iter().enumerate() {
                     for (ib, &b) in lb.iter().enumerate() {
@@ -737,14 +758,9 @@ mod tests {
 
     fn scenes() -> Vec<Scene> {
         vec![
-            Scene::new(-1.0, -2.0, None).unwrap(),
-            Scene::new(
-                -1.0,
-                -2.0,
-                Some(Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap()),
-            )
-            .unwrap(),
-            Scene::new(3.0, 4.5, Some(Obstacle::new(4.0, -3.0, 2.0, 1.0).unwrap())).unwrap(),
+            Scene::new(-1.0, -2.0, &[]).unwrap(),
+            Scene::new(-1.0, -2.0, &[Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap()]).unwrap(),
+            Scene::new(3.0, 4.5, &[Obstacle::new(4.0, -3.0, 2.0, 1.0).unwrap()]).unwrap(),
         ]
     }
 

@@ -179,7 +179,7 @@ mod tests {
     use super::*;
 
     fn scene() -> Scene {
-        Scene::new(-1.0, 2.0, None).unwrap()
+        Scene::new(-1.0, 2.0, &[]).unwrap()
     }
 
     #[test]

@@ -40,11 +40,13 @@ pub enum PolicyError {
 
 /// Something that plans keep-left or keep-right scenes with a trained policy.
 pub trait PolicyPlanner: Send + Sync {
-    /// Checks that `personality` lies in the model's declared ranges and names
-    /// the model that would serve it.
+    /// Checks that `personality` lies in the model's declared ranges and that
+    /// `scene` has no more obstacles that can change the reward than the
+    /// model takes, and names the model that would serve it.
     fn check(
         &self,
         model: Option<&str>,
+        scene: &Scene,
         personality: &Personality,
     ) -> Result<ModelRef, PolicyError>;
 
@@ -151,7 +153,7 @@ pub fn plan_batch(
             }
             continue;
         };
-        match policy.check(q.model.as_deref(), &q.personality) {
+        match policy.check(q.model.as_deref(), &q.scene, &q.personality) {
             Ok(r) => refs[i] = Some(r),
             Err(e @ PolicyError::UnknownModel { .. }) => {
                 invalid.push(format!("{}/model", prefix(i)), e.to_string())

@@ -126,8 +126,9 @@ where
             )))
             .map_err(err)?;
     }
-    // The obstacle, shaded by danger.
-    if let Some(o) = scene.obstacle() {
+    // Every obstacle, shaded by its danger, labelled with its index.
+    let several = scene.obstacles().len() > 1;
+    for (i, o) in scene.obstacles().iter().enumerate() {
         let ring: Vec<(f64, f64)> = (0..96)
             .map(|i| {
                 let a = i as f64 / 96.0 * std::f64::consts::TAU;
@@ -141,8 +142,21 @@ where
         chart
             .draw_series(std::iter::once(Polygon::new(ring.clone(), shade.filled())))
             .map_err(err)?;
+        if several {
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("{i}"),
+                    (o.center.x - 0.12, o.center.y + 0.25),
+                    ("sans-serif", 13),
+                )))
+                .map_err(err)?;
+        }
         legend.push((
-            format!("obstacle r={} m, danger={}", o.radius_m, o.danger),
+            if several {
+                format!("obstacle {i}: r={} m, danger={}", o.radius_m, o.danger)
+            } else {
+                format!("obstacle r={} m, danger={}", o.radius_m, o.danger)
+            },
             RGBColor(214, 39, 40),
             LegendKind::Disc(0.1 + 0.75 * o.danger),
         ));

@@ -13,7 +13,7 @@ use crate::path::{
     FREE_NODES, N, NODE_COUNT, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, sample_of,
 };
 use crate::personality::{Personality, WalkingSide};
-use crate::scene::{Obstacle, Point, Scene};
+use crate::scene::{MAX_OBSTACLES, Obstacle, Point, Scene};
 
 /// Direction changes above this many degrees are penalised (R2).
 pub const DIRECTION_CHANGE_DEG: f64 = 30.0;
@@ -77,15 +77,19 @@ pub struct Reward {
 }
 
 /// Plain-language measures of a path (SPEC §9).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Metrics {
     /// `Σ‖p_i‖`, metres.
     #[schema(example = 22.1)]
     pub length_m: f64,
-    /// Smallest `‖s_j - o‖ - r` over the samples (negative inside); `null`
-    /// without an obstacle.
+    /// Smallest `‖s_j - o‖ - r` over the samples and every obstacle, metres
+    /// (negative inside); `null` without an obstacle.
     #[schema(example = 0.4)]
     pub min_clearance_m: Option<f64>,
+    /// Each obstacle's own smallest `‖s_j - o‖ - r` over the samples, metres,
+    /// in the request's order (`[]` without obstacles).
+    #[schema(example = json!([0.4]))]
+    pub obstacle_clearances_m: Vec<f64>,
     /// `-R2`.
     pub direction_changes: u32,
     /// `-R4`.
@@ -95,7 +99,7 @@ pub struct Metrics {
 }
 
 /// Reward and metrics of one path.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Evaluation {
     pub reward: Reward,
     pub metrics: Metrics,
@@ -110,9 +114,10 @@ pub struct RawRewards {
     pub walking_side: f64,
     pub boundary: f64,
     pub obstacle: f64,
-    /// The smallest squared distance of a sample to the obstacle's centre
-    /// (`+∞` without an obstacle), for the clearance metric.
-    pub min_center_dist2_m2: f64,
+    /// The smallest squared distance of a sample to each obstacle's centre,
+    /// in the scene's order (slots past the obstacle count are `+∞`), for the
+    /// clearance metrics.
+    pub min_center_dist2_m2: [f64; MAX_OBSTACLES],
 }
 
 #[inline]
@@ -133,10 +138,11 @@ fn obstacle_term(s: &Point, o: &Obstacle) -> (f64, f64) {
     (g, dist2)
 }
 
-/// `R1..R6` of the 12-point polyline `nodes`, exactly as SPEC §4 defines them.
+/// `R1..R6` of the 12-point polyline `nodes`, exactly as SPEC §4 defines them;
+/// R6 is `Σ_o Σ_j g_j(o)`, summed obstacle by obstacle in the given order.
 pub fn raw_rewards(
     nodes: &[Point; NODE_COUNT],
-    obstacle: Option<&Obstacle>,
+    obstacles: &[Obstacle],
     bias: f64,
     side: WalkingSide,
 ) -> RawRewards {
@@ -187,19 +193,23 @@ pub fn raw_rewards(
         wrong += u32::from(sign * x >= 0.0);
         boundary += u32::from(x.abs() - BOUNDARY_X_M >= 0.0);
     }
-    let (mut r6, mut min_dist2) = (0.0, f64::INFINITY);
-    if let Some(o) = obstacle {
+    let mut r6 = 0.0;
+    let mut min_dist2 = [f64::INFINITY; MAX_OBSTACLES];
+    let last = sample_of(nodes, N);
+    for (o, min_d2) in obstacles.iter().zip(min_dist2.iter_mut()) {
+        let (mut sum, mut m) = (0.0, f64::INFINITY);
         for i in 0..SEGMENT_COUNT {
             let (a, p) = (nodes[i], nodes[i + 1] - nodes[i]);
             for t in T {
                 let (g, dist2) = obstacle_term(&(a + p * t), o);
-                r6 += g;
-                min_dist2 = min_dist2.min(dist2);
+                sum += g;
+                m = m.min(dist2);
             }
         }
-        let (g, dist2) = obstacle_term(&sample_of(nodes, N), o);
-        r6 += g;
-        min_dist2 = min_dist2.min(dist2);
+        let (g, dist2) = obstacle_term(&last, o);
+        sum += g;
+        *min_d2 = m.min(dist2);
+        r6 += sum;
     }
     let (r4, r5) = (-f64::from(wrong), -f64::from(boundary));
     RawRewards {
@@ -229,7 +239,7 @@ pub fn total_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NOD
     let path = Path::from_free_nodes_unchecked(scene, u);
     let raw = raw_rewards(
         path.nodes(),
-        scene.obstacle(),
+        scene.obstacles(),
         personality.bias,
         personality.walking_side,
     );
@@ -241,7 +251,7 @@ pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evalua
     let nodes = path.nodes();
     let raw = raw_rewards(
         nodes,
-        scene.obstacle(),
+        scene.obstacles(),
         personality.bias,
         personality.walking_side,
     );
@@ -258,9 +268,13 @@ pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evalua
         .map(|i| (nodes[i + 1] - nodes[i]).norm())
         .sum();
     // sqrt is monotone, so this is min_j (‖s_j − o‖ − r) exactly.
-    let min_clearance_m = scene
-        .obstacle()
-        .map(|o| raw.min_center_dist2_m2.sqrt() - o.radius_m);
+    let obstacle_clearances_m: Vec<f64> = scene
+        .obstacles()
+        .iter()
+        .zip(raw.min_center_dist2_m2)
+        .map(|(o, d2)| d2.sqrt() - o.radius_m)
+        .collect();
+    let min_clearance_m = obstacle_clearances_m.iter().copied().reduce(f64::min);
     Evaluation {
         reward: Reward {
             total: weighted_total(&raw, personality),
@@ -269,6 +283,7 @@ pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evalua
         metrics: Metrics {
             length_m,
             min_clearance_m,
+            obstacle_clearances_m,
             direction_changes: (-raw.direction_change).round() as u32,
             wrong_side_samples: (-raw.walking_side).round() as u32,
             boundary_samples: (-raw.boundary).round() as u32,
@@ -294,7 +309,7 @@ mod tests {
         u: [f64; 10],
         p: &Personality,
     ) -> Evaluation {
-        let scene = Scene::new(start, goal, obs).unwrap();
+        let scene = Scene::new(start, goal, obs.as_slice()).unwrap();
         let path = Path::from_free_nodes(&scene, &u).unwrap();
         evaluate(&scene, p, &path)
     }
@@ -315,6 +330,38 @@ mod tests {
         assert!((e.reward.total - total).abs() < EPS);
         assert!((e.metrics.length_m - 22.0).abs() < EPS);
         assert_eq!(e.metrics.min_clearance_m, None);
+        assert!(e.metrics.obstacle_clearances_m.is_empty());
+    }
+
+    #[test]
+    fn several_obstacles_add_their_terms_and_report_each_clearance_in_order() {
+        let a = Obstacle::new(-1.0, 0.0, 1.0, 0.5).unwrap();
+        let b = Obstacle::new(2.0, 4.0, 1.5, 0.9).unwrap();
+        let c = Obstacle::new(-1.2, -6.0, 0.5, 0.0).unwrap();
+        let u = [-1.0, -0.5, 0.0, 0.3, 0.8, 1.0, 1.4, 1.1, 0.2, -0.4];
+        let p = default();
+        let one = |o: Obstacle| eval(-1.0, -1.0, Some(o), u, &p);
+        let all = {
+            let scene = Scene::new(-1.0, -1.0, &[a, b, c]).unwrap();
+            evaluate(&scene, &p, &Path::from_free_nodes(&scene, &u).unwrap())
+        };
+        let (ea, eb, ec) = (one(a), one(b), one(c));
+        let sum = ea.reward.components.obstacle.raw
+            + eb.reward.components.obstacle.raw
+            + ec.reward.components.obstacle.raw;
+        assert!((all.reward.components.obstacle.raw - sum).abs() < 1e-12);
+        let each: Vec<f64> = [&ea, &eb, &ec]
+            .iter()
+            .map(|e| e.metrics.min_clearance_m.unwrap())
+            .collect();
+        assert_eq!(all.metrics.obstacle_clearances_m, each);
+        let min = each.iter().copied().fold(f64::INFINITY, f64::min);
+        assert_eq!(all.metrics.min_clearance_m, Some(min));
+        // Everything but R6 ignores the obstacles.
+        assert_eq!(
+            all.reward.components.walking_side,
+            ea.reward.components.walking_side
+        );
     }
 
     #[test]
@@ -372,7 +419,7 @@ mod tests {
         // edge (δ = 0) at y = ±1 (j = 110, 130: exactly ±1 only up to rounding).
         let mut expect = 0.0;
         for j in 0..=220 {
-            let s = Path::from_free_nodes(&Scene::new(-1.0, -1.0, None).unwrap(), &[-1.0; 10])
+            let s = Path::from_free_nodes(&Scene::new(-1.0, -1.0, &[]).unwrap(), &[-1.0; 10])
                 .unwrap()
                 .sample(j);
             let delta = s.y * s.y - 1.0;
@@ -397,7 +444,7 @@ mod tests {
         let o = Obstacle::new(0.0, -2.0, 1.0, 1.0).unwrap();
         let e = eval(-1.0, -1.0, Some(o), [-1.0; 10], &default());
         let mut outside = 0;
-        let scene = Scene::new(-1.0, -1.0, None).unwrap();
+        let scene = Scene::new(-1.0, -1.0, &[]).unwrap();
         let path = Path::from_free_nodes(&scene, &[-1.0; 10]).unwrap();
         for j in 0..=220 {
             let s = path.sample(j);
@@ -422,7 +469,7 @@ mod tests {
     #[test]
     fn total_reward_equals_the_breakdown_total() {
         let o = Obstacle::new(0.5, 1.0, 1.5, 0.7).unwrap();
-        let scene = Scene::new(2.0, -3.0, Some(o)).unwrap();
+        let scene = Scene::new(2.0, -3.0, &[o]).unwrap();
         let u = [1.0, 0.5, -0.2, -1.5, -2.5, -3.0, -3.1, -2.0, -4.7, -3.3];
         let p = Personality::new(
             Weights {

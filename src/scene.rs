@@ -1,5 +1,5 @@
-//! The corridor frame and the scene: start, goal and at most one obstacle
-//! (SPEC §1).
+//! The corridor frame and the scene: start, goal and up to
+//! [`MAX_OBSTACLES`] obstacles (SPEC §1, §10).
 //!
 //! `x` runs across the corridor (positive to the walker's right), `y` along it;
 //! the walker goes towards +y. A [`Scene`] can only be built through
@@ -19,6 +19,9 @@ pub const GOAL_Y_M: f64 = 10.0;
 /// Smallest and largest obstacle radius (paper §5).
 pub const MIN_RADIUS_M: f64 = 0.5;
 pub const MAX_RADIUS_M: f64 = 2.0;
+
+/// The most obstacles a scene holds (SPEC §10).
+pub const MAX_OBSTACLES: usize = 16;
 
 /// A point in the corridor frame, metres.
 pub type Point = Point2<f64>;
@@ -83,22 +86,53 @@ impl Obstacle {
     }
 }
 
-/// A validated scene: start on the start line, goal on the goal line, an
-/// optional obstacle, neither end inside the obstacle.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A validated scene: start on the start line, goal on the goal line, up to
+/// [`MAX_OBSTACLES`] obstacles in the client's order, neither end strictly
+/// inside any obstacle.
+///
+/// The obstacles live in a fixed array so that a scene stays `Copy` and
+/// allocation-free: the trainer and the batch planner copy scenes by the
+/// thousand.
+#[derive(Debug, Clone, Copy)]
 pub struct Scene {
     start: Point,
     goal: Point,
-    obstacle: Option<Obstacle>,
+    obstacles: [Obstacle; MAX_OBSTACLES],
+    count: usize,
 }
 
+impl PartialEq for Scene {
+    fn eq(&self, other: &Self) -> bool {
+        self.start == other.start
+            && self.goal == other.goal
+            && self.obstacles() == other.obstacles()
+    }
+}
+
+const NO_OBSTACLE: Obstacle = Obstacle {
+    center: Point::new(0.0, 0.0),
+    radius_m: MIN_RADIUS_M,
+    danger: 0.0,
+};
+
 impl Scene {
-    /// Builds a scene from the start's and goal's `x`. Pointers in errors are
-    /// those of the API request (`/start/x`, `/goal/x`, `/obstacle/...`).
-    pub fn new(
+    /// Builds a scene from the start's and goal's `x` and its obstacles.
+    /// Pointers in errors are those of the API request (`/start/x`,
+    /// `/goal/x`, `/obstacles`, `/start` naming the obstacle as
+    /// `/obstacles/2`). A one-obstacle request that used the `obstacle` form
+    /// is re-pointed by the caller.
+    pub fn new(start_x: f64, goal_x: f64, obstacles: &[Obstacle]) -> Result<Self, ValidationError> {
+        Self::with_pointers(start_x, goal_x, obstacles, "/obstacles", true)
+    }
+
+    /// As [`Scene::new`], naming obstacles in messages under `base`
+    /// (`/obstacles` or `/obstacle`); `indexed` adds `/i` to the pointer.
+    pub fn with_pointers(
         start_x: f64,
         goal_x: f64,
-        obstacle: Option<Obstacle>,
+        obstacles: &[Obstacle],
+        base: &str,
+        indexed: bool,
     ) -> Result<Self, ValidationError> {
         let mut e = ValidationError::new();
         check_range(
@@ -117,29 +151,46 @@ impl Scene {
             WALL_X_M,
             "metres across the corridor",
         );
+        if obstacles.len() > MAX_OBSTACLES {
+            e.push(
+                "/obstacles",
+                format!(
+                    "at most {MAX_OBSTACLES} obstacles per scene; got {}. Merge nearby obstacles into one, or drop those far from the walker's way",
+                    obstacles.len()
+                ),
+            );
+        }
         if !e.is_empty() {
             return Err(e);
         }
         let start = Point::new(start_x, START_Y_M);
         let goal = Point::new(goal_x, GOAL_Y_M);
-        if let Some(o) = &obstacle {
-            for (name, p) in [("start", &start), ("goal", &goal)] {
+        for (name, p) in [("start", &start), ("goal", &goal)] {
+            for (i, o) in obstacles.iter().enumerate() {
                 let dist = (p - o.center).norm();
                 if dist < o.radius_m {
+                    let which = if indexed {
+                        format!("{base}/{i}")
+                    } else {
+                        base.to_string()
+                    };
                     e.push(
                         format!("/{name}"),
                         format!(
-                            "the {name} ({}, {}) lies inside the obstacle (centre ({}, {}), radius {} m, distance {:.3} m); move the {name} or the obstacle, or shrink its radius",
+                            "the {name} ({}, {}) lies inside the obstacle {which} (centre ({}, {}), radius {} m, distance {:.3} m); move the {name} or the obstacle, or shrink its radius",
                             p.x, p.y, o.center.x, o.center.y, o.radius_m, dist
                         ),
                     );
                 }
             }
         }
+        let mut array = [NO_OBSTACLE; MAX_OBSTACLES];
+        array[..obstacles.len()].copy_from_slice(obstacles);
         e.into_result(Scene {
             start,
             goal,
-            obstacle,
+            obstacles: array,
+            count: obstacles.len(),
         })
     }
 
@@ -151,23 +202,26 @@ impl Scene {
         self.goal
     }
 
-    pub fn obstacle(&self) -> Option<&Obstacle> {
-        self.obstacle.as_ref()
+    /// The obstacles, in the client's order.
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles[..self.count]
     }
 
-    /// The same scene with the danger replaced (used by scenario sweeps).
-    pub fn with_obstacle(&self, obstacle: Option<Obstacle>) -> Result<Self, ValidationError> {
-        Scene::new(self.start.x, self.goal.x, obstacle)
+    /// The same scene with other obstacles (used by scenario sweeps).
+    pub fn with_obstacles(&self, obstacles: &[Obstacle]) -> Result<Self, ValidationError> {
+        Scene::new(self.start.x, self.goal.x, obstacles)
     }
 
     /// The scene mirrored `x → -x`: a keep-left problem becomes the keep-right
     /// one exactly (SPEC §5).
     pub fn mirrored(&self) -> Self {
-        Scene {
-            start: Point::new(-self.start.x, self.start.y),
-            goal: Point::new(-self.goal.x, self.goal.y),
-            obstacle: self.obstacle.map(|o| o.mirrored()),
+        let mut m = *self;
+        m.start = Point::new(-self.start.x, self.start.y);
+        m.goal = Point::new(-self.goal.x, self.goal.y);
+        for o in &mut m.obstacles[..self.count] {
+            *o = o.mirrored();
         }
+        m
     }
 }
 
@@ -178,9 +232,43 @@ mod tests {
     #[test]
     fn a_start_inside_the_obstacle_is_rejected_with_its_pointer() {
         let o = Obstacle::new(0.0, -11.5, 1.0, 0.5).unwrap();
-        let err = Scene::new(0.0, 0.0, Some(o)).unwrap_err();
+        let err = Scene::new(0.0, 0.0, &[o]).unwrap_err();
         assert_eq!(err.errors.len(), 1);
         assert_eq!(err.errors[0].pointer, "/start");
+        assert!(err.errors[0].message.contains("/obstacles/0"));
+    }
+
+    #[test]
+    fn an_end_inside_the_third_obstacle_names_it() {
+        let far = Obstacle::new(4.0, 0.0, 0.5, 0.5).unwrap();
+        let o = Obstacle::new(0.0, 9.5, 1.0, 0.5).unwrap();
+        let err = Scene::new(0.0, 0.0, &[far, far, o]).unwrap_err();
+        assert_eq!(err.errors.len(), 1);
+        assert_eq!(err.errors[0].pointer, "/goal");
+        assert!(
+            err.errors[0].message.contains("/obstacles/2"),
+            "{}",
+            err.errors[0].message
+        );
+    }
+
+    #[test]
+    fn more_than_sixteen_obstacles_are_refused_naming_the_list() {
+        let o = Obstacle::new(4.0, 0.0, 0.5, 0.5).unwrap();
+        let err = Scene::new(0.0, 0.0, &[o; 17]).unwrap_err();
+        assert_eq!(err.errors[0].pointer, "/obstacles");
+        assert!(Scene::new(0.0, 0.0, &[o; 16]).is_ok());
+    }
+
+    #[test]
+    fn mirroring_keeps_the_order_and_equality_ignores_unused_slots() {
+        let a = Obstacle::new(1.0, 0.0, 0.5, 0.5).unwrap();
+        let b = Obstacle::new(-2.0, 3.0, 1.0, 0.2).unwrap();
+        let s = Scene::new(1.0, -1.0, &[a, b]).unwrap();
+        let m = s.mirrored();
+        assert_eq!(m.obstacles()[0].center.x, -1.0);
+        assert_eq!(m.obstacles()[1].center.x, 2.0);
+        assert_eq!(m.mirrored(), s);
     }
 
     #[test]
@@ -193,6 +281,6 @@ mod tests {
     #[test]
     fn an_end_on_the_obstacle_edge_is_allowed() {
         let o = Obstacle::new(1.0, -12.0, 1.0, 0.5).unwrap();
-        assert!(Scene::new(0.0, 0.0, Some(o)).is_ok());
+        assert!(Scene::new(0.0, 0.0, &[o]).is_ok());
     }
 }

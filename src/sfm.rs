@@ -2,9 +2,9 @@
 //!
 //! One walker starts at rest at S and heads for G. Each force is its own small
 //! function returning a vector; [`simulate`] sums them and integrates with a
-//! fixed step (semi-implicit Euler). The SFM knows no danger level: the
+//! fixed step (semi-implicit Euler). The SFM knows no danger level: each
 //! obstacle repels by its geometry alone, so the path is the same for every
-//! danger.
+//! danger; several obstacles' pushes add.
 
 use nalgebra::{Rotation2, Vector2};
 
@@ -143,7 +143,9 @@ pub fn simulate(scene: &Scene, side: WalkingSide, p: &SfmParams) -> SfmOutcome {
     for step in 1..=max_steps {
         let to_goal = goal - pos;
         let mut a = driving_force(&pos, &vel, &goal, p) + wall_force(&pos, p);
-        if let Some(o) = scene.obstacle() {
+        // Each obstacle pushes on its own and the pushes add (SPEC §10); the
+        // head-on tie-break applies to each.
+        for o in scene.obstacles() {
             a += obstacle_force(&pos, &to_goal, o, side, p);
         }
         vel += a * p.dt_s;

@@ -44,8 +44,9 @@ fn every_spec_7_behaviour_holds_for_the_bundled_policy() {
 #[test]
 fn the_bundled_policy_serves_every_preset_and_keeps_right_by_mirroring() {
     let rt = bundled();
+    let empty = pedplan::scene::Scene::new(0.0, 0.0, &[]).unwrap();
     for p in Preset::ALL {
-        rt.check(Some("default"), &p.personality()).unwrap();
+        rt.check(Some("default"), &empty, &p.personality()).unwrap();
     }
     let scene = held_out_set(1, 3, &pedplan::train::config::default_weight_ranges())[0].0;
     let left = plan(&rt, &[(scene.mirrored(), Preset::Default.personality())]).unwrap()[0];

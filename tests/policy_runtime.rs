@@ -60,7 +60,7 @@ fn random_scenes(seed: u64, n: usize) -> Vec<Scene> {
         if let Ok(s) = Scene::new(
             rng.random_range(-5.0..5.0),
             rng.random_range(-5.0..5.0),
-            obstacle,
+            obstacle.as_slice(),
         ) {
             out.push(s);
         }
@@ -287,7 +287,11 @@ fn an_empty_models_folder_gives_a_runtime_without_models() {
     let rt = PolicyRuntime::load(&config(dir.path())).unwrap();
     assert!(rt.is_empty() && rt.default_model().is_none());
     assert_eq!(
-        rt.check(None, &Personality::default()),
+        rt.check(
+            None,
+            &Scene::new(0.0, 0.0, &[]).unwrap(),
+            &Personality::default()
+        ),
         Err(PolicyError::NoModel)
     );
     let missing = dir.path().join("nope");
@@ -432,7 +436,7 @@ fn out_of_range_personalities_and_unknown_models_are_client_errors() {
         "lists the loaded ids"
     );
     assert!(matches!(
-        rt.check(None, &p),
+        rt.check(None, &Scene::new(0.0, 0.0, &[]).unwrap(), &p),
         Err(PolicyError::OutOfRange(e)) if e.errors[0].pointer == "/personality/weights/obstacle"
     ));
     // The optimiser may still plan that personality (without a policy seed).

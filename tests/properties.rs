@@ -17,7 +17,7 @@ fn scene_strategy() -> impl Strategy<Value = Scene> {
     )
         .prop_filter_map("an end inside the obstacle", |(s, g, o)| {
             let obstacle = o.map(|(x, y, r, d)| Obstacle::new(x, y, r, d).unwrap());
-            Scene::new(s, g, obstacle).ok()
+            Scene::new(s, g, obstacle.as_slice()).ok()
         })
 }
 

@@ -122,7 +122,7 @@ fn cases(count: usize) -> Vec<(Scene, Personality, Path)> {
         let (start_x, goal_x) = (edge_or_uniform(&mut rng), edge_or_uniform(&mut rng));
         let u = random_nodes(&mut rng, start_x, goal_x);
         let obstacle = random_obstacle(&mut rng, &u);
-        let Ok(scene) = Scene::new(start_x, goal_x, obstacle) else {
+        let Ok(scene) = Scene::new(start_x, goal_x, obstacle.as_slice()) else {
             continue; // an end inside the obstacle
         };
         let path = Path::from_free_nodes(&scene, &u).unwrap();
@@ -140,9 +140,9 @@ fn case_json(scene: &Scene, p: &Personality, path: &Path) -> Value {
     json!({
         "start_x": scene.start().x,
         "goal_x": scene.goal().x,
-        "obstacle": scene.obstacle().map(|o| json!({
+        "obstacles": scene.obstacles().iter().map(|o| json!({
             "x": o.center.x, "y": o.center.y, "radius": o.radius_m, "danger": o.danger,
-        })),
+        })).collect::<Vec<_>>(),
         "weights": weights,
         "bias": p.bias,
         "walking_side": match p.walking_side { WalkingSide::Left => "left", WalkingSide::Right => "right" },

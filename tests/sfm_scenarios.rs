@@ -54,7 +54,7 @@ fn without_an_obstacle_the_walker_goes_nearly_straight_to_the_goal() {
         (-4.0, 4.0, 0.12),
         (-4.5, -4.5, 0.8), // pushed out to about x = -3.7
     ] {
-        let scene = Scene::new(sx, gx, None).unwrap();
+        let scene = Scene::new(sx, gx, &[]).unwrap();
         for side in SIDES {
             let o = run(&scene, side);
             assert!(o.reached_goal, "({sx}, {gx})");
@@ -93,7 +93,7 @@ fn the_walker_never_enters_the_obstacle_or_a_wall_on_many_seeded_scenes() {
         let Ok(scene) = Scene::new(
             rng.random_range(-5.0..=5.0),
             rng.random_range(-5.0..=5.0),
-            Some(o),
+            &[o],
         ) else {
             continue;
         };
@@ -121,17 +121,12 @@ fn the_walker_never_enters_the_obstacle_or_a_wall_on_many_seeded_scenes() {
 #[test]
 fn the_trajectory_is_the_same_for_every_danger_level() {
     let base = run(
-        &Scene::new(
-            -1.0,
-            -2.0,
-            Some(Obstacle::new(-1.2, 0.0, 1.0, 0.0).unwrap()),
-        )
-        .unwrap(),
+        &Scene::new(-1.0, -2.0, &[Obstacle::new(-1.2, 0.0, 1.0, 0.0).unwrap()]).unwrap(),
         WalkingSide::Left,
     );
     for danger in [0.1, 0.5, 0.8, 1.0] {
         let o = Obstacle::new(-1.2, 0.0, 1.0, danger).unwrap();
-        let scene = Scene::new(-1.0, -2.0, Some(o)).unwrap();
+        let scene = Scene::new(-1.0, -2.0, &[o]).unwrap();
         let out = run(&scene, WalkingSide::Left);
         assert_eq!(out.trajectory, base.trajectory);
         assert_eq!(out.path, base.path);
@@ -141,7 +136,7 @@ fn the_trajectory_is_the_same_for_every_danger_level() {
 #[test]
 fn a_goal_at_a_wall_is_reached_through_the_goal_line() {
     for gx in [-5.0, 5.0] {
-        let scene = Scene::new(0.0, gx, None).unwrap();
+        let scene = Scene::new(0.0, gx, &[]).unwrap();
         let o = run(&scene, WalkingSide::Left);
         assert!(o.reached_goal);
         let last = o.trajectory.last().unwrap().0;
@@ -164,7 +159,7 @@ fn head_on_scenes() -> Vec<Scene> {
     ]
     .into_iter()
     .map(|(sx, gx, ox, oy, r)| {
-        Scene::new(sx, gx, Some(Obstacle::new(ox, oy, r, 0.7).unwrap())).unwrap()
+        Scene::new(sx, gx, &[Obstacle::new(ox, oy, r, 0.7).unwrap()]).unwrap()
     })
     .collect()
 }
@@ -172,7 +167,7 @@ fn head_on_scenes() -> Vec<Scene> {
 #[test]
 fn a_head_on_obstacle_is_passed_on_the_preferred_side_without_stalling() {
     for scene in head_on_scenes() {
-        let o = scene.obstacle().unwrap();
+        let o = scene.obstacles()[0];
         for side in SIDES {
             let out = run(&scene, side);
             assert!(out.reached_goal);

@@ -12,7 +12,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::observation::{OBS_DIM, OBS_LAYOUT, OBS_VERSION, WeightRanges};
+use super::observation::{OBS_DIM, OBS_SLOTS, OBS_VERSION, WeightRanges, obs_layout};
 use crate::path::FREE_NODES;
 
 /// The card of one policy model.
@@ -24,6 +24,10 @@ pub struct ModelCard {
     pub onnx_sha256: String,
     pub observation: ObservationSpec,
     pub action: ActionSpec,
+    /// The most obstacles that can change the reward (danger > 0, obstacle
+    /// weight > 0) that the model takes in one query; a query with more is
+    /// refused (422, pointing at the optimiser). Others are not counted.
+    pub max_obstacles: usize,
     /// The ranges of the weight ratios `ρ_i` the model was trained for
     /// (see `policy::observation`); requests outside them are refused (422).
     pub weight_ranges: WeightRanges,
@@ -55,7 +59,7 @@ impl ObservationSpec {
         Self {
             version: OBS_VERSION.into(),
             dim: OBS_DIM,
-            layout: OBS_LAYOUT.iter().map(|s| s.to_string()).collect(),
+            layout: obs_layout(),
         }
     }
 }
@@ -65,10 +69,19 @@ impl ObservationSpec {
 pub struct ActionSpec {
     /// Output tensor name (`action`).
     pub name: String,
-    /// Width of `action: float32[N, 10]`.
+    /// Width of `action: float32[N, 10]` (or of each candidate).
     pub dim: usize,
+    /// `K`: candidate paths per query. With `K > 1` the output is
+    /// `float32[N, K, 10]` and the server answers the candidate with the best
+    /// exact reward (the first of equals).
+    #[serde(default = "one")]
+    pub candidates: usize,
     /// What the numbers mean.
     pub description: String,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl Default for ActionSpec {
@@ -76,6 +89,7 @@ impl Default for ActionSpec {
         Self {
             name: super::onnx::OUTPUT_NAME.into(),
             dim: FREE_NODES,
+            candidates: 1,
             description: "deterministic action: x (metres, corridor frame, keep-left) of the free \
                           nodes P_1..P_10 at y = -10, -8, ..., 8, clipped to [-5, 5]; keep-right \
                           queries are mirrored x -> -x before and after"
@@ -126,6 +140,7 @@ impl ModelCard {
             onnx_sha256: String::new(),
             observation: ObservationSpec::current(),
             action: ActionSpec::default(),
+            max_obstacles: OBS_SLOTS,
             weight_ranges,
             training,
             final_mean_reward: None,
@@ -169,6 +184,18 @@ impl ModelCard {
             return Err(format!(
                 "action dim {} is not {FREE_NODES}",
                 self.action.dim
+            ));
+        }
+        if !(1..=64).contains(&self.action.candidates) {
+            return Err(format!(
+                "action.candidates must lie in 1..=64; got {}",
+                self.action.candidates
+            ));
+        }
+        if self.max_obstacles > OBS_SLOTS {
+            return Err(format!(
+                "max_obstacles {} exceeds the {OBS_SLOTS} obstacle slots of {}",
+                self.max_obstacles, now.version
             ));
         }
         for (key, r) in crate::personality::COMPONENT_KEYS[1..]

@@ -16,6 +16,12 @@
 //! `m` where `g > 0` (the first component is the likelier) and `m_b`
 //! elsewhere.
 //!
+//! With [`PolicyGraph::candidates`] set, a two-component graph returns both
+//! components' actions as `float32[N, 2, 10]` instead (docs/model.md §9): the
+//! server scores each with the exact reward and answers the better one, so the
+//! choice between the two ways around an obstacle is made by the reward
+//! itself, not by the gate's estimate of it.
+//!
 //! `A` (D×10) and `c` let the action be parameterised around a prior path
 //! computed from the observation (e.g. the straight line S→G), and `s` scales
 //! the squashed offset. Keep-right mirroring happens outside the graph.
@@ -68,6 +74,9 @@ pub struct PolicyGraph {
     pub offset_scale: Vec<f32>,
     /// The second mixture component, for a two-component policy.
     pub alternative: Option<AlternativeMode>,
+    /// Return every component's action as a candidate (`[N, K, 10]`)
+    /// rather than the likelier one's (`[N, 10]`).
+    pub candidates: bool,
 }
 
 impl PolicyGraph {
@@ -89,23 +98,40 @@ impl PolicyGraph {
         Some(alt.gate.apply(&self.last_hidden(obs))[0])
     }
 
+    /// `K`, the candidate paths of one forward pass (1 unless
+    /// [`PolicyGraph::candidates`] is set on a two-component graph).
+    pub fn candidate_count(&self) -> usize {
+        if self.candidates && self.alternative.is_some() {
+            2
+        } else {
+            1
+        }
+    }
+
     /// The graph's output for one observation, in plain Rust (f32, the same
     /// operation order as the ONNX graph): the reference for parity tests.
+    /// `K·10` numbers, candidate by candidate.
     pub fn forward(&self, obs: &[f32]) -> Vec<f32> {
         assert_eq!(obs.len(), self.obs_dim);
         let h = self.last_hidden(obs);
         let out = self.layers.last().expect("at least one layer");
-        let h = match &self.alternative {
-            Some(alt) if alt.gate.apply(&h)[0] <= 0.0 => alt.mean.apply(&h),
-            _ => out.apply(&h),
+        let means: Vec<Vec<f32>> = match &self.alternative {
+            Some(alt) if self.candidates => vec![out.apply(&h), alt.mean.apply(&h)],
+            Some(alt) if alt.gate.apply(&h)[0] <= 0.0 => vec![alt.mean.apply(&h)],
+            _ => vec![out.apply(&h)],
         };
-        (0..10)
+        let prior: Vec<f32> = (0..10)
             .map(|k| {
-                let prior: f32 = (0..self.obs_dim)
+                (0..self.obs_dim)
                     .map(|i| obs[i] * self.prior_matrix[i * 10 + k])
                     .sum::<f32>()
-                    + self.prior_offset[k];
-                (prior + self.offset_scale[k] * h[k].tanh()).clamp(-5.0, 5.0)
+                    + self.prior_offset[k]
+            })
+            .collect();
+        means
+            .iter()
+            .flat_map(|m| {
+                (0..10).map(|k| (prior[k] + self.offset_scale[k] * m[k].tanh()).clamp(-5.0, 5.0))
             })
             .collect()
     }

@@ -1,19 +1,25 @@
-//! The policy's observation (layout `pedplan-obs-v2`) and the mapping of its
+//! The policy's observation (layout `pedplan-obs-v3`) and the mapping of its
 //! output back to node positions.
 //!
-//! v2 gates the obstacle's geometry by its *effective danger*
-//! `e = danger · sqrt(ρ_obstacle)` (R6 is proportional to `e²`): the geometry
-//! features are multiplied by `min(1, 4e)`, so an obstacle that cannot change
-//! the reward (danger 0, or obstacle weight 0) is observed exactly as no
-//! obstacle, and the policy's path is then exactly the obstacle-free one.
+//! v3 sees up to [`OBS_SLOTS`] obstacles, each in a slot of nine features,
+//! slots filled in order along the corridor (by centre `y`, then `x`), unused
+//! slots all zero. Only obstacles that can change the reward *count*
+//! (danger > 0 and obstacle weight > 0; see [`counting_obstacles`]): the
+//! others never reach the network, so they cannot change the policy's path.
 //!
-//! Keep-right is served by mirroring (SPEC §5): a keep-right query is mirrored
-//! `x → -x` into the keep-left problem, planned, and its path mirrored back, so
-//! the network only ever sees keep-left scenes.
+//! Each slot's geometry is gated by the obstacle's *effective danger*
+//! `e = danger · sqrt(ρ_obstacle)` (R6 is proportional to `e²`): the features
+//! are multiplied by `g = min(1, 4e)`, so an obstacle whose danger falls to 0
+//! fades continuously into an empty slot.
 //!
-//! Only weight *ratios* matter (SPEC §5), so the weights enter the observation
-//! as `ρ_i = (κ_i/κ_1) / (κ_i^default/κ_1^default)` for the five components
-//! other than `shortest_path`: the default personality has every `ρ_i = 1`.
+//! Keep-right is served by mirroring (docs/model.md §6): a keep-right query is
+//! mirrored `x → -x` into the keep-left problem, planned, and its path
+//! mirrored back, so the network only ever sees keep-left scenes.
+//!
+//! Only weight *ratios* matter (docs/model.md §6), so the weights enter the
+//! observation as `ρ_i = (κ_i/κ_1) / (κ_i^default/κ_1^default)` for the five
+//! components other than `shortest_path`: the default personality has every
+//! `ρ_i = 1`.
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -21,17 +27,24 @@ use utoipa::ToSchema;
 use crate::error::ValidationError;
 use crate::path::{FREE_NODES, node_y};
 use crate::personality::{COMPONENT_KEYS, Personality, WalkingSide, Weights};
-use crate::scene::{GOAL_Y_M, START_Y_M, Scene, WALL_X_M};
+use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, START_Y_M, Scene, WALL_X_M};
 
 /// The observation layout this build understands.
-pub const OBS_VERSION: &str = "pedplan-obs-v2";
+pub const OBS_VERSION: &str = "pedplan-obs-v3";
+/// Obstacle slots of the observation: the most counting obstacles a v3
+/// model takes (`max_obstacles` of its card).
+pub const OBS_SLOTS: usize = 4;
+/// Features per obstacle slot.
+pub const SLOT_DIM: usize = 9;
+/// Where the slots begin.
+const SLOT_BASE: usize = 2;
+/// Where the five weight ratios begin.
+const RHO_BASE: usize = SLOT_BASE + OBS_SLOTS * SLOT_DIM;
 /// Observation width `D`.
-pub const OBS_DIM: usize = 16;
-/// Names of the observation's entries, in order (written to model cards).
-pub const OBS_LAYOUT: [&str; OBS_DIM] = [
-    "start_x/5",
-    "goal_x/5",
-    "g * obstacle_present",
+pub const OBS_DIM: usize = RHO_BASE + 5;
+/// Names of one slot's features (`g` the slot's gate).
+const SLOT_LAYOUT: [&str; SLOT_DIM] = [
+    "g",
     "g * obstacle_x/5",
     "g * (obstacle_y+1)/11",
     "g * (radius-1.25)/0.75",
@@ -40,12 +53,63 @@ pub const OBS_LAYOUT: [&str; OBS_DIM] = [
     "g * (obstacle_x - straight_line_x(obstacle_y))/5",
     "g * (gap_left_of_obstacle_m)/10",
     "g * (gap_right_of_obstacle_m)/10",
-    "rho_direction_change/2",
-    "rho_parallel/2",
-    "rho_walking_side/2",
-    "rho_boundary/2",
-    "rho_obstacle/2",
 ];
+
+/// Names of the observation's entries, in order (written to model cards).
+pub fn obs_layout() -> Vec<String> {
+    let mut names = vec!["start_x/5".to_string(), "goal_x/5".to_string()];
+    for slot in 0..OBS_SLOTS {
+        for f in SLOT_LAYOUT {
+            names.push(format!("obstacle slot {slot} (by y): {f}"));
+        }
+    }
+    for key in &COMPONENT_KEYS[1..] {
+        names.push(format!("rho_{key}/2"));
+    }
+    names
+}
+
+/// Whether an obstacle can change the reward for weight ratios `rho`:
+/// danger > 0 and obstacle weight > 0 (R6 is `κ6·Σ d²·…`).
+pub fn counts(o: &Obstacle, rho_obstacle: f64) -> bool {
+    o.danger > 0.0 && rho_obstacle > 0.0
+}
+
+/// The obstacles of `scene` that can change the reward for `personality`,
+/// in slot order (along the corridor: by `y`, then `x`, then the client's
+/// order). Only these count against a model's `max_obstacles`.
+pub fn counting_obstacles(scene: &Scene, rho_obstacle: f64) -> ([Obstacle; MAX_OBSTACLES], usize) {
+    let mut out = [scene.obstacles().first().copied().unwrap_or(Obstacle {
+        center: crate::scene::Point::new(0.0, 0.0),
+        radius_m: 1.0,
+        danger: 0.0,
+    }); MAX_OBSTACLES];
+    let mut n = 0;
+    for o in scene.obstacles() {
+        if counts(o, rho_obstacle) {
+            out[n] = *o;
+            n += 1;
+        }
+    }
+    // A stable sort keeps the client's order among equal (y, x).
+    out[..n].sort_by(|a, b| {
+        a.center
+            .y
+            .total_cmp(&b.center.y)
+            .then(a.center.x.total_cmp(&b.center.x))
+    });
+    (out, n)
+}
+
+/// How many obstacles of `scene` count for personality `p` (see [`counts`]).
+pub fn counting_obstacle_count(scene: &Scene, p: &Personality) -> usize {
+    let rho_obstacle = weight_ratios(&p.weights).map_or(0.0, |r| r[4]);
+    scene
+        .obstacles()
+        .iter()
+        .filter(|o| counts(o, rho_obstacle))
+        .count()
+}
 
 /// The ratio `ρ_i` of each of the five non-`shortest_path` weights to the
 /// default ratio, or `None` when `κ_1 = 0` (no ratio exists).
@@ -143,25 +207,29 @@ pub fn obstacle_gate(danger: f64, rho_obstacle: f64) -> f64 {
     (4.0 * danger * rho_obstacle.max(0.0).sqrt()).min(1.0)
 }
 
-/// The observation of a keep-left scene with weight ratios `rho`.
+/// The observation of a keep-left scene with weight ratios `rho`. Counting
+/// obstacles past [`OBS_SLOTS`] are not seen (callers refuse such queries
+/// first: [`counting_obstacle_count`]).
 pub fn observe(scene: &Scene, rho: &[f64; 5]) -> [f32; OBS_DIM] {
     let mut o = [0f64; OBS_DIM];
     o[0] = scene.start().x / WALL_X_M;
     o[1] = scene.goal().x / WALL_X_M;
-    if let Some(ob) = scene.obstacle() {
+    let (slots, n) = counting_obstacles(scene, rho[4]);
+    for (slot, ob) in slots[..n.min(OBS_SLOTS)].iter().enumerate() {
+        let b = SLOT_BASE + slot * SLOT_DIM;
         let g = obstacle_gate(ob.danger, rho[4]);
-        o[2] = g;
-        o[3] = g * ob.center.x / WALL_X_M;
-        o[4] = g * (ob.center.y + 1.0) / 11.0;
-        o[5] = g * (ob.radius_m - 1.25) / 0.75;
-        o[6] = g * ob.danger;
-        o[7] = rho[4] * ob.danger * ob.danger;
-        o[8] = g * (ob.center.x - straight_x(scene, ob.center.y)) / WALL_X_M;
-        o[9] = g * (ob.center.x - ob.radius_m + WALL_X_M) / 10.0;
-        o[10] = g * (WALL_X_M - ob.center.x - ob.radius_m) / 10.0;
+        o[b] = g;
+        o[b + 1] = g * ob.center.x / WALL_X_M;
+        o[b + 2] = g * (ob.center.y + 1.0) / 11.0;
+        o[b + 3] = g * (ob.radius_m - 1.25) / 0.75;
+        o[b + 4] = g * ob.danger;
+        o[b + 5] = rho[4] * ob.danger * ob.danger;
+        o[b + 6] = g * (ob.center.x - straight_x(scene, ob.center.y)) / WALL_X_M;
+        o[b + 7] = g * (ob.center.x - ob.radius_m + WALL_X_M) / 10.0;
+        o[b + 8] = g * (WALL_X_M - ob.center.x - ob.radius_m) / 10.0;
     }
     for i in 0..5 {
-        o[11 + i] = rho[i] / 2.0;
+        o[RHO_BASE + i] = rho[i] / 2.0;
     }
     o.map(|v| v as f32)
 }
@@ -215,7 +283,7 @@ mod tests {
     #[test]
     fn a_keep_right_query_is_the_mirrored_keep_left_one() {
         let o = Obstacle::new(1.0, 0.0, 1.0, 0.5).unwrap();
-        let scene = Scene::new(2.0, -1.0, Some(o)).unwrap();
+        let scene = Scene::new(2.0, -1.0, &[o]).unwrap();
         let right = encode(&scene, &Preset::KeepRight.personality()).unwrap();
         let left = encode(&scene.mirrored(), &Preset::Default.personality()).unwrap();
         assert!(right.mirrored && !left.mirrored);
@@ -226,7 +294,7 @@ mod tests {
 
     #[test]
     fn the_prior_map_reproduces_the_straight_line() {
-        let scene = Scene::new(-3.0, 4.0, None).unwrap();
+        let scene = Scene::new(-3.0, 4.0, &[]).unwrap();
         let e = encode(&scene, &Personality::default()).unwrap();
         let (a, c) = straight_line_prior();
         let want = crate::path::straight_free_nodes(&scene);
@@ -238,15 +306,34 @@ mod tests {
 
     #[test]
     fn an_obstacle_that_cannot_change_the_reward_is_observed_as_none() {
-        let plain = Scene::new(-1.0, 2.0, None).unwrap();
+        let plain = Scene::new(-1.0, 2.0, &[]).unwrap();
         let rho = [1.0; 5];
         for (danger, rho_obstacle) in [(0.0, 1.0), (0.7, 0.0)] {
             let o = Obstacle::new(-0.5, 0.0, 1.0, danger).unwrap();
-            let scene = plain.with_obstacle(Some(o)).unwrap();
+            let scene = plain.with_obstacles(&[o]).unwrap();
             let mut r = rho;
             r[4] = rho_obstacle;
             assert_eq!(observe(&scene, &r), observe(&plain, &r));
         }
+        // Among others too: a harmless obstacle changes nothing.
+        let a = Obstacle::new(2.0, -4.0, 1.0, 0.6).unwrap();
+        let harmless = Obstacle::new(-0.5, 0.0, 1.0, 0.0).unwrap();
+        let with = plain.with_obstacles(&[harmless, a]).unwrap();
+        let without = plain.with_obstacles(&[a]).unwrap();
+        assert_eq!(observe(&with, &rho), observe(&without, &rho));
+    }
+
+    #[test]
+    fn slots_follow_the_corridor_whatever_the_clients_order() {
+        let plain = Scene::new(-1.0, 2.0, &[]).unwrap();
+        let a = Obstacle::new(2.0, 4.0, 1.0, 0.6).unwrap();
+        let b = Obstacle::new(-2.0, -4.0, 0.5, 0.9).unwrap();
+        let ab = observe(&plain.with_obstacles(&[a, b]).unwrap(), &[1.0; 5]);
+        let ba = observe(&plain.with_obstacles(&[b, a]).unwrap(), &[1.0; 5]);
+        assert_eq!(ab, ba);
+        // b (y = -4) takes slot 0.
+        assert!((ab[SLOT_BASE + 1] - (-2.0f32 / 5.0)).abs() < 1e-6);
+        assert_eq!(obs_layout().len(), OBS_DIM);
     }
 
     #[test]

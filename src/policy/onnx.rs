@@ -51,6 +51,8 @@ pub const META_OBS_VERSION: &str = "pedplan.observation_version";
 pub mod proto {
     /// `TensorProto.DataType.FLOAT`.
     pub const FLOAT: i32 = 1;
+    /// `TensorProto.DataType.INT64`.
+    pub const INT64: i32 = 7;
     /// `AttributeProto.AttributeType.INT`.
     pub const ATTR_INT: i32 = 2;
     /// `AttributeProto.AttributeType.FLOAT`.
@@ -375,6 +377,32 @@ fn int_attr(name: &str, i: i64) -> AttributeProto {
     }
 }
 
+fn concat_node(name: &str, inputs: &[&str], output: &str) -> NodeProto {
+    let mut n = node("Concat", name, inputs, output);
+    n.attribute.push(int_attr("axis", 1));
+    n
+}
+
+/// `float32[batch, k, width]`.
+fn batch_value_info_3d(name: &str, k: usize, width: usize, doc: &str) -> ValueInfoProto {
+    let mut v = batch_value_info(name, width, doc);
+    if let Some(shape) = v
+        .r#type
+        .as_mut()
+        .and_then(|t| t.tensor_type.as_mut())
+        .and_then(|t| t.shape.as_mut())
+    {
+        shape.dim.insert(
+            1,
+            Dimension {
+                value: Some(dimension::Value::DimValue(k as i64)),
+                ..Default::default()
+            },
+        );
+    }
+    v
+}
+
 fn batch_value_info(name: &str, width: usize, doc: &str) -> ValueInfoProto {
     ValueInfoProto {
         name: name.into(),
@@ -432,23 +460,40 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
                 &alt.mean,
                 "mean.b",
             );
-            push_gemm(&mut nodes, &mut inits, "gate", &h, &alt.gate, "gate");
-            inits.push(tensor("gate.zero", &[], &[0.0]));
-            nodes.push(node(
-                "Greater",
-                "gate.greater",
-                &["gate", "gate.zero"],
-                "gate.first",
-            ));
-            nodes.push(node(
-                "Where",
-                "gate.where",
-                &["gate.first", "mean.a", "mean.b"],
-                "mean",
-            ));
+            if g.candidates {
+                // Both means are answered; the gate is not needed.
+            } else {
+                push_gemm(&mut nodes, &mut inits, "gate", &h, &alt.gate, "gate");
+                inits.push(tensor("gate.zero", &[], &[0.0]));
+                nodes.push(node(
+                    "Greater",
+                    "gate.greater",
+                    &["gate", "gate.zero"],
+                    "gate.first",
+                ));
+                nodes.push(node(
+                    "Where",
+                    "gate.where",
+                    &["gate.first", "mean.a", "mean.b"],
+                    "mean",
+                ));
+            }
         }
     }
-    h = "mean".to_string();
+    let candidates = g.candidate_count();
+    h = if candidates > 1 {
+        // Both components' means side by side, [N, 2·10], squashed and
+        // shifted as one; reshaped to [N, 2, 10] at the end.
+        nodes.push(concat_node(
+            "mean.concat",
+            &["mean.a", "mean.b"],
+            "mean.both",
+        ));
+        "mean.both".to_string()
+    } else {
+        "mean".to_string()
+    };
+    let prior_out = if candidates > 1 { "prior.one" } else { "prior" };
     inits.push(tensor(
         "prior.matrix",
         &[g.obs_dim, FREE_NODES],
@@ -462,22 +507,52 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
         "Gemm",
         "prior.gemm",
         &[INPUT_NAME, "prior.matrix", "prior.offset"],
-        "prior",
+        prior_out,
     ));
+    let (scale, clipped) = if candidates > 1 {
+        nodes.push(concat_node(
+            "prior.concat",
+            &["prior.one", "prior.one"],
+            "prior",
+        ));
+        let both: Vec<f32> = g
+            .offset_scale
+            .iter()
+            .chain(&g.offset_scale)
+            .copied()
+            .collect();
+        inits.push(tensor("offset.scale.both", &[2 * FREE_NODES], &both));
+        ("offset.scale.both", "action.flat")
+    } else {
+        ("offset.scale", OUTPUT_NAME)
+    };
     nodes.push(node("Tanh", "squash", &[&h], "squashed"));
-    nodes.push(node(
-        "Mul",
-        "offset.mul",
-        &["squashed", "offset.scale"],
-        "offset",
-    ));
+    nodes.push(node("Mul", "offset.mul", &["squashed", scale], "offset"));
     nodes.push(node("Add", "action.add", &["prior", "offset"], "unclipped"));
     nodes.push(node(
         "Clip",
         "action.clip",
         &["unclipped", "clip.min", "clip.max"],
-        OUTPUT_NAME,
+        clipped,
     ));
+    if candidates > 1 {
+        inits.push(TensorProto {
+            dims: vec![3],
+            data_type: INT64,
+            name: "action.shape".into(),
+            raw_data: [-1i64, candidates as i64, FREE_NODES as i64]
+                .iter()
+                .flat_map(|v| v.to_le_bytes())
+                .collect(),
+            ..Default::default()
+        });
+        nodes.push(node(
+            "Reshape",
+            "action.reshape",
+            &["action.flat", "action.shape"],
+            OUTPUT_NAME,
+        ));
+    }
     let graph = GraphProto {
         node: nodes,
         name: "pedplan_policy".into(),
@@ -489,11 +564,20 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
             g.obs_dim,
             "observation rows (see the model card's observation layout)",
         )],
-        output: vec![batch_value_info(
-            OUTPUT_NAME,
-            FREE_NODES,
-            "x of the free nodes P_1..P_10 in metres, keep-left frame",
-        )],
+        output: vec![if candidates > 1 {
+            batch_value_info_3d(
+                OUTPUT_NAME,
+                candidates,
+                FREE_NODES,
+                "candidate paths: x of the free nodes P_1..P_10 in metres, keep-left frame",
+            )
+        } else {
+            batch_value_info(
+                OUTPUT_NAME,
+                FREE_NODES,
+                "x of the free nodes P_1..P_10 in metres, keep-left frame",
+            )
+        }],
         value_info: Vec::new(),
     };
     ModelProto {

@@ -21,13 +21,14 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::card::ModelCard;
-use super::observation::{OBS_DIM, decode, encode};
+use super::observation::{Encoded, OBS_DIM, counting_obstacle_count, decode, encode};
 use super::onnx::{INPUT_NAME, OUTPUT_NAME, sha256_hex};
 use crate::api::ModelRef;
 use crate::error::ValidationError;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
+use crate::reward::total_reward;
 use crate::scene::Scene;
 
 /// The ONNX Runtime version `make ort` fetches.
@@ -529,7 +530,8 @@ impl PolicyRuntime {
     }
 
     /// The graph's raw output for `n` observations (`obs` row-major `n × D`):
-    /// `n × 10` numbers, row-major. For parity tests and the trainer's
+    /// `n × K × 10` numbers, row-major (`K` the card's candidates, 1 for most
+    /// models). For parity tests and the trainer's
     /// evaluation; planning goes through [`PolicyPlanner::plan`].
     pub fn infer(
         &self,
@@ -555,15 +557,63 @@ impl PolicyRuntime {
             let (shape, data) = outputs[OUTPUT_NAME]
                 .try_extract_tensor::<f32>()
                 .map_err(rt)?;
-            if **shape != [n as i64, FREE_NODES as i64] {
+            let k = entry.loaded.card.action.candidates;
+            let want: &[i64] = if k > 1 {
+                &[n as i64, k as i64, FREE_NODES as i64]
+            } else {
+                &[n as i64, FREE_NODES as i64]
+            };
+            if **shape != *want {
                 return Err(PolicyError::Runtime(format!(
-                    "model {:?} returned shape {shape}, expected [{n}, {FREE_NODES}]",
+                    "model {:?} returned shape {shape}, expected {want:?}",
                     entry.loaded.id
                 )));
             }
             Ok(data.to_vec())
         })
     }
+}
+
+/// The candidate (of the `K` in `rows`, each 10 wide) with the best exact
+/// reward; the first of equals. One candidate is answered as it is.
+pub fn best_candidate(
+    e: &Encoded,
+    rows: &[f32],
+    scene: &Scene,
+    personality: &Personality,
+) -> [f64; FREE_NODES] {
+    let mut best = decode(e, &rows[..FREE_NODES]);
+    if rows.len() > FREE_NODES {
+        let mut best_r = total_reward(scene, personality, &best);
+        for row in rows.chunks_exact(FREE_NODES).skip(1) {
+            let u = decode(e, row);
+            let r = total_reward(scene, personality, &u);
+            if r > best_r {
+                (best, best_r) = (u, r);
+            }
+        }
+    }
+    best
+}
+
+/// Refuses a query with more obstacles that can change the reward than the
+/// model takes (its card's `max_obstacles`), pointing at the optimiser.
+pub fn check_obstacle_count(
+    model_id: &str,
+    max_obstacles: usize,
+    scene: &Scene,
+    personality: &Personality,
+) -> Result<(), ValidationError> {
+    let n = counting_obstacle_count(scene, personality);
+    if n > max_obstacles {
+        return Err(ValidationError::single(
+            "/obstacles",
+            format!(
+                "model {model_id:?} takes at most {max_obstacles} obstacles that can change the reward (danger > 0); this scene has {n}. Use \"planner\": \"optimizer\", which plans any number, or drop obstacles of danger 0 from the count by setting their danger to 0"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn model_ref(m: &LoadedModel) -> ModelRef {
@@ -577,14 +627,15 @@ impl PolicyPlanner for PolicyRuntime {
     fn check(
         &self,
         model: Option<&str>,
+        scene: &Scene,
         personality: &Personality,
     ) -> Result<ModelRef, PolicyError> {
         let entry = self.entry(model)?;
-        entry
-            .loaded
-            .card
-            .weight_ranges
+        let card = &entry.loaded.card;
+        card.weight_ranges
             .check(&entry.loaded.id, personality)
+            .map_err(PolicyError::OutOfRange)?;
+        check_obstacle_count(&entry.loaded.id, card.max_obstacles, scene, personality)
             .map_err(PolicyError::OutOfRange)?;
         Ok(entry.model_ref.clone())
     }
@@ -610,10 +661,12 @@ impl PolicyPlanner for PolicyRuntime {
             encoded.push(e);
         }
         let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
+        let k = entry.loaded.card.action.candidates;
         let paths = encoded
             .iter()
-            .zip(out.chunks_exact(FREE_NODES))
-            .map(|(e, row)| decode(e, row))
+            .zip(out.chunks_exact(k * FREE_NODES))
+            .zip(queries)
+            .map(|((e, rows), (scene, personality))| best_candidate(e, rows, scene, personality))
             .collect();
         Ok((entry.model_ref.clone(), paths))
     }

@@ -118,7 +118,12 @@ mod tests {
     struct Straight;
 
     impl PolicyPlanner for Straight {
-        fn check(&self, _: Option<&str>, p: &Personality) -> Result<ModelRef, PolicyError> {
+        fn check(
+            &self,
+            _: Option<&str>,
+            _: &Scene,
+            p: &Personality,
+        ) -> Result<ModelRef, PolicyError> {
             if p.weights.obstacle > 1.0 {
                 return Err(PolicyError::OutOfRange(ValidationError::single(
                     "/personality/weights/obstacle",
@@ -136,7 +141,7 @@ mod tests {
             model: Option<&str>,
             queries: &[(Scene, Personality)],
         ) -> Result<(ModelRef, Vec<[f64; FREE_NODES]>), PolicyError> {
-            let r = self.check(model, &Personality::default())?;
+            let r = self.check(model, &queries[0].0, &Personality::default())?;
             Ok((
                 r,
                 queries
@@ -151,7 +156,7 @@ mod tests {
         let mut personality = Personality::default();
         personality.weights.obstacle = obstacle_weight;
         PlanQuery {
-            scene: Scene::new(x, -x, None).unwrap(),
+            scene: Scene::new(x, -x, &[]).unwrap(),
             personality,
             planner: PlannerKind::Policy,
             sfm: false,

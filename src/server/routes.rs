@@ -381,7 +381,7 @@ mod tests {
         let results: Vec<PlanResponse> = (0..700)
             .map(|i| {
                 let x = -4.0 + 8.0 * i as f64 / 699.0;
-                let scene = Scene::new(x, -x, None).unwrap();
+                let scene = Scene::new(x, -x, &[]).unwrap();
                 let path = Path::from_free_nodes(&scene, &[x * 0.5; 10]).unwrap();
                 let eval = evaluate(&scene, &Default::default(), &path);
                 PlanResponse {

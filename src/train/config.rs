@@ -73,8 +73,12 @@ pub struct PpoConfig {
     /// obstacle where the better side flips between nearby scenes, instead of
     /// averaging the two sides into a path through the obstacle.
     pub action_modes: usize,
-    /// Probability that a scene has an obstacle.
+    /// Probability that a scene has any obstacle.
     pub obstacle_probability: f64,
+    /// A scene with obstacles has `1..=max_obstacles` of them (uniformly);
+    /// also the model card's `max_obstacles`. At most the observation's
+    /// slots (4).
+    pub max_obstacles: usize,
     /// Width of the training-only safety margin around the obstacle, metres
     /// (see [`super::env::SafetyMargin`]).
     pub safety_margin_m: f64,
@@ -153,10 +157,11 @@ impl PpoConfig {
             offset_scale_m: 6.0,
             initial_offset_m: -1.0,
             action_modes: 2,
-            // Three scenes in four hold an obstacle (the authors' code: one in
-            // two): they are where the policy loses reward, and the held-out
-            // set keeps the authors' one in two.
-            obstacle_probability: 0.75,
+            // Most scenes hold obstacles (1-4 of them): they are where the
+            // policy loses reward. The held-out set draws each count 0-4
+            // equally often.
+            obstacle_probability: 0.85,
+            max_obstacles: 4,
             safety_margin_m: 0.15,
             safety_coef: 20.0,
             reset_on_success: true,
@@ -186,6 +191,7 @@ impl PpoConfig {
             action_modes: 1,
             safety_coef: 0.0,
             obstacle_probability: 0.5,
+            max_obstacles: 1,
             ..Self::default_config()
         }
     }
@@ -244,6 +250,12 @@ impl PpoConfig {
         }
         if !(0.0..=1.0).contains(&self.obstacle_probability) {
             bad.push("obstacle_probability must lie in [0, 1]".into());
+        }
+        if !(1..=crate::policy::observation::OBS_SLOTS).contains(&self.max_obstacles) {
+            bad.push(format!(
+                "max_obstacles must lie in 1..={}",
+                crate::policy::observation::OBS_SLOTS
+            ));
         }
         if !(1..=2).contains(&self.action_modes) {
             bad.push("action_modes must be 1 or 2".into());

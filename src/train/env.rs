@@ -12,99 +12,22 @@
 //! for another attempt, up to `max_attempts`, before it is replaced; any
 //! other scene is replaced after its episode.
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::path::{FREE_NODES, N, NODE_COUNT, sample_of};
-use crate::personality::{Personality, WalkingSide, Weights};
-use crate::policy::observation::{OBS_DIM, WeightRanges, observe};
 use crate::reward::total_reward;
-use crate::scene::{Obstacle, Point, Scene, WALL_X_M};
+use crate::scene::{Obstacle, Point, Scene};
 
-/// Where scenes and personalities are drawn from.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SceneDistribution {
-    pub obstacle_probability: f64,
-    pub default_ratio_probability: f64,
-    pub weight_ranges: WeightRanges,
-}
-
-/// One scene with its personality and the observation the policy sees.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Task {
-    pub scene: Scene,
-    pub personality: Personality,
-    pub rho: [f64; 5],
-    pub obs: [f32; OBS_DIM],
-}
-
-impl SceneDistribution {
-    /// Draws one keep-left scene and personality.
-    pub fn sample(&self, rng: &mut impl Rng) -> Task {
-        let scene = loop {
-            let xs = rng.random_range(-WALL_X_M..=WALL_X_M);
-            let xg = rng.random_range(-WALL_X_M..=WALL_X_M);
-            let obstacle = if rng.random_bool(self.obstacle_probability) {
-                let ox = rng.random_range(-WALL_X_M..=WALL_X_M);
-                let oy = rng.random_range(-10.0..=8.0);
-                let r = rng.random_range(0.5..=2.0);
-                let d = rng.random_range(0.0..=1.0);
-                Some(Obstacle::new(ox, oy, r, d).expect("sampled inside the valid ranges"))
-            } else {
-                None
-            };
-            // Start and goal cannot lie inside an obstacle drawn from these
-            // ranges; the loop only guards the invariant.
-            if let Ok(s) = Scene::new(xs, xg, obstacle) {
-                break s;
-            }
-        };
-        let ranges = self.weight_ranges.as_array();
-        let rho: [f64; 5] = std::array::from_fn(|i| {
-            let r = ranges[i];
-            if (r.min..=r.max).contains(&1.0) && rng.random_bool(self.default_ratio_probability) {
-                1.0
-            } else {
-                rng.random_range(r.min..=r.max)
-            }
-        });
-        Task::new(scene, rho)
-    }
-}
-
-impl Task {
-    /// The keep-left task for `scene` with weight ratios `rho`.
-    pub fn new(scene: Scene, rho: [f64; 5]) -> Self {
-        Task {
-            scene,
-            personality: personality_from_ratios(&rho),
-            rho,
-            obs: observe(&scene, &rho),
-        }
-    }
-}
-
-/// The keep-left personality with the default `shortest_path` weight and bias
-/// whose ratios are `rho` (1 = the default personality's).
-pub fn personality_from_ratios(rho: &[f64; 5]) -> Personality {
-    let d = Weights::DEFAULT.as_array();
-    let mut w = d;
-    for i in 0..5 {
-        w[i + 1] = d[i + 1] * rho[i];
-    }
-    Personality {
-        weights: Weights::from_array(w),
-        bias: 40.0,
-        walking_side: WalkingSide::Left,
-    }
-}
+pub use crate::distribution::{SceneDistribution, Task, personality_from_ratios};
 
 /// Whether any sample of the path with free nodes `u` lies strictly inside
-/// the obstacle (`min_clearance_m < 0`).
+/// an obstacle of danger > 0 (its clearance `< 0`).
 pub fn enters_obstacle(scene: &Scene, u: &[f64; FREE_NODES]) -> bool {
     scene
-        .obstacle()
-        .is_some_and(|o| min_distance2(scene, o, u) < o.radius_m * o.radius_m)
+        .obstacles()
+        .iter()
+        .any(|o| o.danger > 0.0 && min_distance2(scene, o, u) < o.radius_m * o.radius_m)
 }
 
 /// The smallest squared distance from a sample of the path to the obstacle's centre.
@@ -121,7 +44,7 @@ fn min_distance2(scene: &Scene, o: &Obstacle, u: &[f64; FREE_NODES]) -> f64 {
 }
 
 /// The trainer's safety margin (not part of SPEC's reward): while training,
-/// a path whose samples come within `margin_m` of the obstacle's edge loses
+/// a path whose samples come within `margin_m` of an obstacle's edge loses
 /// `coef · w_obstacle · danger² · depth`, `depth` the deepest intrusion into
 /// the obstacle grown by `margin_m` (metres). The reward rewards hugging the
 /// edge, so a policy that is a few centimetres off grazes the obstacle; the
@@ -137,13 +60,18 @@ pub struct SafetyMargin {
 impl SafetyMargin {
     /// The shaping penalty (≥ 0) of the path with free nodes `u`.
     pub fn penalty(&self, task: &Task, u: &[f64; FREE_NODES]) -> f64 {
-        match task.scene.obstacle() {
-            Some(o) if self.coef > 0.0 && o.danger > 0.0 => {
+        if self.coef <= 0.0 {
+            return 0.0;
+        }
+        task.scene
+            .obstacles()
+            .iter()
+            .filter(|o| o.danger > 0.0)
+            .map(|o| {
                 let depth = o.radius_m + self.margin_m - min_distance2(&task.scene, o, u).sqrt();
                 self.coef * task.personality.weights.obstacle * o.danger * o.danger * depth.max(0.0)
-            }
-            _ => 0.0,
-        }
+            })
+            .sum()
     }
 }
 
@@ -261,10 +189,12 @@ mod tests {
     use crate::personality::Preset;
     use crate::reward::evaluate;
     use crate::train::config::default_weight_ranges;
+    use rand::Rng;
 
     fn dist() -> SceneDistribution {
         SceneDistribution {
             obstacle_probability: 1.0,
+            max_obstacles: 1,
             default_ratio_probability: 0.0,
             weight_ranges: default_weight_ranges(),
         }
@@ -297,7 +227,7 @@ mod tests {
     fn a_conflicting_scene_is_kept_until_the_attempt_bound() {
         let mut env = BatchEnv::new(dist(), 1, true, 3, 1, 7);
         // Walk straight through the obstacle's centre every time.
-        let through = |env: &BatchEnv| [env.tasks()[0].scene.obstacle().unwrap().center.x; 10];
+        let through = |env: &BatchEnv| [env.tasks()[0].scene.obstacles()[0].center.x; 10];
         let first = env.tasks()[0];
         for _ in 0..2 {
             let a = through(&env);
@@ -313,7 +243,7 @@ mod tests {
     fn a_scene_is_kept_when_any_of_its_attempts_conflicts() {
         let mut env = BatchEnv::new(dist(), 1, true, 3, 1, 7);
         let first = env.tasks()[0];
-        let o = first.scene.obstacle().unwrap();
+        let o = first.scene.obstacles()[0];
         let away = [if o.center.x > 0.0 { -5.0 } else { 5.0 }; 10];
         let out = env.step(&[away, [o.center.x; 10]]);
         assert_eq!(out.collided, [false, true]);
@@ -324,7 +254,7 @@ mod tests {
     fn without_the_reset_mechanism_every_scene_is_replaced() {
         let mut env = BatchEnv::new(dist(), 1, false, 3, 1, 7);
         let first = env.tasks()[0];
-        let a = [first.scene.obstacle().unwrap().center.x; 10];
+        let a = [first.scene.obstacles()[0].center.x; 10];
         env.step(&[a]);
         assert_ne!(env.tasks()[0], first);
     }

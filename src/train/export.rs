@@ -34,6 +34,8 @@ pub fn export(
             wall_time_s: trained.wall_time_s,
         },
     );
+    card.max_obstacles = config.max_obstacles;
+    card.action.candidates = graph.candidate_count();
     card.final_mean_reward = trained.log.last().map(|r| r.deterministic_reward);
     let stride = trained.log.len().div_ceil(CARD_CURVE_POINTS).max(1);
     card.reward_curve = RewardCurve {

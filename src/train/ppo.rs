@@ -366,6 +366,7 @@ impl ActorCritic {
             prior_offset,
             offset_scale: vec![self.offset_scale_m as f32; FREE_NODES],
             alternative,
+            candidates: self.modes > 1,
         })
     }
 }
@@ -466,6 +467,7 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
     )?;
     let dist = SceneDistribution {
         obstacle_probability: config.obstacle_probability,
+        max_obstacles: config.max_obstacles,
         default_ratio_probability: config.default_ratio_probability,
         weight_ranges: config.weight_ranges,
     };
@@ -565,7 +567,7 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                 * env
                     .tasks()
                     .iter()
-                    .filter(|t| t.scene.obstacle().is_some())
+                    .filter(|t| !t.scene.obstacles().is_empty())
                     .count();
             if safety.coef > 0.0 {
                 for (i, a) in actions.iter().enumerate() {

@@ -25,7 +25,7 @@ pub fn problems(count: usize, seed: u64) -> Vec<(Scene, Personality)> {
         let Ok(scene) = Scene::new(
             rng.random_range(-5.0..=5.0),
             rng.random_range(-5.0..=5.0),
-            obstacle,
+            obstacle.as_slice(),
         ) else {
             continue;
         };
