@@ -76,25 +76,31 @@ pub struct Reward {
     pub components: Components,
 }
 
-/// Plain-language measures of a path (SPEC §9).
+/// Plain-language measures of a path. Distances are
+/// measured at the path's 221 samples, one every 0.1 m along the corridor
+/// from the start line to the goal line, the same points the reward looks at.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Metrics {
-    /// `Σ‖p_i‖`, metres.
+    /// Length of the path (the polyline through its 12 points), metres.
     #[schema(example = 22.1)]
     pub length_m: f64,
-    /// Smallest `‖s_j - o‖ - r` over the samples and every obstacle, metres
-    /// (negative inside); `null` without an obstacle.
+    /// How close the path comes to any obstacle: the smallest distance from a
+    /// sample to an obstacle's edge over every obstacle, metres; negative when
+    /// the path enters an obstacle (down to minus its radius, at its centre);
+    /// `null` without obstacles. The smallest of `obstacle_clearances_m`.
     #[schema(example = 0.4)]
     pub min_clearance_m: Option<f64>,
-    /// Each obstacle's own smallest `‖s_j - o‖ - r` over the samples, metres,
-    /// in the request's order (`[]` without obstacles).
-    #[schema(example = json!([0.4]))]
+    /// How close the path comes to each obstacle, one entry per obstacle in
+    /// the request's order: the smallest distance from a sample to that
+    /// obstacle's edge, metres, negative inside it. `[]` without obstacles.
+    #[schema(example = json!([2.9, 0.4, 1.7]))]
     pub obstacle_clearances_m: Vec<f64>,
-    /// `-R2`.
+    /// Turns of 30° or more between consecutive segments (0 to 10).
     pub direction_changes: u32,
-    /// `-R4`.
+    /// Samples on the wrong side of the centre line (`x ≥ 0` keeping left,
+    /// `x ≤ 0` keeping right), of 221.
     pub wrong_side_samples: u32,
-    /// `-R5`.
+    /// Samples within 0.5 m of a wall (`|x| ≥ 4.5`), of 221.
     pub boundary_samples: u32,
 }
 
@@ -244,6 +250,25 @@ pub fn total_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NOD
         personality.walking_side,
     );
     weighted_total(&raw, personality)
+}
+
+/// [`total_reward`] and, from the same pass over the samples, each
+/// obstacle's smallest squared distance from a sample to its centre (in the
+/// scene's order): what the trainer needs to score a path, see whether it
+/// entered an obstacle and shape its reward, without a second pass.
+pub fn total_reward_and_distances(
+    scene: &Scene,
+    personality: &Personality,
+    u: &[f64; FREE_NODES],
+) -> (f64, [f64; MAX_OBSTACLES]) {
+    let path = Path::from_free_nodes_unchecked(scene, u);
+    let raw = raw_rewards(
+        path.nodes(),
+        scene.obstacles(),
+        personality.bias,
+        personality.walking_side,
+    );
+    (weighted_total(&raw, personality), raw.min_center_dist2_m2)
 }
 
 /// The breakdown and metrics of `path` in `scene` for `personality`.

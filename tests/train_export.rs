@@ -72,12 +72,15 @@ fn a_short_training_run_improves_and_exports_a_model_that_matches_the_trainer() 
     let onnx = runtime.infer(Some("ci"), &flat, obs.len()).unwrap();
     let ours = trained.model.deterministic_action(&obs).unwrap();
     let graph = trained.model.to_graph().unwrap();
+    let width = graph.candidate_count() * 10;
+    assert_eq!(onnx.len(), obs.len() * width);
     let mut worst = 0f32;
     for (i, row) in ours.iter().enumerate() {
         let plain = graph.forward(&obs[i]);
-        for k in 0..10 {
+        assert_eq!(row.len(), width);
+        for k in 0..width {
             worst = worst
-                .max((onnx[i * 10 + k] - row[k]).abs())
+                .max((onnx[i * width + k] - row[k]).abs())
                 .max((plain[k] - row[k]).abs());
         }
     }

@@ -16,11 +16,12 @@
 //! `m` where `g > 0` (the first component is the likelier) and `m_b`
 //! elsewhere.
 //!
-//! With [`PolicyGraph::candidates`] set, a two-component graph returns both
-//! components' actions as `float32[N, 2, 10]` instead (docs/model.md §9): the
-//! server scores each with the exact reward and answers the better one, so the
-//! choice between the two ways around an obstacle is made by the reward
-//! itself, not by the gate's estimate of it.
+//! A `K`-component mixture policy can instead be exported as `K` candidate
+//! paths ([`PolicyGraph::candidate_means`]: the means beyond the first, on the
+//! last hidden layer), returned as `float32[N, K, 10]` (docs/model.md §9): the
+//! server scores each with the exact reward and answers the best one, so the
+//! choice among the ways around the obstacles is made by the reward itself,
+//! not by a gate's estimate of it.
 //!
 //! `A` (D×10) and `c` let the action be parameterised around a prior path
 //! computed from the observation (e.g. the straight line S→G), and `s` scales
@@ -74,9 +75,11 @@ pub struct PolicyGraph {
     pub offset_scale: Vec<f32>,
     /// The second mixture component, for a two-component policy.
     pub alternative: Option<AlternativeMode>,
-    /// Return every component's action as a candidate (`[N, K, 10]`)
-    /// rather than the likelier one's (`[N, 10]`).
-    pub candidates: bool,
+    /// The means of candidates `2..=K` (each `out_dim` 10, on the last
+    /// hidden layer): when not empty, the graph returns all `K` candidates'
+    /// actions (`[N, K, 10]`, the output layer's first). Exclusive with
+    /// `alternative`.
+    pub candidate_means: Vec<Dense>,
 }
 
 impl PolicyGraph {
@@ -98,14 +101,9 @@ impl PolicyGraph {
         Some(alt.gate.apply(&self.last_hidden(obs))[0])
     }
 
-    /// `K`, the candidate paths of one forward pass (1 unless
-    /// [`PolicyGraph::candidates`] is set on a two-component graph).
+    /// `K`, the candidate paths of one forward pass.
     pub fn candidate_count(&self) -> usize {
-        if self.candidates && self.alternative.is_some() {
-            2
-        } else {
-            1
-        }
+        1 + self.candidate_means.len()
     }
 
     /// The graph's output for one observation, in plain Rust (f32, the same
@@ -116,9 +114,11 @@ impl PolicyGraph {
         let h = self.last_hidden(obs);
         let out = self.layers.last().expect("at least one layer");
         let means: Vec<Vec<f32>> = match &self.alternative {
-            Some(alt) if self.candidates => vec![out.apply(&h), alt.mean.apply(&h)],
             Some(alt) if alt.gate.apply(&h)[0] <= 0.0 => vec![alt.mean.apply(&h)],
-            _ => vec![out.apply(&h)],
+            _ => std::iter::once(out)
+                .chain(&self.candidate_means)
+                .map(|d| d.apply(&h))
+                .collect(),
         };
         let prior: Vec<f32> = (0..10)
             .map(|k| {

@@ -296,6 +296,23 @@ pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
             }
         }
     }
+    if !g.candidate_means.is_empty() && g.alternative.is_some() {
+        return Err("a graph has either an alternative mode or candidate means, not both".into());
+    }
+    let last_in = g.layers.last().map_or(0, |d| d.in_dim);
+    for (j, d) in g.candidate_means.iter().enumerate() {
+        if d.in_dim != last_in
+            || d.out_dim != FREE_NODES
+            || d.weight.len() != last_in * FREE_NODES
+            || d.bias.len() != FREE_NODES
+            || d.weight.iter().chain(&d.bias).any(|v| !v.is_finite())
+        {
+            return Err(format!(
+                "candidate mean {} must map {last_in} inputs to {FREE_NODES} finite outputs",
+                j + 2
+            ));
+        }
+    }
     if g.prior_matrix.len() != g.obs_dim * FREE_NODES {
         return Err(format!(
             "prior_matrix has {} numbers, expected {}×{FREE_NODES}",
@@ -449,6 +466,26 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
     }
     let out_prefix = format!("layer{}", hidden.len());
     match &g.alternative {
+        None if !g.candidate_means.is_empty() => {
+            // K candidates: every mean side by side, [N, K·10], squashed and
+            // shifted as one; reshaped to [N, K, 10] at the end.
+            push_gemm(&mut nodes, &mut inits, &out_prefix, &h, out, "mean.0");
+            let mut names = vec!["mean.0".to_string()];
+            for (j, d) in g.candidate_means.iter().enumerate() {
+                let name = format!("mean.{}", j + 1);
+                push_gemm(
+                    &mut nodes,
+                    &mut inits,
+                    &format!("candidate{}", j + 1),
+                    &h,
+                    d,
+                    &name,
+                );
+                names.push(name);
+            }
+            let refs: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
+            nodes.push(concat_node("mean.concat", &refs, "mean"));
+        }
         None => push_gemm(&mut nodes, &mut inits, &out_prefix, &h, out, "mean"),
         Some(alt) => {
             push_gemm(&mut nodes, &mut inits, &out_prefix, &h, out, "mean.a");
@@ -460,39 +497,24 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
                 &alt.mean,
                 "mean.b",
             );
-            if g.candidates {
-                // Both means are answered; the gate is not needed.
-            } else {
-                push_gemm(&mut nodes, &mut inits, "gate", &h, &alt.gate, "gate");
-                inits.push(tensor("gate.zero", &[], &[0.0]));
-                nodes.push(node(
-                    "Greater",
-                    "gate.greater",
-                    &["gate", "gate.zero"],
-                    "gate.first",
-                ));
-                nodes.push(node(
-                    "Where",
-                    "gate.where",
-                    &["gate.first", "mean.a", "mean.b"],
-                    "mean",
-                ));
-            }
+            push_gemm(&mut nodes, &mut inits, "gate", &h, &alt.gate, "gate");
+            inits.push(tensor("gate.zero", &[], &[0.0]));
+            nodes.push(node(
+                "Greater",
+                "gate.greater",
+                &["gate", "gate.zero"],
+                "gate.first",
+            ));
+            nodes.push(node(
+                "Where",
+                "gate.where",
+                &["gate.first", "mean.a", "mean.b"],
+                "mean",
+            ));
         }
     }
     let candidates = g.candidate_count();
-    h = if candidates > 1 {
-        // Both components' means side by side, [N, 2·10], squashed and
-        // shifted as one; reshaped to [N, 2, 10] at the end.
-        nodes.push(concat_node(
-            "mean.concat",
-            &["mean.a", "mean.b"],
-            "mean.both",
-        ));
-        "mean.both".to_string()
-    } else {
-        "mean".to_string()
-    };
+    h = "mean".to_string();
     let prior_out = if candidates > 1 { "prior.one" } else { "prior" };
     inits.push(tensor(
         "prior.matrix",
@@ -510,19 +532,13 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
         prior_out,
     ));
     let (scale, clipped) = if candidates > 1 {
-        nodes.push(concat_node(
-            "prior.concat",
-            &["prior.one", "prior.one"],
-            "prior",
-        ));
-        let both: Vec<f32> = g
-            .offset_scale
-            .iter()
-            .chain(&g.offset_scale)
-            .copied()
+        let copies = vec!["prior.one"; candidates];
+        nodes.push(concat_node("prior.concat", &copies, "prior"));
+        let all: Vec<f32> = (0..candidates)
+            .flat_map(|_| g.offset_scale.iter().copied())
             .collect();
-        inits.push(tensor("offset.scale.both", &[2 * FREE_NODES], &both));
-        ("offset.scale.both", "action.flat")
+        inits.push(tensor("offset.scale.all", &[candidates * FREE_NODES], &all));
+        ("offset.scale.all", "action.flat")
     } else {
         ("offset.scale", OUTPUT_NAME)
     };

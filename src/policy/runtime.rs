@@ -330,8 +330,13 @@ fn check_outlet(
     what: &str,
     outlets: &[ort::value::Outlet],
     name: &str,
-    width: usize,
+    dims: &[usize],
 ) -> Result<(), String> {
+    let want = dims
+        .iter()
+        .map(|d| d.to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
     let [outlet] = outlets else {
         return Err(format!(
             "the graph has {} {what}s, expected one named {name:?}",
@@ -347,17 +352,17 @@ fn check_outlet(
     match outlet.dtype() {
         ValueType::Tensor { ty, shape, .. }
             if *ty == TensorElementType::Float32
-                && shape.len() == 2
+                && shape.len() == 1 + dims.len()
                 && shape[0] < 0
-                && shape[1] == width as i64 =>
+                && shape[1..].iter().zip(dims).all(|(s, d)| *s == *d as i64) =>
         {
             Ok(())
         }
         ValueType::Tensor { ty, shape, .. } => Err(format!(
-            "the graph's {what} {name:?} is {ty:?}{shape}, expected Float32[batch, {width}] with a symbolic batch"
+            "the graph's {what} {name:?} is {ty:?}{shape}, expected Float32[batch, {want}] with a symbolic batch"
         )),
         other => Err(format!(
-            "the graph's {what} {name:?} is {other:?}, expected a tensor Float32[batch, {width}]"
+            "the graph's {what} {name:?} is {other:?}, expected a tensor Float32[batch, {want}]"
         )),
     }
 }
@@ -407,9 +412,20 @@ fn load_model(
             .and_then(|b| Ok(b.with_inter_threads(1)?))
             .and_then(|mut b| b.commit_from_memory(&bytes))
             .map_err(|e| refuse(format!("ONNX Runtime cannot load it: {e}")))?;
-        check_outlet("input", session.inputs(), INPUT_NAME, card.observation.dim)
-            .and_then(|()| check_outlet("output", session.outputs(), OUTPUT_NAME, FREE_NODES))
-            .map_err(refuse)?;
+        let k = card.action.candidates;
+        let out_dims: &[usize] = if k > 1 {
+            &[k, FREE_NODES]
+        } else {
+            &[FREE_NODES]
+        };
+        check_outlet(
+            "input",
+            session.inputs(),
+            INPUT_NAME,
+            &[card.observation.dim],
+        )
+        .and_then(|()| check_outlet("output", session.outputs(), OUTPUT_NAME, out_dims))
+        .map_err(refuse)?;
         pool.push(Mutex::new(session));
     }
     let loaded = LoadedModel {

@@ -81,7 +81,7 @@ pub fn random_graph(seed: u64, obs_dim: usize, hidden: &[usize], offset_scale: f
         prior_offset,
         offset_scale: vec![offset_scale; FREE_NODES],
         alternative: None,
-        candidates: false,
+        candidate_means: Vec::new(),
     }
 }
 

@@ -67,11 +67,11 @@ pub struct PpoConfig {
     /// Initial offset of the mean path from the straight line, metres (negative:
     /// towards the left). Makes the mean commit to one side of an obstacle.
     pub initial_offset_m: f64,
-    /// Components of the policy's Gaussian mixture: 1 (one Gaussian), or 2
-    /// (two means and a gate; the deterministic action is the mean of the
-    /// likelier component). Two let the policy commit to one side of an
-    /// obstacle where the better side flips between nearby scenes, instead of
-    /// averaging the two sides into a path through the obstacle.
+    /// Components `K` of the policy's Gaussian mixture: 1 (one Gaussian), or
+    /// up to 8 (`K` means and a softmax gate). With `K ≥ 2` the model answers
+    /// all `K` means as candidate paths and the server keeps the best by the
+    /// exact reward, so the policy can commit to one of several ways around
+    /// the obstacles instead of averaging them into a path through one.
     pub action_modes: usize,
     /// Probability that a scene has any obstacle.
     pub obstacle_probability: f64,
@@ -257,8 +257,11 @@ impl PpoConfig {
                 crate::policy::observation::OBS_SLOTS
             ));
         }
-        if !(1..=2).contains(&self.action_modes) {
-            bad.push("action_modes must be 1 or 2".into());
+        if !(1..=super::ppo::MAX_MODES).contains(&self.action_modes) {
+            bad.push(format!(
+                "action_modes must lie in 1..={}",
+                super::ppo::MAX_MODES
+            ));
         }
         if self.max_attempts == 0 {
             bad.push("max_attempts must be at least 1".into());

@@ -16,7 +16,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::path::{FREE_NODES, N, NODE_COUNT, sample_of};
-use crate::reward::total_reward;
+use crate::reward::total_reward_and_distances;
 use crate::scene::{Obstacle, Point, Scene};
 
 pub use crate::distribution::{SceneDistribution, Task, personality_from_ratios};
@@ -58,6 +58,24 @@ pub struct SafetyMargin {
 }
 
 impl SafetyMargin {
+    /// The shaping penalty (≥ 0) of a path whose samples come `dist2[o]`
+    /// (squared) near each obstacle's centre at the closest.
+    pub fn penalty_from(&self, task: &Task, dist2: &[f64]) -> f64 {
+        if self.coef <= 0.0 {
+            return 0.0;
+        }
+        task.scene
+            .obstacles()
+            .iter()
+            .zip(dist2)
+            .filter(|(o, _)| o.danger > 0.0)
+            .map(|(o, d2)| {
+                let depth = o.radius_m + self.margin_m - d2.sqrt();
+                self.coef * task.personality.weights.obstacle * o.danger * o.danger * depth.max(0.0)
+            })
+            .sum()
+    }
+
     /// The shaping penalty (≥ 0) of the path with free nodes `u`.
     pub fn penalty(&self, task: &Task, u: &[f64; FREE_NODES]) -> f64 {
         if self.coef <= 0.0 {
@@ -79,8 +97,10 @@ impl SafetyMargin {
 #[derive(Debug, Clone, Default)]
 pub struct StepOutcome {
     pub rewards: Vec<f64>,
-    /// Whether each path entered the obstacle.
+    /// Whether each path entered an obstacle of danger > 0.
     pub collided: Vec<bool>,
+    /// The safety margin's shaping penalty of each path (0 when it is off).
+    pub penalties: Vec<f64>,
 }
 
 /// `num_envs` environments stepped together.
@@ -92,6 +112,7 @@ pub struct BatchEnv {
     reset_on_success: bool,
     max_attempts: usize,
     threads: usize,
+    safety: Option<SafetyMargin>,
     rng: ChaCha8Rng,
 }
 
@@ -113,8 +134,15 @@ impl BatchEnv {
             reset_on_success,
             max_attempts,
             threads: threads.max(1),
+            safety: None,
             rng,
         }
+    }
+
+    /// Also compute the safety margin's penalties in [`BatchEnv::step`].
+    pub fn with_safety(mut self, safety: SafetyMargin) -> Self {
+        self.safety = (safety.coef > 0.0).then_some(safety);
+        self
     }
 
     pub fn tasks(&self) -> &[Task] {
@@ -132,7 +160,8 @@ impl BatchEnv {
             self.tasks.len() * k,
             "k actions per environment"
         );
-        let (rewards, collided) = score_parallel(&self.tasks, actions, self.threads);
+        let (rewards, collided, penalties) =
+            score_parallel(&self.tasks, actions, self.threads, self.safety.as_ref());
         for i in 0..self.tasks.len() {
             let hit = collided[i * k..(i + 1) * k].iter().any(|c| *c);
             let keep = self.reset_on_success && hit && self.attempts[i] < self.max_attempts;
@@ -143,32 +172,61 @@ impl BatchEnv {
                 self.attempts[i] = 1;
             }
         }
-        StepOutcome { rewards, collided }
+        StepOutcome {
+            rewards,
+            collided,
+            penalties,
+        }
     }
 }
 
-/// Rewards and collisions of `actions` on `tasks` (`k` consecutive actions
-/// per task), split over `threads`.
+/// Rewards, collisions and (with `safety`) shaping penalties of `actions`
+/// on `tasks` (`k` consecutive actions per task), split over `threads`; one
+/// pass over each path's samples gives all three.
 pub fn score_parallel(
     tasks: &[Task],
     actions: &[[f64; FREE_NODES]],
     threads: usize,
-) -> (Vec<f64>, Vec<bool>) {
+    safety: Option<&SafetyMargin>,
+) -> (Vec<f64>, Vec<bool>, Vec<f64>) {
     let k = actions.len() / tasks.len().max(1);
     let n = actions.len();
     let mut rewards = vec![0.0; n];
     let mut collided = vec![false; n];
+    let mut penalties = vec![0.0; if safety.is_some() { n } else { 0 }];
     let chunk = tasks.len().div_ceil(threads.max(1)).max(1);
-    let score = |t: &[Task], a: &[[f64; FREE_NODES]], r: &mut [f64], c: &mut [bool]| {
-        for i in 0..a.len() {
-            let task = &t[i / k];
-            r[i] = total_reward(&task.scene, &task.personality, &a[i]);
-            c[i] = enters_obstacle(&task.scene, &a[i]);
-        }
-    };
+    let score =
+        |t: &[Task], a: &[[f64; FREE_NODES]], r: &mut [f64], c: &mut [bool], p: &mut [f64]| {
+            for i in 0..a.len() {
+                let task = &t[i / k];
+                let (reward, dist2) =
+                    total_reward_and_distances(&task.scene, &task.personality, &a[i]);
+                r[i] = reward;
+                c[i] = task
+                    .scene
+                    .obstacles()
+                    .iter()
+                    .zip(&dist2)
+                    .any(|(o, d2)| o.danger > 0.0 && *d2 < o.radius_m * o.radius_m);
+                if let Some(s) = safety {
+                    p[i] = s.penalty_from(task, &dist2);
+                }
+            }
+        };
     if threads <= 1 || n < 256 {
-        score(tasks, actions, &mut rewards, &mut collided);
+        score(tasks, actions, &mut rewards, &mut collided, &mut penalties);
     } else {
+        let pchunk = if safety.is_some() {
+            chunk * k
+        } else {
+            usize::MAX
+        };
+        let mut pen_chunks: Vec<&mut [f64]> = if safety.is_some() {
+            penalties.chunks_mut(pchunk).collect()
+        } else {
+            Vec::new()
+        };
+        pen_chunks.reverse();
         std::thread::scope(|s| {
             for (((t, a), r), c) in tasks
                 .chunks(chunk)
@@ -176,11 +234,12 @@ pub fn score_parallel(
                 .zip(rewards.chunks_mut(chunk * k))
                 .zip(collided.chunks_mut(chunk * k))
             {
-                s.spawn(move || score(t, a, r, c));
+                let p = pen_chunks.pop().unwrap_or(&mut []);
+                s.spawn(move || score(t, a, r, c, p));
             }
         });
     }
-    (rewards, collided)
+    (rewards, collided, penalties)
 }
 
 #[cfg(test)]
@@ -267,8 +326,20 @@ mod tests {
             .map(|_| std::array::from_fn(|_| rng.random_range(-5.0..5.0)))
             .collect();
         assert_eq!(
-            score_parallel(&tasks, &actions, 1),
-            score_parallel(&tasks, &actions, 2)
+            score_parallel(&tasks, &actions, 1, None),
+            score_parallel(&tasks, &actions, 2, None)
         );
+        // With the safety margin: the same penalties as one path at a time.
+        let safety = SafetyMargin {
+            margin_m: 0.15,
+            coef: 20.0,
+        };
+        let (_, _, p1) = score_parallel(&tasks, &actions, 1, Some(&safety));
+        let (_, _, p2) = score_parallel(&tasks, &actions, 2, Some(&safety));
+        assert_eq!(p1, p2);
+        for (i, (t, a)) in tasks.iter().zip(&actions).enumerate() {
+            assert!((p1[i] - safety.penalty(t, a)).abs() < 1e-12);
+        }
+        assert!(p1.iter().any(|p| *p > 0.0));
     }
 }

@@ -9,11 +9,15 @@
 //! The log-probabilities are those of `z`: the squash's Jacobian cancels in
 //! PPO's ratio, so the loss never evaluates `tanh` (slow on candle's CPU).
 //!
-//! With `action_modes = 2` the policy is a mixture of two such Gaussians
-//! (two means and a gate logit from the same MLP, one shared standard
-//! deviation): one starts left of the straight line, the other right, and the
-//! deterministic action is the mean of the likelier one, so the policy
-//! commits to a side instead of averaging both sides into the obstacle.
+//! With `action_modes = K ≥ 2` the policy is a mixture of `K` such Gaussians
+//! (`K` means and `K` gate logits from the same MLP, one shared standard
+//! deviation), their means starting spread across the corridor (left to
+//! right of the straight line). A rollout picks a component by the gate's
+//! softmax and draws from it; PPO's ratio uses the mixture's density. The
+//! export answers all `K` means as candidate paths, and the server keeps the
+//! one with the best exact reward: where the scene offers several discrete
+//! ways around its obstacles, each component can commit to one, instead of a
+//! single mean averaging them into an obstacle.
 //!
 //! One step per episode means no discounting and no bootstrapping: the value
 //! head estimates the expected (normalised) reward of the observation. The
@@ -39,7 +43,7 @@ use serde::Serialize;
 use super::config::{Baseline, PpoConfig};
 use super::env::{BatchEnv, SafetyMargin, SceneDistribution};
 use crate::path::FREE_NODES;
-use crate::policy::graph::{AlternativeMode, Dense, PolicyGraph};
+use crate::policy::graph::{Dense, PolicyGraph};
 use crate::policy::observation::{OBS_DIM, straight_line_prior};
 use crate::scene::WALL_X_M;
 
@@ -115,10 +119,9 @@ impl Mlp {
 /// The actor-critic being trained.
 #[derive(Debug)]
 pub struct ActorCritic {
-    /// Outputs the first mean (10), then with two modes the second mean (10)
-    /// and the gate logit (1).
+    /// Outputs the `K` means (10 each), then with `K ≥ 2` the `K` gate logits.
     actor: Mlp,
-    /// Components of the Gaussian mixture (1 or 2).
+    /// Components `K` of the Gaussian mixture.
     modes: usize,
     critic: Mlp,
     log_std: Var,
@@ -145,46 +148,57 @@ fn identity() -> [[f64; FREE_NODES]; FREE_NODES] {
     std::array::from_fn(|j| std::array::from_fn(|k| if j == k { 1.0 } else { 0.0 }))
 }
 
-/// One row of the actor's output: the first component's mean, and with two
-/// modes the second component's mean and the first's logit.
-#[derive(Debug, Clone, Copy)]
+/// One row of the actor's output: the `K` components' means and, with
+/// `K ≥ 2`, their gate logits.
+#[derive(Debug, Clone)]
 pub struct Heads {
-    pub a: [f32; FREE_NODES],
-    pub b: Option<([f32; FREE_NODES], f32)>,
+    pub means: Vec<[f32; FREE_NODES]>,
+    /// Empty for one component.
+    pub logits: Vec<f32>,
 }
 
 impl Heads {
-    fn from_row(row: &[f32]) -> Self {
-        let a = row[..FREE_NODES].try_into().expect("10 means");
-        let b = (row.len() > FREE_NODES).then(|| {
-            (
-                row[FREE_NODES..2 * FREE_NODES]
+    fn from_row(row: &[f32], modes: usize) -> Self {
+        let means = (0..modes)
+            .map(|j| {
+                row[j * FREE_NODES..(j + 1) * FREE_NODES]
                     .try_into()
-                    .expect("10 means"),
-                row[2 * FREE_NODES],
-            )
-        });
-        Heads { a, b }
+                    .expect("10 means")
+            })
+            .collect();
+        let logits = if modes > 1 {
+            row[modes * FREE_NODES..modes * FREE_NODES + modes].to_vec()
+        } else {
+            Vec::new()
+        };
+        Heads { means, logits }
     }
 
-    /// The deterministic action's mean: the likelier component's.
-    pub fn deterministic(&self) -> &[f32; FREE_NODES] {
-        match &self.b {
-            Some((b, gate)) if *gate <= 0.0 => b,
-            _ => &self.a,
+    /// `ln softmax` of the gate logits (`[0]` for one component).
+    pub fn log_weights(&self) -> Vec<f64> {
+        if self.logits.is_empty() {
+            return vec![0.0];
         }
+        let hi = self
+            .logits
+            .iter()
+            .copied()
+            .fold(f32::NEG_INFINITY, f32::max) as f64;
+        let lse = hi
+            + self
+                .logits
+                .iter()
+                .map(|l| (*l as f64 - hi).exp())
+                .sum::<f64>()
+                .ln();
+        self.logits.iter().map(|l| *l as f64 - lse).collect()
     }
 }
 
-/// `ln σ(x)`, stably: `min(x, 0) − ln(1 + e^{−|x|})`.
-fn ln_sigmoid(x: f64) -> f64 {
-    x.min(0.0) - (-x.abs()).exp().ln_1p()
-}
-
-/// `ln σ(x)` on a tensor.
-fn ln_sigmoid_t(x: &Tensor) -> Result<Tensor> {
-    let soft = (x.abs()?.neg()?.exp()? + 1.0)?.log()?;
-    Ok(((x - x.relu()?)? - soft)?)
+/// `ln Σ_k e^{x_k}`, stably.
+fn log_sum_exp(xs: &[f64]) -> f64 {
+    let hi = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    hi + xs.iter().map(|x| (x - hi).exp()).sum::<f64>().ln()
 }
 
 /// `z · Q` for one row.
@@ -195,10 +209,10 @@ fn to_nodes(q: &[[f64; FREE_NODES]; FREE_NODES], z: &[f32; FREE_NODES]) -> [f32;
 impl ActorCritic {
     pub fn new(config: &PpoConfig, rng: &mut impl Rng) -> Result<Self> {
         let device = Device::Cpu;
-        let modes = config.action_modes.clamp(1, 2);
+        let modes = config.action_modes.clamp(1, MAX_MODES);
         let mut dims = vec![OBS_DIM];
         dims.extend(&config.hidden);
-        dims.push(FREE_NODES * modes + (modes - 1));
+        dims.push(output_width(modes));
         let actor = Mlp::new(&dims, 0.01, rng, &device)?;
         let basis = if config.smooth_basis {
             sine_basis()
@@ -207,17 +221,20 @@ impl ActorCritic {
         };
         // Start the mean path `initial_offset_m` from the straight line: the
         // node-space shift is constant, in the Gaussian's coordinates `shift · Q`.
-        // A second component starts as far on the other side.
+        // Further components start spread evenly from there to as far on the
+        // other side (and wider still with more than two).
         let shift_z = |offset_m: f64| -> Vec<f32> {
             let shift = (offset_m / config.offset_scale_m).atanh();
             (0..FREE_NODES)
                 .map(|j| (0..FREE_NODES).map(|k| shift * basis[k][j]).sum::<f64>() as f32)
                 .collect()
         };
-        let mut shifts = shift_z(config.initial_offset_m);
-        if modes == 2 {
-            shifts.extend(shift_z(-config.initial_offset_m));
-            shifts.push(0.0);
+        let mut shifts = Vec::new();
+        for offset in initial_offsets(config.initial_offset_m, config.offset_scale_m, modes) {
+            shifts.extend(shift_z(offset));
+        }
+        if modes > 1 {
+            shifts.extend(std::iter::repeat_n(0.0, modes));
         }
         let (_, b) = actor.layers.last().expect("at least one layer");
         let width = shifts.len();
@@ -252,16 +269,20 @@ impl ActorCritic {
     pub fn heads(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<Heads>> {
         let m = self.actor.forward(&self.obs_tensor(obs)?)?;
         let flat: Vec<f32> = m.flatten_all()?.to_vec1()?;
-        let width = FREE_NODES * self.modes + (self.modes - 1);
-        Ok(flat.chunks_exact(width).map(Heads::from_row).collect())
+        let width = output_width(self.modes);
+        Ok(flat
+            .chunks_exact(width)
+            .map(|r| Heads::from_row(r, self.modes))
+            .collect())
     }
 
-    /// The pre-squash node offsets of the deterministic action (`mean · Q`).
-    pub fn node_mean(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<[f32; FREE_NODES]>> {
+    /// The pre-squash node offsets of every component's mean (`mean · Q`):
+    /// the candidate paths of the deterministic policy.
+    pub fn node_means(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<Vec<[f32; FREE_NODES]>>> {
         Ok(self
             .heads(obs)?
             .iter()
-            .map(|h| to_nodes(&self.basis, h.deterministic()))
+            .map(|h| h.means.iter().map(|m| to_nodes(&self.basis, m)).collect())
             .collect())
     }
 
@@ -286,42 +307,34 @@ impl ActorCritic {
         Ok(self.log_std.as_tensor().flatten_all()?.to_vec1()?)
     }
 
-    /// The deterministic action computed with candle tensors (the trainer's own
-    /// forward pass, for the export parity test): `clip(obs·A + c + s ⊙
-    /// tanh(mean), -5, 5)`.
-    pub fn deterministic_action(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<[f32; FREE_NODES]>> {
+    /// The deterministic candidates computed with candle tensors (the
+    /// trainer's own forward pass, for the export parity test):
+    /// `clip(obs·A + c + s ⊙ tanh(mean_k), -5, 5)` for each component `k`,
+    /// `K·10` numbers a row, candidate by candidate.
+    pub fn deterministic_action(&self, obs: &[[f32; OBS_DIM]]) -> Result<Vec<Vec<f32>>> {
         let x = self.obs_tensor(obs)?;
         let (a, c) = straight_line_prior();
         let a = Tensor::from_vec(a, (OBS_DIM, FREE_NODES), &self.device)?;
         let c = Tensor::from_vec(c, FREE_NODES, &self.device)?;
         let s = Tensor::full(self.offset_scale_m as f32, FREE_NODES, &self.device)?;
         let out = self.actor.forward(&x)?;
-        let mean = if self.modes == 2 {
-            let a = out.narrow(1, 0, FREE_NODES)?;
-            let b = out.narrow(1, FREE_NODES, FREE_NODES)?;
-            let first = out
-                .narrow(1, 2 * FREE_NODES, 1)?
-                .gt(0f32)?
-                .broadcast_as(a.shape())?
-                .contiguous()?;
-            first.where_cond(&a.contiguous()?, &b.contiguous()?)?
-        } else {
-            out
-        };
-        let offset = mean
-            .matmul(&self.basis_tensor()?)?
-            .tanh()?
-            .broadcast_mul(&s)?;
-        let u = x
-            .matmul(&a)?
-            .broadcast_add(&c)?
-            .add(&offset)?
-            .clamp(-WALL_X_M as f32, WALL_X_M as f32)?;
-        let flat: Vec<f32> = u.flatten_all()?.to_vec1()?;
-        Ok(flat
-            .chunks_exact(FREE_NODES)
-            .map(|c| c.try_into().expect("10 per row"))
-            .collect())
+        let prior = x.matmul(&a)?.broadcast_add(&c)?;
+        let mut rows: Vec<Vec<f32>> = vec![Vec::new(); obs.len()];
+        for k in 0..self.modes {
+            let mean = out.narrow(1, k * FREE_NODES, FREE_NODES)?;
+            let offset = mean
+                .matmul(&self.basis_tensor()?)?
+                .tanh()?
+                .broadcast_mul(&s)?;
+            let u = prior
+                .add(&offset)?
+                .clamp(-WALL_X_M as f32, WALL_X_M as f32)?;
+            let flat: Vec<f32> = u.flatten_all()?.to_vec1()?;
+            for (row, c) in rows.iter_mut().zip(flat.chunks_exact(FREE_NODES)) {
+                row.extend_from_slice(c);
+            }
+        }
+        Ok(rows)
     }
 
     /// The deterministic policy as plain numbers for the ONNX exporter.
@@ -355,20 +368,44 @@ impl ActorCritic {
             Dense { weight, bias, ..d }
         };
         layers.push(fold(rows(0, FREE_NODES)));
-        let alternative = (self.modes == 2).then(|| AlternativeMode {
-            mean: fold(rows(FREE_NODES, FREE_NODES)),
-            gate: rows(2 * FREE_NODES, 1),
-        });
+        // Every further component is a candidate path; the gate is not
+        // exported (the server picks by the exact reward).
+        let candidate_means = (1..self.modes)
+            .map(|k| fold(rows(k * FREE_NODES, FREE_NODES)))
+            .collect();
         Ok(PolicyGraph {
             obs_dim: OBS_DIM,
             layers,
             prior_matrix,
             prior_offset,
             offset_scale: vec![self.offset_scale_m as f32; FREE_NODES],
-            alternative,
-            candidates: self.modes > 1,
+            alternative: None,
+            candidate_means,
         })
     }
+}
+
+/// The most mixture components a policy may have.
+pub const MAX_MODES: usize = 8;
+
+/// Width of the actor's output for `modes` components.
+fn output_width(modes: usize) -> usize {
+    FREE_NODES * modes + if modes > 1 { modes } else { 0 }
+}
+
+/// The lateral offsets (metres from the straight line) the components'
+/// means start at: `first` alone for one; `first` and `-first` for two; for
+/// more, evenly from `first·w` to `-first·w` with `w = (K-1)/2` (so two
+/// neighbours stay about `|first|` apart), kept inside the squash's range.
+pub fn initial_offsets(first: f64, offset_scale_m: f64, modes: usize) -> Vec<f64> {
+    if modes <= 1 {
+        return vec![first];
+    }
+    let w = ((modes - 1) as f64 / 2.0).max(1.0);
+    let edge = (first * w).clamp(-0.8 * offset_scale_m, 0.8 * offset_scale_m);
+    (0..modes)
+        .map(|k| edge * (1.0 - 2.0 * k as f64 / (modes - 1) as f64))
+        .collect()
 }
 
 /// Node positions from a pre-squash offset: `clip(prior + s·tanh(z), -5, 5)`.
@@ -471,6 +508,10 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         default_ratio_probability: config.default_ratio_probability,
         weight_ranges: config.weight_ranges,
     };
+    let safety = SafetyMargin {
+        margin_m: config.safety_margin_m,
+        coef: config.safety_coef,
+    };
     let mut env = BatchEnv::new(
         dist,
         config.num_envs,
@@ -478,12 +519,9 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         config.max_attempts,
         threads,
         rng.random(),
-    );
+    )
+    .with_safety(safety);
     let s = config.offset_scale_m;
-    let safety = SafetyMargin {
-        margin_m: config.safety_margin_m,
-        coef: config.safety_coef,
-    };
     let mut reward_stats = RunningStats {
         count: 0.0,
         mean: 0.0,
@@ -526,38 +564,42 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
             let norm = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
             for (task, h) in env.tasks().iter().zip(&heads) {
                 let prior = crate::path::straight_free_nodes(&task.scene);
+                let log_w = h.log_weights();
                 for _ in 0..kk {
                     // Pick the component, then draw from its Gaussian; the
                     // log-probability is the mixture's.
-                    let (m, other) = match &h.b {
-                        Some((b, gate)) => {
-                            let first = rng.random::<f64>() < 1.0 / (1.0 + (-*gate as f64).exp());
-                            if first {
-                                (&h.a, Some((b, *gate as f64)))
-                            } else {
-                                (b, Some((&h.a, -*gate as f64)))
+                    let pick = if log_w.len() > 1 {
+                        let mut u = rng.random::<f64>();
+                        let mut pick = log_w.len() - 1;
+                        for (j, lw) in log_w.iter().enumerate() {
+                            u -= lw.exp();
+                            if u < 0.0 {
+                                pick = j;
+                                break;
                             }
                         }
-                        None => (&h.a, None),
+                        pick
+                    } else {
+                        0
                     };
+                    let m = &h.means[pick];
                     let mut z = [0f32; FREE_NODES];
-                    let mut sq = 0.0;
                     for k in 0..FREE_NODES {
                         let eps: f64 = StandardNormal.sample(&mut rng);
                         z[k] = (m[k] as f64 + std[k] * eps) as f32;
-                        sq += eps * eps;
                     }
-                    let mut logp = norm - 0.5 * sq;
-                    if let Some((o, logit)) = other {
-                        // `logit` is the picked component's logit.
-                        let sq_other: f64 = (0..FREE_NODES)
-                            .map(|k| ((z[k] - o[k]) as f64 / std[k]).powi(2))
-                            .sum();
-                        let la = ln_sigmoid(logit) + logp;
-                        let lb = ln_sigmoid(-logit) + norm - 0.5 * sq_other;
-                        let hi = la.max(lb);
-                        logp = hi + ((la - hi).exp() + (lb - hi).exp()).ln();
-                    }
+                    let terms: Vec<f64> = h
+                        .means
+                        .iter()
+                        .zip(&log_w)
+                        .map(|(o, lw)| {
+                            let sq: f64 = (0..FREE_NODES)
+                                .map(|k| ((z[k] - o[k]) as f64 / std[k]).powi(2))
+                                .sum();
+                            lw + norm - 0.5 * sq
+                        })
+                        .collect();
+                    let logp = log_sum_exp(&terms);
                     actions.push(squash(&prior, &to_nodes(&model.basis, &z), s));
                     b_z.push(z);
                     b_logp.push(logp as f32);
@@ -569,12 +611,8 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                     .iter()
                     .filter(|t| !t.scene.obstacles().is_empty())
                     .count();
-            if safety.coef > 0.0 {
-                for (i, a) in actions.iter().enumerate() {
-                    b_penalties.push(safety.penalty(&env.tasks()[i / kk], a));
-                }
-            }
             let out = env.step(&actions);
+            b_penalties.extend(&out.penalties);
             collisions += out.collided.iter().filter(|c| **c).count();
             b_obs.extend(obs);
             b_rewards.extend(out.rewards);
@@ -674,15 +712,22 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
                         .affine(-0.5, -0.5 * LN_2PI * FREE_NODES as f64)?
                         .broadcast_sub(&log_std_total)?)
                 };
-                let new_logp = if model.modes == 2 {
-                    let la = gaussian(&out.narrow(1, 0, FREE_NODES)?)?;
-                    let lb = gaussian(&out.narrow(1, FREE_NODES, FREE_NODES)?)?;
-                    let gate = out.narrow(1, 2 * FREE_NODES, 1)?;
-                    let la = la.broadcast_add(&ln_sigmoid_t(&gate)?)?;
-                    let lb = lb.broadcast_add(&ln_sigmoid_t(&gate.neg()?)?)?;
-                    let hi = la.maximum(&lb)?.detach();
-                    let sum = ((la - &hi)?.exp()? + (lb - &hi)?.exp()?)?;
-                    (sum.log()? + hi)?
+                let k_modes = model.modes;
+                let new_logp = if k_modes > 1 {
+                    // ln Σ_k softmax(g)_k N(z; mean_k, σ), `[rows, kk]`.
+                    let logits = out.narrow(1, k_modes * FREE_NODES, k_modes)?;
+                    let log_w = candle_nn::ops::log_softmax(&logits, 1)?;
+                    let terms: Vec<Tensor> = (0..k_modes)
+                        .map(|k| {
+                            gaussian(&out.narrow(1, k * FREE_NODES, FREE_NODES)?)?
+                                .broadcast_add(&log_w.narrow(1, k, 1)?)
+                                .map_err(anyhow::Error::from)
+                        })
+                        .collect::<Result<_>>()?;
+                    let stacked = Tensor::stack(&terms, 2)?;
+                    let hi = stacked.max_keepdim(2)?.detach();
+                    let sum = stacked.broadcast_sub(&hi)?.exp()?.sum_keepdim(2)?;
+                    (sum.log()? + hi)?.squeeze(2)?
                 } else {
                     gaussian(&out)?
                 };
@@ -762,13 +807,24 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         };
         let _ = y_mean;
         let det_obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
+        // The deterministic policy as served: the candidate with the best
+        // exact reward.
         let det_actions: Vec<[f64; FREE_NODES]> = model
-            .node_mean(&det_obs)?
+            .node_means(&det_obs)?
             .iter()
             .zip(env.tasks())
-            .map(|(m, t)| squash(&crate::path::straight_free_nodes(&t.scene), m, s))
+            .map(|(ms, t)| {
+                let prior = crate::path::straight_free_nodes(&t.scene);
+                ms.iter()
+                    .map(|m| squash(&prior, m, s))
+                    .map(|u| (crate::reward::total_reward(&t.scene, &t.personality, &u), u))
+                    .max_by(|a, b| a.0.total_cmp(&b.0))
+                    .expect("at least one component")
+                    .1
+            })
             .collect();
-        let (det_rewards, _) = super::env::score_parallel(env.tasks(), &det_actions, threads);
+        let (det_rewards, _, _) =
+            super::env::score_parallel(env.tasks(), &det_actions, threads, None);
         let wall = started.elapsed().as_secs_f64();
         let std_now = model.log_std()?;
         let row = LogRow {
@@ -831,56 +887,55 @@ mod tests {
     use super::*;
 
     #[test]
-    fn ln_sigmoid_is_stable_and_agrees_with_its_tensor_form() {
-        let xs = [-800.0, -30.0, -2.5, -1e-3, 0.0, 1e-3, 2.5, 30.0, 800.0];
-        for &x in &xs {
-            let got = ln_sigmoid(x);
-            assert!(got.is_finite() && got <= 0.0, "ln σ({x}) = {got}");
-            if x.abs() < 30.0 {
-                let naive = (1.0 / (1.0 + (-x).exp())).ln();
-                assert!((got - naive).abs() < 1e-12, "ln σ({x}): {got} vs {naive}");
-            }
-        }
-        // Far out: ln σ(x) ≈ x for x ≪ 0, ≈ −e^{−x} for x ≫ 0.
-        assert_eq!(ln_sigmoid(-800.0), -800.0);
-        assert!(ln_sigmoid(30.0).abs() < 1e-12);
-        let t = Tensor::from_vec(xs.map(|x| x as f32).to_vec(), xs.len(), &Device::Cpu).unwrap();
-        let tensor: Vec<f32> = ln_sigmoid_t(&t).unwrap().to_vec1().unwrap();
-        for (x, v) in xs.iter().zip(tensor) {
-            let want = ln_sigmoid(*x) as f32;
-            assert!(
-                (v - want).abs() <= 1e-5 * want.abs().max(1.0),
-                "{x}: {v} vs {want}"
-            );
-        }
+    fn log_sum_exp_and_the_gate_weights_are_stable() {
+        assert!((log_sum_exp(&[0.0, 0.0]) - 2f64.ln()).abs() < 1e-12);
+        assert!((log_sum_exp(&[-800.0, -800.0]) - (-800.0 + 2f64.ln())).abs() < 1e-9);
+        assert_eq!(log_sum_exp(&[1000.0, 0.0]), 1000.0);
+        let h = Heads {
+            means: vec![[0.0; FREE_NODES]; 3],
+            logits: vec![500.0, 0.0, -500.0],
+        };
+        let w = h.log_weights();
+        assert!(w[0].abs() < 1e-12 && w[2] < -999.0);
+        let total: f64 = w.iter().map(|l| l.exp()).sum();
+        assert!((total - 1.0).abs() < 1e-12);
     }
 
     #[test]
-    fn the_two_modes_start_on_either_side_and_the_gate_picks_the_likelier() {
-        let config = PpoConfig {
-            hidden: vec![16],
-            ..PpoConfig::default_config()
-        };
-        let model = ActorCritic::new(&config, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
-        let obs = [[0.1f32; OBS_DIM]; 3];
-        for h in model.heads(&obs).unwrap() {
-            let (b, gate) = h.b.expect("two modes");
-            let a_nodes = to_nodes(&model.basis, &h.a);
-            let b_nodes = to_nodes(&model.basis, &b);
-            // −1 m and +1 m from the straight line (tanh⁻¹ of ∓1/6 each).
-            let s = config.offset_scale_m;
-            for k in 0..FREE_NODES {
-                assert!((s * (a_nodes[k] as f64).tanh() + 1.0).abs() < 0.1);
-                assert!((s * (b_nodes[k] as f64).tanh() - 1.0).abs() < 0.1);
+    fn the_components_start_spread_across_the_corridor_with_undecided_gates() {
+        for modes in [2usize, 4] {
+            let config = PpoConfig {
+                hidden: vec![16],
+                action_modes: modes,
+                ..PpoConfig::default_config()
+            };
+            let model = ActorCritic::new(&config, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
+            let offsets = initial_offsets(config.initial_offset_m, config.offset_scale_m, modes);
+            if modes == 2 {
+                assert_eq!(offsets, [-1.0, 1.0]);
             }
-            assert!(gate.abs() < 0.1, "the gate starts undecided: {gate}");
-            let want = if gate > 0.0 { h.a } else { b };
-            assert_eq!(*h.deterministic(), want);
+            let obs = [[0.1f32; OBS_DIM]; 3];
+            for h in model.heads(&obs).unwrap() {
+                assert_eq!(h.means.len(), modes);
+                let s = config.offset_scale_m;
+                for (m, want) in h.means.iter().zip(&offsets) {
+                    let nodes = to_nodes(&model.basis, m);
+                    for n in nodes {
+                        assert!((s * (n as f64).tanh() - want).abs() < 0.1);
+                    }
+                }
+                for l in &h.logits {
+                    assert!(l.abs() < 0.1, "the gate starts undecided: {l}");
+                }
+            }
+            let graph = model.to_graph().unwrap();
+            assert_eq!(graph.candidate_count(), modes);
+            let ours = model.deterministic_action(&obs).unwrap();
+            let plain = graph.forward(&obs[0]);
+            assert_eq!(ours[0].len(), modes * FREE_NODES);
+            for (a, b) in ours[0].iter().zip(&plain) {
+                assert!((a - b).abs() < 1e-5);
+            }
         }
-        let forced = Heads {
-            a: [1.0; FREE_NODES],
-            b: Some(([2.0; FREE_NODES], -0.5)),
-        };
-        assert_eq!(*forced.deterministic(), [2.0; FREE_NODES]);
     }
 }
