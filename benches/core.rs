@@ -1,6 +1,7 @@
 //! Criterion benchmarks of the planning core: one reward evaluation (the fast
 //! `total_reward` and the full `evaluate` breakdown), one SFM walk and one
-//! optimiser query. Results and targets: docs/benchmarks.md.
+//! optimiser query (no obstacle, one, four). Results and targets:
+//! docs/benchmarks.md.
 //!
 //! `cargo bench --bench core`
 
@@ -53,7 +54,27 @@ fn optimiser(c: &mut Criterion) {
     group.bench_function("optimize_no_obstacle", |b| {
         b.iter(|| optimize(black_box(&free), black_box(&p), &[], &config))
     });
+    let four = four_obstacles();
+    group.bench_function("optimize_four_obstacles", |b| {
+        b.iter(|| optimize(black_box(&four), black_box(&p), &[], &config))
+    });
     group.finish();
+}
+
+/// The README's scene with four obstacles along the default walker's way:
+/// one on its line, two leaving a gap, one near the goal.
+fn four_obstacles() -> Scene {
+    Scene::new(
+        -1.0,
+        -2.0,
+        &[
+            Obstacle::new(-1.2, -6.0, 1.0, 0.8).unwrap(),
+            Obstacle::new(-3.0, 0.0, 1.2, 0.6).unwrap(),
+            Obstacle::new(0.5, 0.5, 1.5, 1.0).unwrap(),
+            Obstacle::new(-2.2, 6.0, 0.8, 0.5).unwrap(),
+        ],
+    )
+    .unwrap()
 }
 
 criterion_group!(benches, reward, sfm, optimiser);

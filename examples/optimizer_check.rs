@@ -2,12 +2,16 @@
 //! (fast) optimiser must come within max(0.5 % of |best|, 1e-4) of the best of
 //! many thorough runs with different seeds.
 //!
-//! `cargo run --release --example optimizer_check -- [problems=200] [runs=20] [threads=2]`
+//! `cargo run --release --example optimizer_check -- [problems=200] [runs=20] [threads=2] [max_obstacles=8]`
+//!
+//! Problem `i` holds `i mod (max_obstacles + 1)` obstacles, so every count
+//! from 0 to `max_obstacles` is represented; the report breaks the result
+//! down by obstacle count.
 //!
 //! With `OPTIMIZER_CHECK_CACHE=file`, the reference totals are read from that
 //! file when it holds them for the same problems and runs (and written to it
 //! otherwise), so that tuning the fast optimiser does not re-run the
-//! thorough ones. `OPTIMIZER_GRIDS`, `OPTIMIZER_RESTARTS` and
+//! thorough ones. `OPTIMIZER_GRID_STEP` (metres), `OPTIMIZER_GRIDS`, `OPTIMIZER_RESTARTS` and
 //! `OPTIMIZER_POLISHED_STARTS` override those fields of the fast config, for
 //! tuning.
 
@@ -16,24 +20,31 @@ mod optimizer_cases;
 
 use std::time::Instant;
 
-use optimizer_cases::{problems, reference, tolerance};
+use optimizer_cases::{reference, several_obstacle_problems, tolerance};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 
 fn main() {
     let args: Vec<usize> = std::env::args()
         .skip(1)
-        .map(|a| a.parse().expect("numbers: problems runs threads"))
+        .map(|a| {
+            a.parse()
+                .expect("numbers: problems runs threads max_obstacles")
+        })
         .collect();
     let count = args.first().copied().unwrap_or(200);
     let runs = args.get(1).copied().unwrap_or(20) as u64;
     let threads = args.get(2).copied().unwrap_or(2).max(1);
-    let problems = problems(count, 42);
+    let max_obstacles = args.get(3).copied().unwrap_or(8);
+    let problems = several_obstacle_problems(count, 42, max_obstacles);
     let mut fast_config = OptimizerConfig::default();
     let var = |name: &str| {
         std::env::var(name)
             .ok()
             .map(|v| v.parse::<usize>().expect(name))
     };
+    if let Some(v) = std::env::var("OPTIMIZER_GRID_STEP").ok() {
+        fast_config.grid_step_m = v.parse().expect("OPTIMIZER_GRID_STEP");
+    }
     if let Some(v) = var("OPTIMIZER_GRIDS") {
         fast_config.grids = v;
     }
@@ -44,7 +55,7 @@ fn main() {
         fast_config.polished_starts = v;
     }
     let cache = std::env::var_os("OPTIMIZER_CHECK_CACHE").map(std::path::PathBuf::from);
-    let cache_key = format!("{count} {runs}");
+    let cache_key = format!("{count} {runs} {max_obstacles}");
     let cached: Option<Vec<f64>> = cache
         .as_ref()
         .and_then(|p| std::fs::read_to_string(p).ok())
@@ -105,6 +116,27 @@ fn main() {
                 "FAIL problem {i}: fast {fast:.6} best {best:.6} gap {gap:.6}  {scene:?} {p:?}"
             );
         }
+    }
+    println!("obstacles  problems  within  largest gap (% of |best|)  mean ms");
+    for k in 0..=max_obstacles {
+        let of_k: Vec<_> = rows
+            .iter()
+            .filter(|r| problems[r.0].0.obstacles().len() == k)
+            .collect();
+        if of_k.is_empty() {
+            continue;
+        }
+        let within = of_k.iter().filter(|r| r.3 - r.1 <= tolerance(r.3)).count();
+        let gap = of_k
+            .iter()
+            .map(|r| (r.3 - r.1) / r.3.abs().max(1e-12))
+            .fold(0.0f64, f64::max);
+        let mean = of_k.iter().map(|r| r.2).sum::<f64>() / of_k.len() as f64;
+        println!(
+            "{k:>9}  {:>8}  {within:>6}  {:>25.4}  {mean:>7.2}",
+            of_k.len(),
+            100.0 * gap
+        );
     }
     let mut ms: Vec<f64> = rows.iter().map(|r| r.2).collect();
     ms.sort_by(f64::total_cmp);

@@ -46,7 +46,7 @@ use crate::scene::{Scene, WALL_X_M};
 pub struct OptimizerConfig {
     /// Seed of the random sampler (CEM restarts and random starts).
     pub seed: u64,
-    /// Spacing of the global grid, metres (0.07 → 143 points across the corridor).
+    /// Spacing of the global grid, metres (0.06 → 168 points across the corridor).
     pub grid_step_m: f64,
     /// Largest step of the box-search polish, metres.
     pub polish_max_step_m: f64,
@@ -80,7 +80,7 @@ impl Default for OptimizerConfig {
     fn default() -> Self {
         OptimizerConfig {
             seed: 0x5eed,
-            grid_step_m: 0.07,
+            grid_step_m: 0.06,
             polish_max_step_m: 0.5,
             polish_min_step_m: 1e-6,
             grids: 6,
@@ -224,26 +224,59 @@ fn grid_points(step: f64) -> Vec<f64> {
         .collect()
 }
 
-/// The straight line; detours around each side of the obstacle; the straight
-/// line pushed onto the preferred side.
+/// The straight line; detours around each side of each obstacle that can
+/// change the reward; with several obstacles, the detours that pass each of
+/// the (up to [`COMBINED_OBSTACLES`]) obstacles nearest the straight line on
+/// a chosen side, every combination of sides; the straight line pushed onto
+/// the preferred side.
 fn heuristic_starts(scene: &Scene, personality: &Personality) -> Vec<[f64; FREE_NODES]> {
     let straight = straight_free_nodes(scene);
     let mut out = vec![straight];
-    for o in scene.obstacles().iter().filter(|o| o.danger > 0.0) {
+    // Near obstacle `o`, blend the straight line towards its passing line.
+    let blend = |o: &crate::scene::Obstacle, side: f64, k: usize| -> Option<(f64, f64)> {
+        let pass_x = o.center.x + side * (o.radius_m + 0.3);
+        let dy = (node_y(k + 1) - o.center.y).abs();
+        let reach = o.radius_m + 2.0;
+        (dy < reach).then(|| {
+            let w = 1.0 - dy / reach;
+            (w, clamp_x(straight[k] + w * (pass_x - straight[k])))
+        })
+    };
+    let counting: Vec<&crate::scene::Obstacle> = counting_obstacles(scene, personality).collect();
+    for o in &counting {
         for side in [-1.0, 1.0] {
-            let pass_x = o.center.x + side * (o.radius_m + 0.3);
             out.push(std::array::from_fn(|k| {
-                let dy = (node_y(k + 1) - o.center.y).abs();
-                let reach = o.radius_m + 2.0;
-                if dy < reach {
-                    // Blend towards the passing line near the obstacle.
-                    let w = 1.0 - dy / reach;
-                    clamp_x(straight[k] + w * (pass_x - straight[k]).clamp(-10.0, 10.0) * 1.0)
-                } else {
-                    straight[k]
-                }
+                blend(o, side, k).map_or(straight[k], |(_, x)| x)
             }));
-            out.push([clamp_x(pass_x); FREE_NODES]);
+            out.push([clamp_x(o.center.x + side * (o.radius_m + 0.3)); FREE_NODES]);
+        }
+    }
+    if counting.len() >= 2 {
+        // The obstacles nearest the straight line (by clearance at its height).
+        let line_x = |y: f64| {
+            let (xs, xg) = (scene.start().x, scene.goal().x);
+            xs + (xg - xs) * (y - crate::scene::START_Y_M)
+                / (crate::scene::GOAL_Y_M - crate::scene::START_Y_M)
+        };
+        let mut near = counting.clone();
+        near.sort_by(|a, b| {
+            let c =
+                |o: &crate::scene::Obstacle| (line_x(o.center.y) - o.center.x).abs() - o.radius_m;
+            c(a).total_cmp(&c(b))
+        });
+        near.truncate(COMBINED_OBSTACLES);
+        for mask in 0..1usize << near.len() {
+            out.push(std::array::from_fn(|k| {
+                // Each node follows the obstacle that pulls it most.
+                near.iter()
+                    .enumerate()
+                    .filter_map(|(j, o)| {
+                        let side = if mask >> j & 1 == 1 { 1.0 } else { -1.0 };
+                        blend(o, side, k)
+                    })
+                    .max_by(|a, b| a.0.total_cmp(&b.0))
+                    .map_or(straight[k], |(_, x)| x)
+            }));
         }
     }
     let keep = match personality.walking_side {
@@ -253,6 +286,9 @@ fn heuristic_starts(scene: &Scene, personality: &Personality) -> Vec<[f64; FREE_
     out.push(straight.map(keep));
     out
 }
+
+/// How many obstacles [`heuristic_starts`] combines the sides of.
+const COMBINED_OBSTACLES: usize = 4;
 
 /// The box-search polish of phase 3: returns a local optimum and its value.
 fn polish(
@@ -352,15 +388,34 @@ fn count_where(a: f64, dx: f64, pred: impl Fn(f64) -> bool) -> usize {
     if first { hi } else { n - hi }
 }
 
+/// One obstacle that can change the reward, as the chain uses it.
+#[derive(Debug, Clone, Copy)]
+struct ChainObstacle {
+    x: f64,
+    y: f64,
+    r: f64,
+    r2: f64,
+    d2: f64,
+    /// Per segment, the rows (sample offsets `first..=last`) that can come
+    /// within the radius in `y`; `None` where the obstacle cannot reach the
+    /// segment (its R6 terms there are the constant `0.01·d²` each).
+    rows: [Option<(usize, usize)>; SEGMENT_COUNT],
+}
+
 /// The reward of SPEC §4 as a chain of segment and turn terms, weighted.
 struct Chain {
     start_x: f64,
     goal_x: f64,
     w: [f64; 6],
     side: WalkingSide,
-    /// `(o_x, o_y, r, r², d²)` of each obstacle that can change the reward
-    /// (danger > 0, obstacle weight > 0); the others add exactly 0.
-    obstacles: Vec<(f64, f64, f64, f64, f64)>,
+    /// Each obstacle that can change the reward (danger > 0, obstacle weight
+    /// > 0); the others add exactly 0.
+    obstacles: Vec<ChainObstacle>,
+    /// Per segment, the obstacles (indices into `obstacles`) that can reach
+    /// it; every other obstacle adds a constant there.
+    near: [Vec<usize>; SEGMENT_COUNT],
+    /// Per segment, the weighted R6 terms of the obstacles that cannot reach it.
+    far_constant: [f64; SEGMENT_COUNT],
     /// Terms that no node moves: `κ1·b` and the last sample `s_N = G`.
     constant: f64,
     /// `cos²(30°)` for the sqrt-free angle test.
@@ -368,29 +423,56 @@ struct Chain {
     segment_evaluations: std::cell::Cell<usize>,
 }
 
+/// The obstacles of `scene` that can change the reward of `p`: danger > 0
+/// and obstacle weight > 0 (any other adds exactly 0 to every path's reward).
+fn counting_obstacles<'a>(
+    scene: &'a Scene,
+    p: &Personality,
+) -> impl Iterator<Item = &'a crate::scene::Obstacle> + 'a {
+    let counts = p.weights.as_array()[5] > 0.0;
+    scene
+        .obstacles()
+        .iter()
+        .filter(move |o| counts && o.danger > 0.0)
+}
+
 impl Chain {
     fn new(scene: &Scene, p: &Personality) -> Self {
         let w = p.weights.as_array();
-        let obstacles = scene
-            .obstacles()
-            .iter()
-            .filter(|o| o.danger > 0.0 && w[5] != 0.0)
+        let obstacles: Vec<ChainObstacle> = counting_obstacles(scene, p)
             .map(|o| {
-                (
-                    o.center.x,
-                    o.center.y,
-                    o.radius_m,
-                    o.radius_m * o.radius_m,
-                    o.danger * o.danger,
-                )
+                let (oy, r) = (o.center.y, o.radius_m);
+                ChainObstacle {
+                    x: o.center.x,
+                    y: oy,
+                    r,
+                    r2: r * r,
+                    d2: o.danger * o.danger,
+                    rows: std::array::from_fn(|i| Self::obstacle_rows(i, oy, r)),
+                }
             })
             .collect();
+        let near: [Vec<usize>; SEGMENT_COUNT] = std::array::from_fn(|i| {
+            (0..obstacles.len())
+                .filter(|&k| obstacles[k].rows[i].is_some())
+                .collect()
+        });
+        let far_constant = std::array::from_fn(|i| {
+            let far: f64 = obstacles
+                .iter()
+                .filter(|o| o.rows[i].is_none())
+                .map(|o| SAMPLES_PER_SEGMENT as f64 * OUTSIDE_OBSTACLE_REWARD * o.d2)
+                .sum();
+            w[5] * far
+        });
         let mut chain = Chain {
             start_x: scene.start().x,
             goal_x: scene.goal().x,
             w,
             side: p.walking_side,
             obstacles,
+            near,
+            far_constant,
             constant: 0.0,
             cos2_limit: DIRECTION_CHANGE_DEG.to_radians().cos().powi(2),
             segment_evaluations: std::cell::Cell::new(0),
@@ -414,13 +496,13 @@ impl Chain {
         if x.abs() - BOUNDARY_X_M >= 0.0 {
             v -= self.w[4];
         }
-        for &(ox, oy, _, r2, d2) in &self.obstacles {
-            let (dx, dy) = (x - ox, y - oy);
-            let delta = dx * dx + dy * dy - r2;
+        for o in &self.obstacles {
+            let (dx, dy) = (x - o.x, y - o.y);
+            let delta = dx * dx + dy * dy - o.r2;
             if delta < 0.0 {
-                v += self.w[5] * (delta / r2 * d2);
+                v += self.w[5] * (delta / o.r2 * o.d2);
             } else if delta > 0.0 {
-                v += self.w[5] * (OUTSIDE_OBSTACLE_REWARD * d2);
+                v += self.w[5] * (OUTSIDE_OBSTACLE_REWARD * o.d2);
             }
         }
         v
@@ -452,54 +534,111 @@ impl Chain {
         v - (self.w[3] * wrong as f64 + self.w[4] * boundary as f64)
     }
 
-    /// The rows (sample offsets in segment `i`) that can come within the
-    /// obstacle `(_, o_y, r, _, _)`'s radius in `y`; outside them its R6 terms
-    /// are the constant `0.01·d²` each.
-    fn obstacle_rows(
-        i: usize,
-        &(_, oy, r, _, _): &(f64, f64, f64, f64, f64),
-    ) -> Option<std::ops::RangeInclusive<usize>> {
+    /// The rows (sample offsets in segment `i`) that can come within an
+    /// obstacle at `y = o_y` of radius `r` in `y`.
+    fn obstacle_rows(i: usize, oy: f64, r: f64) -> Option<(usize, usize)> {
         let (y0, n) = (node_y(i), SAMPLES_PER_SEGMENT as f64);
         let first = (((oy - r - y0) / NODE_SPACING_M * n).floor() - 1.0).max(0.0);
         let last = (((oy + r - y0) / NODE_SPACING_M * n).ceil() + 1.0).min(n - 1.0);
-        (first <= last).then_some(first as usize..=last as usize)
+        (first <= last).then_some((first as usize, last as usize))
     }
 
-    /// Whether no obstacle can reach segment `i` (its R6 terms are then a
-    /// constant, whatever the nodes).
+    /// Whether no obstacle can reach segment `i` (its R6 terms are then the
+    /// constant [`Chain::far_constant`], whatever the nodes).
     fn segment_far(&self, i: usize) -> bool {
-        self.obstacles
-            .iter()
-            .all(|o| Self::obstacle_rows(i, o).is_none())
+        self.near[i].is_empty()
     }
 
     /// The R6 terms of segment `i`'s samples, weighted, summed over the
-    /// obstacles.
+    /// obstacles: those that cannot reach the segment add their constant,
+    /// the others are computed only on the rows where the segment can enter
+    /// them.
+    #[inline]
     fn segment_obstacle(&self, i: usize, a: f64, b: f64) -> f64 {
         let mut total = 0.0;
-        for o in &self.obstacles {
-            total += Self::one_obstacle(i, a, b, o);
+        for &k in &self.near[i] {
+            total += Self::one_obstacle(i, a, b, &self.obstacles[k]);
         }
-        self.w[5] * total
+        self.far_constant[i] + self.w[5] * total
     }
 
     /// The R6 terms of segment `i`'s samples for one obstacle, unweighted.
-    fn one_obstacle(i: usize, a: f64, b: f64, o: &(f64, f64, f64, f64, f64)) -> f64 {
-        let &(ox, oy, r, r2, d2) = o;
-        let outside = OUTSIDE_OBSTACLE_REWARD * d2;
+    ///
+    /// The samples' `δ(τ) = ‖(a + dx·τ, y_i + 2τ) - o‖² - r²` is a quadratic
+    /// in `τ = t/20` with positive leading coefficient, so the rows where it
+    /// falls below a margin `m` form one interval, found from its roots.
+    /// Rows outside that interval (widened by one row for rounding) have
+    /// `δ ≥ m > 0` and add `0.01·d²`; the rows inside are computed exactly.
+    #[inline]
+    fn one_obstacle(i: usize, a: f64, b: f64, o: &ChainObstacle) -> f64 {
+        const MARGIN_M2: f64 = 1e-9;
+        let n = SAMPLES_PER_SEGMENT;
+        let outside = OUTSIDE_OBSTACLE_REWARD * o.d2;
+        let all_outside = n as f64 * outside;
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let rows = match Self::obstacle_rows(i, o) {
-            Some(rows) if lo <= ox + r + 1e-9 && hi >= ox - r - 1e-9 => rows,
-            _ => return SAMPLES_PER_SEGMENT as f64 * outside,
+        let (first, last) = match o.rows[i] {
+            Some(rows) if lo <= o.x + o.r + 1e-9 && hi >= o.x - o.r - 1e-9 => rows,
+            _ => return all_outside,
         };
-        let (dx, y0, n) = (b - a, node_y(i), SAMPLES_PER_SEGMENT as f64);
-        let mut obstacle = (SAMPLES_PER_SEGMENT - rows.clone().count()) as f64 * outside;
-        for t in rows {
-            let t = t as f64 / n;
-            let (ex, ey) = (a + dx * t - ox, y0 + NODE_SPACING_M * t - oy);
-            let delta = ex * ex + ey * ey - r2;
+        let (dx, y0) = (b - a, node_y(i));
+        let (p, q) = (a - o.x, y0 - o.y);
+        let qa = dx * dx + NODE_SPACING_M * NODE_SPACING_M;
+        let qb = 2.0 * (p * dx + NODE_SPACING_M * q);
+        let qc = p * p + q * q - o.r2 - MARGIN_M2;
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            return all_outside;
+        }
+        let s = disc.sqrt();
+        let (t1, t2) = ((-qb - s) / (2.0 * qa), (-qb + s) / (2.0 * qa));
+        let from = (t1 * n as f64).floor() - 1.0;
+        let to = (t2 * n as f64).ceil() + 1.0;
+        let from = if from > first as f64 {
+            from as usize
+        } else {
+            first
+        };
+        let to = if to < last as f64 {
+            if to < 0.0 {
+                return all_outside;
+            }
+            to as usize
+        } else {
+            last
+        };
+        if from > to {
+            return all_outside;
+        }
+        let mut obstacle = (n - (to - from + 1)) as f64 * outside;
+        // Rows where δ < -m for certain (inside the inner roots, less one
+        // row for rounding) are summed in closed form: Σ δ(t/20) over a run
+        // of t is a polynomial in the run's ends.
+        let (mut inner_from, mut inner_to) = (to + 1, to);
+        let disc_in = disc - 8.0 * qa * MARGIN_M2;
+        if disc_in > 0.0 {
+            let s_in = disc_in.sqrt();
+            let u1 = ((-qb - s_in) / (2.0 * qa) * n as f64).ceil() + 1.0;
+            let u2 = ((-qb + s_in) / (2.0 * qa) * n as f64).floor() - 1.0;
+            let (u1, u2) = (u1.max(from as f64), u2.min(to as f64));
+            if u1 <= u2 {
+                (inner_from, inner_to) = (u1 as usize, u2 as usize);
+                let (i1, i2) = (inner_from as f64, inner_to as f64);
+                let count = i2 - i1 + 1.0;
+                let s1 = (i1 + i2) * count / 2.0;
+                let sq = |k: f64| k * (k + 1.0) * (2.0 * k + 1.0) / 6.0;
+                let s2 = sq(i2) - sq(i1 - 1.0);
+                let nf = n as f64;
+                let c0 = p * p + q * q - o.r2;
+                let sum = qa * s2 / (nf * nf) + qb * s1 / nf + c0 * count;
+                obstacle += sum / o.r2 * o.d2;
+            }
+        }
+        for t in (from..=to).filter(|t| *t < inner_from || *t > inner_to) {
+            let t = t as f64 / n as f64;
+            let (ex, ey) = (a + dx * t - o.x, y0 + NODE_SPACING_M * t - o.y);
+            let delta = ex * ex + ey * ey - o.r2;
             if delta < 0.0 {
-                obstacle += delta / r2 * d2;
+                obstacle += delta / o.r2 * o.d2;
             } else if delta > 0.0 {
                 obstacle += outside;
             }
@@ -676,7 +815,7 @@ impl Dp {
             let (la, lb) = (layer(i), layer(i + 1));
             if shared && (1..SEGMENT_COUNT - 1).contains(&i) {
                 let far = chain.segment_far(i);
-                let constant = chain.segment_obstacle(i, 0.0, 0.0);
+                let constant = chain.far_constant[i];
                 for (ia, &a) in la.iter().enumerate() {
                     for (ib, &b) in lb.iter().enumerate() {
                         let r6 = if far {

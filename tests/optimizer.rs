@@ -1,14 +1,18 @@
 //! The optimiser's contract: deterministic for a seed, and on seeded random
-//! problems within max(0.5 % of |best|, 1e-4) of the best of several thorough
-//! runs. The full 200-problem check is `examples/optimizer_check.rs` (see
+//! problems (with 0–8 obstacles) within max(0.5 % of |best|, 1e-4) of the best
+//! of several thorough runs; an obstacle that cannot change the reward
+//! (danger 0, or obstacle weight 0) does not change the optimum. The full
+//! 200-problem check is `examples/optimizer_check.rs` (see
 //! docs/benchmarks.md); this is its fast CI form.
 
 #[path = "common/optimizer_cases.rs"]
 mod optimizer_cases;
 
-use optimizer_cases::{problems, reference, tolerance};
+use optimizer_cases::{problems, reference, several_obstacle_problems, tolerance};
 use pedplan::optimizer::{OptimizerConfig, optimize};
+use pedplan::personality::{Personality, Weights};
 use pedplan::reward::total_reward;
+use pedplan::scene::Obstacle;
 
 #[test]
 fn the_default_optimiser_comes_within_tolerance_of_the_best_of_thorough_runs() {
@@ -59,6 +63,87 @@ fn a_good_seed_is_never_made_worse() {
             "{} < {}",
             seeded.total,
             best.total
+        );
+    }
+}
+
+#[test]
+fn with_several_obstacles_the_default_optimiser_comes_within_tolerance() {
+    // Two problems for each obstacle count 0–8, against the best of one
+    // thorough run and the default run with another seed (computed here, not
+    // cached).
+    let problems = several_obstacle_problems(18, 23, 8);
+    for (i, (scene, p)) in problems.iter().enumerate() {
+        let fast = optimize(scene, p, &[], &OptimizerConfig::default());
+        assert_eq!(fast.total, total_reward(scene, p, &fast.free_nodes));
+        assert!(fast.free_nodes.iter().all(|x| x.abs() <= 5.0));
+        let other = optimize(
+            scene,
+            p,
+            &[],
+            &OptimizerConfig {
+                seed: 77,
+                ..OptimizerConfig::default()
+            },
+        );
+        let best = reference(scene, p, 1).total.max(other.total);
+        let gap = best - fast.total;
+        assert!(
+            gap <= tolerance(best),
+            "problem {i} ({} obstacles): fast {} vs best {best} (gap {gap:e}) {scene:?} {p:?}",
+            scene.obstacles().len(),
+            fast.total
+        );
+    }
+    assert!((0..=8).all(|k| problems.iter().any(|(s, _)| s.obstacles().len() == k)));
+}
+
+/// An obstacle of danger 0 that sits on the path.
+fn harmless_on(free_nodes: &[f64; 10], danger: f64) -> Obstacle {
+    Obstacle::new(free_nodes[4], -2.0, 1.2, danger).unwrap()
+}
+
+#[test]
+fn an_obstacle_that_cannot_change_the_reward_does_not_change_the_optimum() {
+    let config = OptimizerConfig::default();
+    for (scene, p) in several_obstacle_problems(9, 31, 4) {
+        let base = optimize(&scene, &p, &[], &config);
+        // Danger 0, added among the others.
+        let mut obstacles = scene.obstacles().to_vec();
+        let harmless = harmless_on(&base.free_nodes, 0.0);
+        obstacles.insert(obstacles.len() / 2, harmless);
+        if let Ok(with) = scene.with_obstacles(&obstacles) {
+            let got = optimize(&with, &p, &[], &config);
+            assert_eq!(got.total.to_bits(), base.total.to_bits(), "{with:?} {p:?}");
+            assert_eq!(
+                got.free_nodes.map(f64::to_bits),
+                base.free_nodes.map(f64::to_bits)
+            );
+        }
+        // Obstacle weight 0: every obstacle (one of danger 1 on the path
+        // too) leaves the optimum of the empty scene.
+        let blind = Personality::new(
+            Weights {
+                obstacle: 0.0,
+                ..p.weights
+            },
+            p.bias,
+            p.walking_side,
+        )
+        .unwrap();
+        let empty = scene.with_obstacles(&[]).unwrap();
+        let free = optimize(&empty, &blind, &[], &config);
+        let mut obstacles = scene.obstacles().to_vec();
+        obstacles.push(harmless_on(&free.free_nodes, 1.0));
+        let with = scene
+            .with_obstacles(&obstacles)
+            .or_else(|_| scene.with_obstacles(scene.obstacles()))
+            .unwrap();
+        let got = optimize(&with, &blind, &[], &config);
+        assert_eq!(got.total.to_bits(), free.total.to_bits(), "{with:?}");
+        assert_eq!(
+            got.free_nodes.map(f64::to_bits),
+            free.free_nodes.map(f64::to_bits)
         );
     }
 }

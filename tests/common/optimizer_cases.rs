@@ -1,7 +1,11 @@
 //! Seeded random optimiser problems shared by `tests/optimizer.rs` and
-//! `examples/optimizer_check.rs`: start/goal `x` uniform in [-5, 5]; with
-//! probability 0.5 an obstacle with centre `x ∈ [-5, 5]`, `y ∈ [-10, 8]`,
-//! `r ∈ [0.5, 2]`, `d ∈ [0, 1]`; a random preset with random weight overrides.
+//! `examples/optimizer_check.rs`: start/goal `x` uniform in [-5, 5];
+//! obstacles with centre `x ∈ [-5, 5]`, `y ∈ [-10, 8]`, `r ∈ [0.5, 2]`,
+//! `d ∈ [0, 1]` ([`problems`]: one with probability 0.5;
+//! [`several_obstacle_problems`]: problem `i` holds `i mod (max + 1)` of them);
+//! a random preset with random weight overrides.
+
+#![allow(dead_code)]
 
 use pedplan::optimizer::{OptimizerConfig, Optimum, optimize};
 use pedplan::personality::{Personality, Preset, Weights};
@@ -9,19 +13,41 @@ use pedplan::scene::{Obstacle, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+fn random_obstacle(rng: &mut ChaCha8Rng) -> Obstacle {
+    Obstacle::new(
+        rng.random_range(-5.0..=5.0),
+        rng.random_range(-10.0..=8.0),
+        rng.random_range(0.5..=2.0),
+        rng.random_range(0.0..=1.0),
+    )
+    .unwrap()
+}
+
+/// A random preset, half the time with 1–3 weights scaled by 10^U(-1,1) or
+/// (one in ten) set to 0.
+fn random_personality(rng: &mut ChaCha8Rng) -> Personality {
+    let mut p = Preset::ALL[rng.random_range(0..Preset::ALL.len())].personality();
+    if rng.random_bool(0.5) {
+        let mut w = p.weights.as_array();
+        for _ in 0..rng.random_range(1..=3) {
+            let k = rng.random_range(0..6);
+            w[k] = if rng.random_bool(0.1) {
+                0.0
+            } else {
+                w[k] * 10f64.powf(rng.random_range(-1.0..=1.0))
+            };
+        }
+        p.weights = Weights::from_array(w);
+    }
+    Personality::new(p.weights, p.bias, p.walking_side).unwrap()
+}
+
+/// `count` problems with at most one obstacle (probability 0.5).
 pub fn problems(count: usize, seed: u64) -> Vec<(Scene, Personality)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(count);
     while out.len() < count {
-        let obstacle = rng.random_bool(0.5).then(|| {
-            Obstacle::new(
-                rng.random_range(-5.0..=5.0),
-                rng.random_range(-10.0..=8.0),
-                rng.random_range(0.5..=2.0),
-                rng.random_range(0.0..=1.0),
-            )
-            .unwrap()
-        });
+        let obstacle = rng.random_bool(0.5).then(|| random_obstacle(&mut rng));
         let Ok(scene) = Scene::new(
             rng.random_range(-5.0..=5.0),
             rng.random_range(-5.0..=5.0),
@@ -29,23 +55,32 @@ pub fn problems(count: usize, seed: u64) -> Vec<(Scene, Personality)> {
         ) else {
             continue;
         };
-        let mut p = Preset::ALL[rng.random_range(0..Preset::ALL.len())].personality();
-        if rng.random_bool(0.5) {
-            let mut w = p.weights.as_array();
-            for _ in 0..rng.random_range(1..=3) {
-                let k = rng.random_range(0..6);
-                w[k] = if rng.random_bool(0.1) {
-                    0.0
-                } else {
-                    w[k] * 10f64.powf(rng.random_range(-1.0..=1.0))
-                };
-            }
-            p.weights = Weights::from_array(w);
-        }
-        out.push((
-            scene,
-            Personality::new(p.weights, p.bias, p.walking_side).unwrap(),
-        ));
+        out.push((scene, random_personality(&mut rng)));
+    }
+    out
+}
+
+/// `count` problems, problem `i` with `i mod (max_obstacles + 1)` obstacles
+/// (so every count from 0 to `max_obstacles` is represented evenly). A draw
+/// whose start or goal falls inside an obstacle is drawn again.
+pub fn several_obstacle_problems(
+    count: usize,
+    seed: u64,
+    max_obstacles: usize,
+) -> Vec<(Scene, Personality)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let k = out.len() % (max_obstacles + 1);
+        let obstacles: Vec<Obstacle> = (0..k).map(|_| random_obstacle(&mut rng)).collect();
+        let Ok(scene) = Scene::new(
+            rng.random_range(-5.0..=5.0),
+            rng.random_range(-5.0..=5.0),
+            &obstacles,
+        ) else {
+            continue;
+        };
+        out.push((scene, random_personality(&mut rng)));
     }
     out
 }
