@@ -1,6 +1,10 @@
 """SDK round trip: the Python client generated from openapi/openapi.json
 (openapi-python-client) against a live server. Usage: sdk_roundtrip.py BASE_URL.
 
+Covers one obstacle (the `obstacle` form) and several (`obstacles`, with
+`metrics.obstacle_clearances_m` in the request's order, and the 422s of
+both forms at once, a bad entry, 17 obstacles and a start inside one).
+
 Every call goes through the generated, typed functions and models; a response
 that does not parse into its model fails here.
 """
@@ -96,7 +100,95 @@ def main(base_url: str) -> None:
     bad = plan.sync_detailed(client=client, body=PlanRequest(start=PlanRequestStart(x=-1.0), goal=PlanRequestGoal(x=-2.0), obstacle=ObstacleDto(x=0.0, y=0.0, radius=3.0, danger=0.5)))
     check(bad.status_code == 422 and isinstance(bad.parsed, Problem), "an out-of-range radius is a 422 parsed as Problem")
     check(any(err.pointer == "/obstacle/radius" for err in bad.parsed.errors), "the Problem names /obstacle/radius")
+
+    several_obstacles(client, personality)
     print("SDK round trip passed")
+
+
+def pointers_of(response):
+    return [err.pointer for err in response.parsed.errors] if isinstance(response.parsed, Problem) else []
+
+
+def several_obstacles(client, personality):
+    """Three obstacles through the generated client: plan (both planners, with
+    the SFM), batch and evaluate keep them in the request's order in
+    `metrics.obstacle_clearances_m`; bad lists are 422s naming the field."""
+    # Listed out of their order along the corridor; the path of the straight
+    # line x = -1 runs through the middle one only.
+    three = [
+        ObstacleDto(x=3.5, y=-6.0, radius=0.8, danger=0.4),
+        ObstacleDto(x=-1.0, y=0.0, radius=1.0, danger=0.9),
+        ObstacleDto(x=-3.0, y=5.0, radius=1.5, danger=0.6),
+    ]
+
+    def request(obstacles, planner=PlannerKind.POLICY, sfm=False):
+        return PlanRequest(
+            start=PlanRequestStart(x=-1.0), goal=PlanRequestGoal(x=-0.5),
+            obstacles=obstacles, personality=personality, planner=planner, sfm=sfm,
+        )
+
+    for planner in (PlannerKind.POLICY, PlannerKind.OPTIMIZER):
+        r = plan.sync(client=client, body=request(three, planner, True))
+        check(isinstance(r, PlanResponse), f"plan with 3 obstacles ({planner.value}) parses as PlanResponse")
+        c = r.metrics.obstacle_clearances_m
+        check(isinstance(c, list) and len(c) == 3, f"{planner.value}: one clearance per obstacle ({c})")
+        check(r.metrics.min_clearance_m == min(c), f"{planner.value}: min_clearance_m is the smallest of them")
+        check(len(r.sfm.metrics.obstacle_clearances_m) == 3, f"{planner.value}: the SFM's metrics list 3 clearances too")
+        # The same path scored obstacle by obstacle, in the one-element form:
+        # each clearance is that obstacle's own, so the order is the request's.
+        alone = []
+        for o in three:
+            e = evaluate_route.sync(client=client, body=EvaluateRequest(
+                start=EvaluateRequestStart(x=-1.0), goal=EvaluateRequestGoal(x=-0.5),
+                obstacle=o, personality=personality, path=[PointDto(x=p.x, y=p.y) for p in r.path]))
+            alone.append(e.metrics.obstacle_clearances_m[0])
+        check(alone == c, f"{planner.value}: clearances in the request's order")
+        if planner == PlannerKind.OPTIMIZER:
+            optimum = r
+
+    path = [PointDto(x=-1.0, y=-12.0)] + [PointDto(x=-1.0, y=-10.0 + 2.0 * k) for k in range(10)] + [PointDto(x=-0.5, y=10.0)]
+    e = evaluate_route.sync(client=client, body=EvaluateRequest(
+        start=EvaluateRequestStart(x=-1.0), goal=EvaluateRequestGoal(x=-0.5),
+        obstacles=three, personality=personality, path=path))
+    check(isinstance(e, Evaluation), "evaluate with 3 obstacles parses as Evaluation")
+    c = e.metrics.obstacle_clearances_m
+    check(len(c) == 3 and c[1] < 0.0 < c[0] and c[2] > 0.0, f"evaluate: only the second obstacle is entered ({c})")
+    check(abs(c[1] + 1.0) < 1e-9, "evaluate: a path through the centre has clearance -radius")
+    rev = evaluate_route.sync(client=client, body=EvaluateRequest(
+        start=EvaluateRequestStart(x=-1.0), goal=EvaluateRequestGoal(x=-0.5),
+        obstacles=list(reversed(three)), personality=personality, path=path))
+    check(rev.metrics.obstacle_clearances_m == list(reversed(c)), "evaluate: a reversed list reverses the clearances")
+    opt = evaluate_route.sync(client=client, body=EvaluateRequest(
+        start=EvaluateRequestStart(x=-1.0), goal=EvaluateRequestGoal(x=-0.5),
+        obstacles=three, personality=personality, path=[PointDto(x=p.x, y=p.y) for p in optimum.path]))
+    check(abs(opt.reward.total - optimum.reward.total) < 1e-9, "evaluating the optimiser's 3-obstacle path gives its reward")
+
+    b = plan_batch_route.sync(client=client, body=BatchRequest(queries=[
+        request(three), request(three[:1]), request([]), request(list(reversed(three)), PlannerKind.OPTIMIZER)]))
+    check(isinstance(b, BatchResponse) and [len(x.metrics.obstacle_clearances_m) for x in b.results] == [3, 1, 0, 3],
+          "batch: each result lists its own query's obstacles")
+    check(b.results[2].metrics.min_clearance_m is None, "batch: no obstacles, min_clearance_m is null")
+
+    # Bad input in either form, and both forms at once.
+    both = plan.sync_detailed(client=client, body=PlanRequest(
+        start=PlanRequestStart(x=-1.0), goal=PlanRequestGoal(x=-0.5), obstacle=three[0], obstacles=three[1:]))
+    check(both.status_code == 422 and "/obstacle" in pointers_of(both), "obstacle and obstacles at once: a 422 naming /obstacle")
+    bad_entry = [three[0], ObstacleDto(x=0.0, y=0.0, radius=3.0, danger=0.5), three[2]]
+    for name, body in (
+        ("plan", request(bad_entry)),
+        ("batch", BatchRequest(queries=[request(three), request(bad_entry)])),
+    ):
+        fn = plan if name == "plan" else plan_batch_route
+        bad = fn.sync_detailed(client=client, body=body)
+        want = "/obstacles/1/radius" if name == "plan" else "/queries/1/obstacles/1/radius"
+        check(bad.status_code == 422 and want in pointers_of(bad), f"{name}: a bad entry is a 422 naming {want}")
+    seventeen = plan.sync_detailed(client=client, body=request([ObstacleDto(x=4.0, y=-10.0 + i, radius=0.5, danger=0.3) for i in range(17)], PlannerKind.OPTIMIZER))
+    check(seventeen.status_code == 422 and pointers_of(seventeen) == ["/obstacles"], "17 obstacles: a 422 naming /obstacles")
+    inside = evaluate_route.sync_detailed(client=client, body=EvaluateRequest(
+        start=EvaluateRequestStart(x=-1.0), goal=EvaluateRequestGoal(x=-0.5),
+        obstacles=[three[0], three[1], ObstacleDto(x=-1.0, y=-11.5, radius=1.0, danger=0.5)], path=path))
+    msg = [err.message for err in inside.parsed.errors if err.pointer == "/start"] if isinstance(inside.parsed, Problem) else []
+    check(inside.status_code == 422 and msg and "/obstacles/2" in msg[0], "a start inside the third obstacle: /start, naming /obstacles/2")
 
 
 if __name__ == "__main__":

@@ -168,22 +168,30 @@ pub struct TimedPoint {
     pub t: f64,
 }
 
-/// An obstacle of a request: a disc of felt danger. Its radius is the reach of
-/// the felt spatial effect, not only the physical object; obstacles may
-/// overlap each other and the walls.
+/// An obstacle: a disc the walker feels as dangerous (a puddle, a bin, a group
+/// in conversation). Its radius is the reach of that felt effect, not only the
+/// physical object. Obstacles may overlap each other and reach over the walls;
+/// overlapping ones simply add their costs. Neither the start nor the goal may
+/// lie strictly inside one (on its edge is allowed).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleDto {
-    /// Centre, metres across, in `[-5, 5]`.
+    /// Centre, metres across the corridor (0 is the centre line, positive
+    /// to the walker's right), in `[-5, 5]`.
     #[schema(example = -1.2, minimum = -5.0, maximum = 5.0)]
     pub x: f64,
-    /// Centre, metres along, in `[-12, 10]`.
+    /// Centre, metres along the corridor (the start line is -12, the goal
+    /// line 10), in `[-12, 10]`.
     #[schema(example = 0.0, minimum = -12.0, maximum = 10.0)]
     pub y: f64,
-    /// Radius of the felt spatial effect, metres, in `[0.5, 2]`.
+    /// Radius of the felt effect, metres, in `[0.5, 2]`.
     #[schema(example = 1.0, minimum = 0.5, maximum = 2.0)]
     pub radius: f64,
-    /// Danger level in `[0, 1]`.
+    /// How dangerous the obstacle feels, in `[0, 1]`. Entering it costs in
+    /// proportion to the square of its danger (and to how deep the path goes);
+    /// at 0 the obstacle costs nothing, so the policy and the optimiser may
+    /// walk through it, while the Social Force Model, which knows no danger,
+    /// still walks around it.
     #[schema(example = 0.8, minimum = 0.0, maximum = 1.0)]
     pub danger: f64,
 }
@@ -318,15 +326,22 @@ pub struct PlanRequest {
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
-    /// One obstacle: the one-element form of `obstacles` (give one or the other, not both).
+    /// A single obstacle: the one-element form of `obstacles`. Give one form
+    /// or the other; a request with both is refused (422 naming `/obstacle`).
+    /// Errors about it are named `/obstacle/...`.
     #[serde(
         default,
         deserialize_with = "object_only::opt_object",
         skip_serializing_if = "Option::is_none"
     )]
     pub obstacle: Option<ObstacleDto>,
-    /// The scene's obstacles, up to 16, in any order (kept in every answer).
-    /// R6 of the reward sums over all of them.
+    /// The scene's obstacles: up to 16, in the client's order, which every
+    /// answer keeps (`metrics.obstacle_clearances_m` has one entry per
+    /// obstacle, in this order; errors name an entry as `/obstacles/3/...`).
+    /// The reward's obstacle term adds up over all of them. Left out, `null`
+    /// or `[]`: no obstacles. The policy planner takes only as many obstacles
+    /// of danger above 0 as its model declares (`max_obstacles` in
+    /// `GET /v1/models`); the optimiser takes any number.
     #[serde(
         default,
         deserialize_with = "object_only::opt_objects",
@@ -362,15 +377,22 @@ pub struct EvaluateRequest {
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = goal_schema)]
     pub goal: EndPoint,
-    /// One obstacle: the one-element form of `obstacles` (give one or the other, not both).
+    /// A single obstacle: the one-element form of `obstacles`. Give one form
+    /// or the other; a request with both is refused (422 naming `/obstacle`).
+    /// Errors about it are named `/obstacle/...`.
     #[serde(
         default,
         deserialize_with = "object_only::opt_object",
         skip_serializing_if = "Option::is_none"
     )]
     pub obstacle: Option<ObstacleDto>,
-    /// The scene's obstacles, up to 16, in any order (kept in every answer).
-    /// R6 of the reward sums over all of them.
+    /// The scene's obstacles: up to 16, in the client's order, which every
+    /// answer keeps (`metrics.obstacle_clearances_m` has one entry per
+    /// obstacle, in this order; errors name an entry as `/obstacles/3/...`).
+    /// The reward's obstacle term adds up over all of them. Left out, `null`
+    /// or `[]`: no obstacles. The policy planner takes only as many obstacles
+    /// of danger above 0 as its model declares (`max_obstacles` in
+    /// `GET /v1/models`); the optimiser takes any number.
     #[serde(
         default,
         deserialize_with = "object_only::opt_objects",

@@ -103,3 +103,73 @@ fn plot_draws_an_svg_of_the_scene_and_its_paths() {
     assert!(svg.contains("SFM (R = "));
     assert!(svg.contains("danger=0.7"));
 }
+
+#[test]
+fn plan_with_several_obstacles_lists_a_clearance_for_each_in_order() {
+    let req = r#"{"start":{"x":-1},"goal":{"x":-1},"obstacles":[{"x":3.5,"y":-6,"radius":0.8,"danger":0.4},{"x":-1,"y":0,"radius":1,"danger":1},{"x":-3,"y":5,"radius":1.5,"danger":0.6}],"planner":"optimizer","sfm":true}"#;
+    let (code, out, err) = pedplan(&["plan", "-", "--compact"], req);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let c: Vec<f64> = v["metrics"]["obstacle_clearances_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_f64().unwrap())
+        .collect();
+    assert_eq!(c.len(), 3);
+    // Around the dangerous one on the line, clear of the others.
+    assert!(c.iter().all(|&c| c >= 0.0), "{c:?}");
+    let min = c.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(v["metrics"]["min_clearance_m"].as_f64(), Some(min));
+    assert_eq!(
+        v["sfm"]["metrics"]["obstacle_clearances_m"]
+            .as_array()
+            .unwrap()
+            .len(),
+        3
+    );
+}
+
+#[test]
+fn a_bad_several_obstacle_request_exits_non_zero_naming_each_field() {
+    for (req, want) in [
+        (
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacle":{"x":1,"y":0,"radius":1,"danger":0.5},"obstacles":[{"x":-1,"y":0,"radius":1,"danger":0.5}]}"#,
+            vec!["/obstacle"],
+        ),
+        (
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":1,"y":0,"radius":1,"danger":0.5},{"x":1,"y":0,"radius":5,"danger":2}]}"#,
+            vec!["/obstacles/1/radius", "/obstacles/1/danger"],
+        ),
+        (
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":1,"y":0,"radius":1,"danger":0.5},"pillar"]}"#,
+            vec!["/obstacles/1"],
+        ),
+    ] {
+        let (code, out, err) = pedplan(&["plan", "-"], req);
+        assert_eq!(code, 2, "{req}");
+        assert!(out.is_empty());
+        let p: serde_json::Value = serde_json::from_str(&err).unwrap();
+        assert_eq!(p["status"], 422);
+        let pointers: Vec<&str> = p["errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["pointer"].as_str().unwrap())
+            .collect();
+        assert_eq!(pointers, want, "{req}");
+    }
+}
+
+#[test]
+fn plot_draws_every_obstacle_of_the_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plan.svg");
+    let req = r#"{"start":{"x":2},"goal":{"x":-3},"obstacles":[{"x":0,"y":-1,"radius":1.5,"danger":0.7},{"x":-3,"y":5,"radius":1,"danger":0.35},{"x":3,"y":-7,"radius":0.6,"danger":0.95}]}"#;
+    let (code, _, err) = pedplan(&["plot", "-", "-o", out.to_str().unwrap()], req);
+    assert_eq!(code, 0, "{err}");
+    let svg = std::fs::read_to_string(&out).unwrap();
+    for d in ["danger=0.7", "danger=0.35", "danger=0.95"] {
+        assert!(svg.contains(d), "{d} missing from the plot");
+    }
+}

@@ -1,4 +1,5 @@
-//! Property tests of the facts SPEC §5 lets implementations rely on:
+//! Property tests of the facts docs/model.md §6.3 lets implementations rely on,
+//! on scenes of 0–8 obstacles:
 //! mirroring maps keep-left onto keep-right exactly, the bias only shifts R
 //! (by `κ1·Δb`), scaling every `κ` scales R (so the best path does not move),
 //! and the total is the sum of the weighted components.
@@ -9,15 +10,21 @@ use pedplan::reward::{evaluate, total_reward};
 use pedplan::scene::{Obstacle, Scene};
 use proptest::prelude::*;
 
+fn obstacle_strategy() -> impl Strategy<Value = Obstacle> {
+    (-5.0..=5.0f64, -12.0..=10.0f64, 0.5..=2.0f64, 0.0..=1.0f64)
+        .prop_map(|(x, y, r, d)| Obstacle::new(x, y, r, d).unwrap())
+}
+
+/// Scenes with 0 to 8 obstacles (one a third of the time: the paper's scene).
 fn scene_strategy() -> impl Strategy<Value = Scene> {
-    (
-        -5.0..=5.0f64,
-        -5.0..=5.0f64,
-        proptest::option::of((-5.0..=5.0f64, -12.0..=10.0f64, 0.5..=2.0f64, 0.0..=1.0f64)),
-    )
-        .prop_filter_map("an end inside the obstacle", |(s, g, o)| {
-            let obstacle = o.map(|(x, y, r, d)| Obstacle::new(x, y, r, d).unwrap());
-            Scene::new(s, g, obstacle.as_slice()).ok()
+    let obstacles = prop_oneof![
+        1 => prop::collection::vec(obstacle_strategy(), 0..=1),
+        1 => prop::collection::vec(obstacle_strategy(), 1..=1),
+        1 => prop::collection::vec(obstacle_strategy(), 2..=8),
+    ];
+    (-5.0..=5.0f64, -5.0..=5.0f64, obstacles)
+        .prop_filter_map("an end inside an obstacle", |(s, g, o)| {
+            Scene::new(s, g, &o).ok()
         })
 }
 
@@ -112,5 +119,37 @@ proptest! {
         prop_assert!((sum - e.reward.total).abs() <= 1e-12 * (1.0 + sum.abs()));
         // The optimiser's fast objective is the same number, bit for bit.
         prop_assert_eq!(total_reward(&scene, &p, &u), e.reward.total);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn r6_adds_over_the_obstacles_and_nothing_else_depends_on_them(
+        scene in scene_strategy(), u in nodes_strategy(), p in personality_strategy(),
+        split in 0usize..=8
+    ) {
+        // Splitting the list into two scenes: R6 of the whole is the sum of
+        // the two (to rounding), the clearances are the two lists joined, and
+        // every other number is the same.
+        let path = Path::from_free_nodes(&scene, &u).unwrap();
+        let all = scene.obstacles();
+        let split = split.min(all.len());
+        let part = |o: &[Obstacle]| Scene::new(scene.start().x, scene.goal().x, o).unwrap();
+        let (a, b) = (part(&all[..split]), part(&all[split..]));
+        let (e, ea, eb) = (evaluate(&scene, &p, &path), evaluate(&a, &p, &path), evaluate(&b, &p, &path));
+        let (r, ra, rb) = (
+            e.reward.components.obstacle.raw,
+            ea.reward.components.obstacle.raw,
+            eb.reward.components.obstacle.raw,
+        );
+        prop_assert!((r - (ra + rb)).abs() <= 1e-12 * (1.0 + r.abs()), "{} vs {} + {}", r, ra, rb);
+        let joined: Vec<f64> = ea.metrics.obstacle_clearances_m.iter()
+            .chain(&eb.metrics.obstacle_clearances_m).copied().collect();
+        prop_assert_eq!(&e.metrics.obstacle_clearances_m, &joined);
+        prop_assert_eq!(e.reward.components.walking_side, ea.reward.components.walking_side);
+        prop_assert_eq!(e.reward.components.shortest_path, eb.reward.components.shortest_path);
+        prop_assert_eq!(e.metrics.length_m, ea.metrics.length_m);
     }
 }

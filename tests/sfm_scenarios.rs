@@ -199,3 +199,312 @@ fn without_the_tie_break_a_symmetric_head_on_walker_stalls_until_the_time_limit(
     let with = run(&scene, WalkingSide::Left);
     assert!(end_time_s(&with) < 25.0);
 }
+
+// ---------------------------------------------------------------------------
+// Several obstacles (docs/model.md §7.3): each obstacle pushes on its own, the
+// pushes add, and the head-on tie-break applies to each obstacle.
+
+fn obstacle(x: f64, y: f64, radius: f64, danger: f64) -> Obstacle {
+    Obstacle::new(x, y, radius, danger).unwrap()
+}
+
+/// The smallest clearance of the trajectory from each obstacle, in order.
+fn clearances(scene: &Scene, out: &SfmOutcome) -> Vec<f64> {
+    scene
+        .obstacles()
+        .iter()
+        .map(|o| {
+            out.trajectory
+                .iter()
+                .map(|(p, _)| o.clearance_m(p))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect()
+}
+
+#[test]
+fn two_obstacles_either_side_of_the_line_are_passed_straight_between() {
+    // A gap of 2.4 m centred on the straight line x = 0: the two pushes are
+    // mirror images and cancel exactly, as the walls' do.
+    let scene = Scene::new(
+        0.0,
+        0.0,
+        &[obstacle(-2.2, 0.0, 1.0, 0.9), obstacle(2.2, 0.0, 1.0, 0.4)],
+    )
+    .unwrap();
+    for side in SIDES {
+        let out = run(&scene, side);
+        assert!(out.reached_goal, "{side:?}");
+        let dev = out
+            .trajectory
+            .iter()
+            .map(|(p, _)| p.x.abs())
+            .fold(0.0, f64::max);
+        assert!(dev <= 1e-9, "{side:?}: strays {dev} m from x = 0");
+        let c = clearances(&scene, &out);
+        eprintln!(
+            "between {side:?}: clearances {c:?}, {:.2} s",
+            end_time_s(&out)
+        );
+        // 1.2 m at y = 0; the trajectory's points lie a few cm either side.
+        for c in c {
+            assert!((1.2..1.2 + 1e-3).contains(&c), "{c}");
+        }
+        // The pushes (U0/R·exp(-1.2/0.2) ≈ 0.12 m/s² each) only cancel: the
+        // walk takes as long as without the obstacles.
+        let free = run(&Scene::new(0.0, 0.0, &[]).unwrap(), side);
+        assert!((end_time_s(&out) - end_time_s(&free)).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn an_off_centre_gap_between_two_obstacles_is_walked_through_pushed_to_its_middle() {
+    // Gap from x = -1.5 to x = 1.0 (middle -0.25) at y = 0; the walker's line
+    // x = 0.5 runs 0.5 m from the right-hand disc, whose push shifts it left.
+    let scene = Scene::new(
+        0.5,
+        0.5,
+        &[obstacle(-2.5, 0.0, 1.0, 0.5), obstacle(2.0, 0.0, 1.0, 0.5)],
+    )
+    .unwrap();
+    for side in SIDES {
+        let out = run(&scene, side);
+        assert!(out.reached_goal);
+        let x = x_at(&out, 0.0);
+        let c = clearances(&scene, &out);
+        eprintln!("off-centre gap {side:?}: x at y=0 {x:.4}, clearances {c:?}");
+        assert!(x > -1.5 && x < 1.0, "{side:?}: not through the gap ({x})");
+        assert!(x < 0.5, "{side:?}: the nearer disc pushes harder ({x})");
+        assert!(c.iter().all(|&c| c > 0.3), "{c:?}");
+        // No tie-break here: both sides walk the same path.
+    }
+    assert_eq!(
+        run(&scene, WalkingSide::Left).trajectory,
+        run(&scene, WalkingSide::Right).trajectory
+    );
+}
+
+#[test]
+fn two_head_on_obstacles_in_a_row_are_each_passed_on_the_preferred_side() {
+    // Both centres on the straight line S→G (x = 0): each one's push is
+    // head-on in turn and the tie-break turns it towards the walking side.
+    let scene = Scene::new(
+        0.0,
+        0.0,
+        &[obstacle(0.0, -5.0, 1.0, 0.7), obstacle(0.0, 4.0, 1.5, 0.2)],
+    )
+    .unwrap();
+    for side in SIDES {
+        let out = run(&scene, side);
+        assert!(out.reached_goal, "{side:?}");
+        let t = end_time_s(&out);
+        assert!(t < 30.0, "{side:?}: stalled, {t} s");
+        for o in scene.obstacles() {
+            let x = x_at(&out, o.center.y);
+            eprintln!("in a row {side:?}: x at y = {} is {x:.4}", o.center.y);
+            match side {
+                WalkingSide::Left => assert!(x < o.center.x - o.radius_m, "{x}"),
+                WalkingSide::Right => assert!(x > o.center.x + o.radius_m, "{x}"),
+            }
+        }
+        assert!(clearances(&scene, &out).iter().all(|&c| c >= 0.0));
+    }
+}
+
+#[test]
+fn without_the_tie_break_the_walker_stalls_at_the_first_of_two_head_on_obstacles() {
+    let no_tie_break = SfmParams {
+        head_on_tolerance_deg: 0.0,
+        ..SfmParams::default()
+    };
+    let scene = Scene::new(
+        0.0,
+        0.0,
+        &[obstacle(0.0, -5.0, 1.0, 0.7), obstacle(0.0, 4.0, 1.5, 0.2)],
+    )
+    .unwrap();
+    let out = simulate(&scene, WalkingSide::Left, &no_tie_break);
+    assert!(!out.reached_goal);
+    assert_eq!(end_time_s(&out), 60.0);
+    let last = out.trajectory.last().unwrap().0;
+    // Held in front of the first disc (y < -6), on the axis.
+    assert!(last.y < -6.0 && last.y > START_Y_M, "{last:?}");
+    assert_eq!(last.x, 0.0);
+}
+
+/// Three discs in a slalom across the straight line x = 0.
+fn slalom() -> Scene {
+    Scene::new(
+        0.0,
+        0.0,
+        &[
+            obstacle(0.8, -6.0, 1.2, 0.3),
+            obstacle(-0.8, -1.0, 1.2, 0.9),
+            obstacle(0.8, 4.0, 1.2, 0.6),
+        ],
+    )
+    .unwrap()
+}
+
+#[test]
+fn three_obstacles_in_a_slalom_are_passed_around_each_and_the_goal_is_reached() {
+    let scene = slalom();
+    for side in SIDES {
+        let out = run(&scene, side);
+        assert!(out.reached_goal, "{side:?}");
+        let t = end_time_s(&out);
+        let c = clearances(&scene, &out);
+        let xs: Vec<f64> = scene
+            .obstacles()
+            .iter()
+            .map(|o| x_at(&out, o.center.y))
+            .collect();
+        eprintln!("slalom {side:?}: {t:.2} s, x at each disc {xs:?}, clearances {c:?}");
+        assert!(t < 25.0, "{t} s");
+        assert!(c.iter().all(|&c| c > 0.0), "{c:?}");
+        // Each disc is passed outside it.
+        for (x, o) in xs.iter().zip(scene.obstacles()) {
+            assert!(
+                *x < o.center.x - o.radius_m || *x > o.center.x + o.radius_m,
+                "{xs:?}"
+            );
+        }
+        if side == WalkingSide::Left {
+            // Pushed left by the first disc, the walker is left of the
+            // second's centre, so that one pushes it further left: it passes
+            // all three on their left, widest at the middle one.
+            for (x, want) in xs.iter().zip([-1.3124, -2.8377, -1.8448]) {
+                assert!((x - want).abs() < 1e-3, "{xs:?}");
+            }
+            assert!((t - 21.05).abs() < 0.01, "{t}");
+        }
+    }
+}
+
+#[test]
+fn with_several_obstacles_the_trajectory_is_the_same_for_every_danger_level() {
+    let scenes = [
+        slalom(),
+        Scene::new(
+            0.0,
+            0.0,
+            &[obstacle(0.0, -5.0, 1.0, 0.7), obstacle(0.0, 4.0, 1.5, 0.2)],
+        )
+        .unwrap(),
+    ];
+    for scene in scenes {
+        for side in SIDES {
+            let base = run(&scene, side);
+            for dangers in [[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [0.1, 0.95, 0.5]] {
+                let moved: Vec<Obstacle> = scene
+                    .obstacles()
+                    .iter()
+                    .zip(dangers)
+                    .map(|(o, d)| obstacle(o.center.x, o.center.y, o.radius_m, d))
+                    .collect();
+                let other = scene.with_obstacles(&moved).unwrap();
+                let out = run(&other, side);
+                assert_eq!(out.trajectory, base.trajectory, "{dangers:?}");
+                assert_eq!(out.path, base.path);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_mirrored_scene_walked_keeping_right_is_the_mirror_image_of_keeping_left() {
+    // x → -x maps keep-left onto keep-right exactly (docs/model.md §6.3),
+    // tie-breaks included: every position is the mirror image, bit for bit.
+    let scenes = [
+        slalom(),
+        Scene::new(
+            0.0,
+            0.0,
+            &[obstacle(0.0, -5.0, 1.0, 0.7), obstacle(0.0, 4.0, 1.5, 0.2)],
+        )
+        .unwrap(),
+        Scene::new(
+            -1.5,
+            2.0,
+            &[
+                obstacle(-1.2, -7.0, 0.8, 0.5),
+                obstacle(0.3, -1.0, 1.6, 0.5),
+                obstacle(2.1, 5.0, 1.0, 0.5),
+            ],
+        )
+        .unwrap(),
+    ];
+    for scene in scenes {
+        let left = run(&scene, WalkingSide::Left);
+        let right = run(&scene.mirrored(), WalkingSide::Right);
+        assert_eq!(left.reached_goal, right.reached_goal);
+        assert_eq!(left.trajectory.len(), right.trajectory.len());
+        for ((a, ta), (b, tb)) in left.trajectory.iter().zip(&right.trajectory) {
+            assert_eq!((a.x, a.y, ta), (-b.x, b.y, tb));
+        }
+        assert_eq!(left.path, right.path.mirrored());
+    }
+}
+
+#[test]
+fn the_same_disc_listed_twice_pushes_twice_as_hard() {
+    // The pushes add: a duplicate doubles the obstacle's push, so the walker
+    // keeps farther from it than from the disc alone.
+    let o = obstacle(-0.6, 0.0, 1.0, 0.5);
+    let once = Scene::new(0.0, 0.0, &[o]).unwrap();
+    let twice = Scene::new(0.0, 0.0, &[o, o]).unwrap();
+    let (a, b) = (
+        run(&once, WalkingSide::Left),
+        run(&twice, WalkingSide::Left),
+    );
+    let (ca, cb) = (clearances(&once, &a)[0], clearances(&twice, &b)[0]);
+    let (xa, xb) = (x_at(&a, 0.0), x_at(&b, 0.0));
+    eprintln!("once: clearance {ca:.4}, x {xa:.4}; twice: clearance {cb:.4}, x {xb:.4}");
+    assert!(a.reached_goal && b.reached_goal);
+    assert!(xa > o.center.x + o.radius_m && xb > xa, "{xa} {xb}");
+    assert!(cb > ca, "{ca} {cb}");
+}
+
+#[test]
+fn the_walker_never_enters_any_of_several_obstacles_on_many_seeded_scenes() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut scenes, mut walks, mut reached) = (0, 0, 0);
+    let mut closest = f64::INFINITY;
+    while scenes < 200 {
+        let n = 2 + scenes % 2; // two or three obstacles
+        let obstacles: Vec<Obstacle> = (0..n)
+            .map(|_| {
+                obstacle(
+                    rng.random_range(-5.0..=5.0),
+                    rng.random_range(-10.0..=8.0),
+                    rng.random_range(0.5..=1.5),
+                    rng.random_range(0.0..=1.0),
+                )
+            })
+            .collect();
+        let Ok(scene) = Scene::new(
+            rng.random_range(-4.0..=4.0),
+            rng.random_range(-4.0..=4.0),
+            &obstacles,
+        ) else {
+            continue;
+        };
+        scenes += 1;
+        for side in SIDES {
+            let out = run(&scene, side);
+            walks += 1;
+            for (p, t) in &out.trajectory {
+                for o in scene.obstacles() {
+                    let c = o.clearance_m(p);
+                    closest = closest.min(c);
+                    assert!(c >= 0.0, "inside {o:?} at t = {t}: {p:?}");
+                }
+                assert!(p.x.abs() <= WALL_X_M, "through a wall at t = {t}: {p:?}");
+            }
+            reached += out.reached_goal as usize;
+        }
+    }
+    eprintln!("{reached} of {walks} walks reached the goal; closest approach {closest:.3} m");
+    assert!(reached * 100 >= walks * 90, "only {reached} of {walks}");
+    assert!(closest > 0.05, "closest approach {closest} m");
+}

@@ -32,7 +32,8 @@ pub struct ModelCard {
     /// (see `policy::observation`); requests outside them are refused (422).
     pub weight_ranges: WeightRanges,
     pub training: TrainingInfo,
-    /// Mean episode reward `R` of the final evaluation (SPEC §4 units);
+    /// Mean episode reward `R` of the final evaluation (in the units of a
+    /// plan's `reward.total`);
     /// `null` for an untrained model (e.g. a test fixture).
     pub final_mean_reward: Option<f64>,
     pub reward_curve: RewardCurve,

@@ -15,7 +15,7 @@ use super::viewer;
 #[openapi(
     info(
         title = "pedplan",
-        description = "Plans a pedestrian's path through a 10 m × 22 m corridor around an obstacle, according to the obstacle's danger and the walker's personality: a PPO-trained policy (ONNX), a reward optimiser, and the Social Force Model baseline, each with the reward breakdown of SPEC §4.\n\nErrors are `application/problem+json` (RFC 9457); invalid fields are listed under `errors` with a JSON pointer each. Interactive docs: `/docs`.",
+        description = "Plans a pedestrian's path through a 10 m × 22 m corridor around up to 16 obstacles, according to each obstacle's danger and the walker's personality: a PPO-trained policy (ONNX), a reward optimiser, and the Social Force Model baseline. Every path comes with its reward broken into six terms (length, direction changes, sideways movement, walking side, nearness to the walls, obstacles; each raw, weighted by the personality, and summed) and with plain measures such as its clearance from each obstacle.\n\nErrors are `application/problem+json` (RFC 9457); invalid fields are listed under `errors` with a JSON pointer each. Interactive docs: `/docs`.",
         license(name = "MIT")
     ),
     paths(

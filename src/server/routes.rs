@@ -77,11 +77,15 @@ fn planner_label(q: &PlanQuery) -> &'static str {
     tag = "planning",
     request_body(
         content = PlanRequest,
-        description = "The scene and the walker. Only `start` and `goal` are required.",
+        description = "The scene and the walker. Only `start` and `goal` are required. Obstacles come as a list, `obstacles` (up to 16), or one as `obstacle`.",
         example = json!({
             "start": {"x": -1.0, "y": -12.0},
             "goal": {"x": -2.0, "y": 10.0},
-            "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+            "obstacles": [
+                {"x": 2.5, "y": -6.0, "radius": 0.8, "danger": 0.3},
+                {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+                {"x": -3.5, "y": 5.0, "radius": 1.5, "danger": 0.5}
+            ],
             "personality": {"preset": "default", "weights": {"obstacle": 0.2}, "bias": 40.0, "walking_side": "left"},
             "planner": "policy",
             "sfm": false
@@ -92,13 +96,13 @@ fn planner_label(q: &PlanQuery) -> &'static str {
         (status = 400, description = "The body is not valid JSON (including numbers too large for a 64-bit float)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid fields: wrong types, unknown or missing fields, out-of-range values, start or goal inside the obstacle, unknown preset or model, a personality outside the model's trained ranges", body = Problem, content_type = "application/problem+json",
+        (status = 422, description = "Invalid fields, each named by its JSON pointer: wrong types, unknown or missing fields, out-of-range values (an obstacle entry as `/obstacles/3/radius`), more than 16 obstacles (`/obstacles`), both `obstacle` and `obstacles` (`/obstacle`), a start or goal inside an obstacle (`/start` or `/goal`, the message naming the obstacle, e.g. `/obstacles/2`), an unknown preset or model; for the policy planner, a personality outside the model's trained ranges or more obstacles of danger above 0 than the model takes (`/obstacles`; the optimiser plans both)", body = Problem, content_type = "application/problem+json",
             example = json!({
                 "type": "urn:pedplan:problem:validation",
                 "title": "The request has invalid fields",
                 "status": 422,
-                "detail": "/obstacle/radius: must be between 0.5 and 2 (metres); got 3",
-                "errors": [{"pointer": "/obstacle/radius", "message": "must be between 0.5 and 2 (metres); got 3"}]
+                "detail": "/obstacles/3/radius: must be between 0.5 and 2 (metres); got 3",
+                "errors": [{"pointer": "/obstacles/3/radius", "message": "must be between 0.5 and 2 (metres); got 3"}]
             })),
         (status = 503, description = "A policy request while no policy model is loaded (use `planner: optimizer`), or the request took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
         (status = 500, description = "A server fault; its cause is logged under the request's x-request-id", body = Problem, content_type = "application/problem+json"),
@@ -162,7 +166,11 @@ fn json_response<T: Serialize>(value: &T, capacity: usize) -> Response {
         description = "Up to the batch limit (10 000 by default) plan requests.",
         example = json!({"queries": [
             {"start": {"x": -1.0}, "goal": {"x": -2.0}},
-            {"start": {"x": -1.0}, "goal": {"x": -2.0}, "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8}}
+            {"start": {"x": -1.0}, "goal": {"x": -2.0}, "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8}},
+            {"start": {"x": -1.0}, "goal": {"x": -2.0}, "obstacles": [
+                {"x": -1.2, "y": -4.0, "radius": 1.0, "danger": 0.8},
+                {"x": 1.5, "y": 3.0, "radius": 1.2, "danger": 0.4}
+            ]}
         ]})
     ),
     responses(
@@ -178,7 +186,7 @@ fn json_response<T: Serialize>(value: &T, capacity: usize) -> Response {
                 "detail": "2 fields are invalid; fix each one listed under `errors`",
                 "errors": [
                     {"pointer": "/queries/1/start/x", "message": "must be between -5 and 5 (metres across the corridor); got 9"},
-                    {"pointer": "/queries/4/personality/preset", "message": "unknown preset \"brave\"; use one of default, law_abiding, cautious, hurried, keep_right (see GET /v1/personalities)"}
+                    {"pointer": "/queries/4/obstacles/2/danger", "message": "must be between 0 and 1 (danger level); got 1.5"}
                 ]
             })),
         (status = 503, description = "Policy queries while no policy model is loaded, or the batch took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
@@ -272,7 +280,10 @@ pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
         example = json!({
             "start": {"x": -1.0},
             "goal": {"x": -2.0},
-            "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+            "obstacles": [
+                {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
+                {"x": 1.0, "y": 6.0, "radius": 0.8, "danger": 0.4}
+            ],
             "path": [
                 {"x": -1.0, "y": -12.0}, {"x": -1.0, "y": -10.0}, {"x": -1.0, "y": -8.0}, {"x": -1.5, "y": -6.0},
                 {"x": -2.5, "y": -4.0}, {"x": -3.0, "y": -2.0}, {"x": -3.0, "y": 0.0}, {"x": -3.0, "y": 2.0},
@@ -285,7 +296,7 @@ pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
         (status = 400, description = "The body is not valid JSON", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid fields, e.g. a path point off its node line or outside the corridor", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid fields, each named by its JSON pointer: a path point off its node line or outside the corridor, and the scene's problems as for `POST /v1/plan` (an obstacle entry as `/obstacles/3/radius`, more than 16 obstacles, both obstacle forms, a start or goal inside an obstacle)", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn evaluate_route(

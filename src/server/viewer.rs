@@ -55,7 +55,7 @@ static CSP: LazyLock<HeaderValue> = LazyLock::new(|| {
 
 /// The path viewer page.
 ///
-/// Draws the corridor to scale with the obstacle and the paths of the policy,
+/// Draws the corridor to scale with its obstacles and the paths of the policy,
 /// the optimiser and the SFM for a scene the user drags about, each with its
 /// reward breakdown; people would rather look at a path than read twelve
 /// coordinates.

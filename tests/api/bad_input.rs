@@ -1,4 +1,5 @@
-//! Each class of bad input of SPEC §9 is a 4xx problem+json that names the field.
+//! Each class of bad input (docs/model.md §11.5) is a 4xx problem+json that
+//! names the field; several obstacles' own cases are in `obstacles.rs`.
 
 use serde_json::{Value, json};
 
@@ -179,9 +180,9 @@ async fn unknown_and_missing_fields_are_a_422_naming_them() {
     refused(
         &app,
         "/v1/plan",
-        r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[]}"#,
+        r#"{"start":{"x":0},"goal":{"x":0},"obstacls":[]}"#,
         422,
-        Some("/obstacles"),
+        Some("/obstacls"),
     )
     .await;
     refused(

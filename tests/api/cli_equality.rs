@@ -135,3 +135,117 @@ async fn a_bad_request_gives_the_same_problem_from_the_cli_and_the_server() {
     }
     app.stop().await;
 }
+
+/// Three obstacles, listed out of their order along the corridor.
+fn three_obstacles() -> Value {
+    json!([
+        {"x": 3.5, "y": -6.0, "radius": 0.8, "danger": 0.4},
+        {"x": -1.0, "y": 0.0, "radius": 1.0, "danger": 0.9},
+        {"x": -3.0, "y": 5.0, "radius": 1.5, "danger": 0.6},
+    ])
+}
+
+#[tokio::test]
+async fn plans_with_several_obstacles_give_the_same_json_from_the_cli_and_the_server() {
+    let app = spawn_app().await;
+    for extra in [
+        json!({"sfm": true}),
+        json!({"planner": "optimizer", "sfm": true}),
+        json!({"personality": {"preset": "keep_right"}}),
+    ] {
+        let mut request =
+            json!({"start": {"x": -1.0}, "goal": {"x": -0.5}, "obstacles": three_obstacles()});
+        for (k, v) in extra.as_object().unwrap() {
+            request[k] = v.clone();
+        }
+        let cli =
+            assert_cli_matches_server(&app, &["plan", "-", "--compact"], "/v1/plan", &request)
+                .await;
+        assert_eq!(
+            cli["metrics"]["obstacle_clearances_m"]
+                .as_array()
+                .unwrap()
+                .len(),
+            3,
+            "{cli}"
+        );
+    }
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn evaluate_with_several_obstacles_gives_the_same_json_from_the_cli_and_the_server() {
+    let app = spawn_app().await;
+    let request = json!({
+        "start": {"x": -1.0}, "goal": {"x": -0.5},
+        "obstacles": three_obstacles(),
+        "path": path_json(-1.0, [-1.0, -1.2, -1.4, -1.2, -1.0, -1.0, -1.3, -1.6, -1.0, -0.5], -0.5),
+    });
+    let v = assert_cli_matches_server(&app, &["evaluate", "-"], "/v1/evaluate", &request).await;
+    assert_eq!(
+        v["metrics"]["obstacle_clearances_m"]
+            .as_array()
+            .unwrap()
+            .len(),
+        3
+    );
+    app.stop().await;
+}
+
+#[tokio::test]
+async fn bad_several_obstacle_requests_give_the_same_problem_from_the_cli_and_the_server() {
+    let app = spawn_app().await;
+    let seventeen = vec![r#"{"x":4,"y":0,"radius":0.5,"danger":0.5}"#; 17].join(",");
+    let five = vec![r#"{"x":4,"y":0,"radius":0.5,"danger":0.5}"#; 5].join(",");
+    for (route, args, body) in [
+        // Both forms.
+        (
+            "/v1/plan",
+            &["plan", "-"][..],
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacle":{"x":1,"y":0,"radius":1,"danger":0.5},"obstacles":[]}"#.to_string(),
+        ),
+        // 17 obstacles.
+        (
+            "/v1/plan",
+            &["plan", "-"][..],
+            format!(r#"{{"start":{{"x":0}},"goal":{{"x":0}},"obstacles":[{seventeen}]}}"#),
+        ),
+        // More counting obstacles than the model takes.
+        (
+            "/v1/plan",
+            &["plan", "-"][..],
+            format!(r#"{{"start":{{"x":0}},"goal":{{"x":0}},"obstacles":[{five}]}}"#),
+        ),
+        // A bad entry, a non-object entry, a wrong type in an entry.
+        (
+            "/v1/plan",
+            &["plan", "-"][..],
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":1,"y":0,"radius":1,"danger":0.5},{"x":1,"y":0,"radius":1,"danger":0.5},{"x":1,"y":0,"radius":1,"danger":0.5},{"x":1,"y":0,"radius":3,"danger":0.5}]}"#.to_string(),
+        ),
+        (
+            "/v1/plan",
+            &["plan", "-"][..],
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":1,"y":0,"radius":1,"danger":0.5},7]}"#.to_string(),
+        ),
+        (
+            "/v1/evaluate",
+            &["evaluate", "-"][..],
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":1,"y":0,"radius":"big","danger":0.5}],"path":[]}"#.to_string(),
+        ),
+        // The start inside the third obstacle.
+        (
+            "/v1/plan",
+            &["plan", "-"][..],
+            r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":4,"y":0,"radius":0.5,"danger":0.5},{"x":4,"y":0,"radius":0.5,"danger":0.5},{"x":0,"y":-11.5,"radius":1,"danger":0.5}]}"#.to_string(),
+        ),
+    ] {
+        let (code, _, err) = pedplan(&app, args, &body);
+        assert_eq!(code, 2, "{body}: {err}");
+        let cli: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("{e}: {err}"));
+        let r = app.post_raw(route, body.clone(), Some("application/json")).await;
+        assert_eq!(r.status().as_u16(), 422, "{body}");
+        let server: Value = r.json().await.unwrap();
+        assert_eq!(cli, server, "{body}");
+    }
+    app.stop().await;
+}

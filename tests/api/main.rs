@@ -5,6 +5,7 @@ mod batch;
 mod cli_equality;
 mod endpoints;
 mod helpers;
+mod obstacles;
 mod openapi;
 mod operations;
 mod policy;

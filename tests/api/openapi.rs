@@ -71,3 +71,53 @@ fn every_endpoint_of_spec_section_9_is_documented_with_its_error_responses() {
         );
     }
 }
+
+#[test]
+fn the_document_explains_itself_without_citing_a_contract_users_do_not_have() {
+    // Its readers (SDK users) have no "SPEC"; descriptions say what a field
+    // means instead of pointing elsewhere.
+    for needle in ["SPEC", "§"] {
+        assert!(
+            !COMMITTED.contains(needle),
+            "openapi/openapi.json cites {needle:?}: describe the field instead"
+        );
+    }
+}
+
+#[test]
+fn several_obstacles_are_documented_with_their_limit_and_examples() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    let schemas = &doc["components"]["schemas"];
+    for request in ["PlanRequest", "EvaluateRequest"] {
+        let props = &schemas[request]["properties"];
+        let list = &props["obstacles"];
+        let text = list["description"].as_str().unwrap_or_default();
+        assert!(text.contains("up to 16"), "{request}: {list}");
+        assert!(
+            text.contains("order") && text.contains("obstacle_clearances_m"),
+            "{request}.obstacles says the order is kept: {text}"
+        );
+        let one = props["obstacle"]["description"]
+            .as_str()
+            .unwrap_or_default();
+        assert!(one.contains("both"), "{request}.obstacle: {one}");
+    }
+    let clearances = &schemas["Metrics"]["properties"]["obstacle_clearances_m"];
+    assert_eq!(clearances["type"], "array", "{clearances}");
+    assert!(
+        schemas["Metrics"]["required"]
+            .as_array()
+            .unwrap()
+            .contains(&Value::from("obstacle_clearances_m"))
+    );
+    for path in ["/v1/plan", "/v1/evaluate", "/v1/plan/batch"] {
+        let example =
+            &doc["paths"][path]["post"]["requestBody"]["content"]["application/json"]["example"];
+        assert!(
+            example.to_string().contains("\"obstacles\""),
+            "{path}: the example shows a list of obstacles"
+        );
+    }
+    let problem = doc["paths"]["/v1/plan"]["post"]["responses"]["422"].to_string();
+    assert!(problem.contains("/obstacles/3/radius"), "{problem}");
+}
