@@ -1,7 +1,8 @@
-//! Policy inference in-process: one plan (observation → ONNX Runtime → path →
-//! reward breakdown) and a batch of 1 000, on a random two-mode graph with
-//! hidden layers 128-128 (the bundled model's shape: two means and a gate). Results and command: docs/benchmarks.md,
-//! section "Policy inference".
+//! Policy inference in-process: one plan (observation → ONNX Runtime → the
+//! best of the candidate paths by exact reward → reward breakdown) and a batch
+//! of 1 000, on a random graph of the bundled model's shape (hidden layers
+//! 128-128, four candidate paths), each scene with four obstacles. Results
+//! and command: docs/benchmarks.md, section "Policy inference".
 //!
 //! Run with `make bench` or `cargo bench --bench policy` (needs `make ort`).
 
@@ -18,7 +19,10 @@ use pedplan::plan::{PolicyPlanner, plan_batch, plan_one};
 use pedplan::policy::observation::{OBS_DIM, encode};
 use pedplan::policy::onnx::write_model;
 use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
-use pedplan::policy::testing::{fixture_card, random_mixture_graph};
+use pedplan::policy::testing::{fixture_card, random_candidate_graph};
+
+/// Candidate paths of the bundled model.
+const CANDIDATES: usize = 4;
 use pedplan::reward::evaluate;
 use pedplan::scene::{Obstacle, Scene};
 
@@ -26,17 +30,21 @@ fn queries(n: usize) -> Vec<PlanQuery> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut out = Vec::with_capacity(n);
     while out.len() < n {
-        let o = Obstacle::new(
-            rng.random_range(-4.0..4.0),
-            rng.random_range(-8.0..6.0),
-            rng.random_range(0.5..2.0),
-            rng.random_range(0.0..1.0),
-        )
-        .unwrap();
+        let obstacles: Vec<Obstacle> = (0..4)
+            .map(|_| {
+                Obstacle::new(
+                    rng.random_range(-4.0..4.0),
+                    rng.random_range(-8.0..6.0),
+                    rng.random_range(0.5..2.0),
+                    rng.random_range(0.05..1.0),
+                )
+                .unwrap()
+            })
+            .collect();
         let Ok(scene) = Scene::new(
             rng.random_range(-5.0..5.0),
             rng.random_range(-5.0..5.0),
-            &[o],
+            &obstacles,
         ) else {
             continue;
         };
@@ -58,7 +66,7 @@ fn queries(n: usize) -> Vec<PlanQuery> {
 
 fn bench_policy(c: &mut Criterion) {
     let dir = tempfile::tempdir().unwrap();
-    let graph = random_mixture_graph(2024, OBS_DIM, &[128, 128], 5.0);
+    let graph = random_candidate_graph(2024, OBS_DIM, &[128, 128], 5.0, CANDIDATES);
     write_model(dir.path(), "default", &graph, &fixture_card()).unwrap();
     let mut config = RuntimeConfig::new(dir.path());
     config.sessions = 1;

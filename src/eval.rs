@@ -336,6 +336,115 @@ impl FigureScenes {
     }
 }
 
+/// Two obstacles of the "among others" check, off (a)'s path: one behind
+/// the swept obstacle on the far side, one ahead near the other wall.
+fn among_others(fig: &FigureScenes) -> [Obstacle; 2] {
+    let o = fig.c.obstacles()[0];
+    let far = if o.center.x < 0.0 { 3.2 } else { -3.2 };
+    [
+        Obstacle::new(far, -6.0, 1.0, 0.6).expect("valid"),
+        Obstacle::new(far * 0.9, 6.0, 0.8, 0.9).expect("valid"),
+    ]
+}
+
+/// `scene` with `others` added after its own obstacles.
+fn with_others(scene: &Scene, others: &[Obstacle]) -> Scene {
+    let mut all = scene.obstacles().to_vec();
+    all.extend_from_slice(others);
+    scene.with_obstacles(&all).expect("valid")
+}
+
+/// The several-obstacle panels of the report: a scene with two obstacles
+/// and one with three, each drawn with the policy, optimiser and SFM paths.
+fn multi_obstacle_scenes() -> [(&'static str, &'static str, Scene); 2] {
+    let o = |x, y, r, d| Obstacle::new(x, y, r, d).expect("valid");
+    [
+        (
+            "e",
+            "(e) two obstacles: a bin and a puddle",
+            Scene::new(
+                -1.0,
+                -1.5,
+                &[o(-1.2, -4.0, 1.0, 0.9), o(-2.5, 4.0, 1.5, 0.4)],
+            )
+            .expect("valid"),
+        ),
+        (
+            "f",
+            "(f) three obstacles: two pillars and a scooter",
+            Scene::new(
+                -2.0,
+                -1.0,
+                &[
+                    o(-2.0, -6.0, 0.8, 1.0),
+                    o(-0.5, 0.0, 1.2, 0.7),
+                    o(-3.5, 5.0, 1.0, 0.5),
+                ],
+            )
+            .expect("valid"),
+        ),
+    ]
+}
+
+/// Draws the several-obstacle panels into `fig_dir`, three images a panel
+/// (policy, optimiser, SFM); returns `(title, [files])`.
+pub fn draw_multi_panels(
+    fig_dir: &std::path::Path,
+    policy: &PlanFn,
+) -> anyhow::Result<Vec<(&'static str, [String; 3])>> {
+    use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR, PlotPath, SFM_COLOR, draw_scene};
+    std::fs::create_dir_all(fig_dir)?;
+    let p = Preset::Default.personality();
+    let panels = multi_obstacle_scenes();
+    let queries: Vec<(Scene, Personality)> = panels.iter().map(|(_, _, s)| (*s, p)).collect();
+    let pol = policy(&queries)?;
+    let opt = optimum_paths(&queries, &pol);
+    let mut out = Vec::new();
+    for (((key, title, scene), pu), ou) in panels.iter().zip(&pol).zip(&opt) {
+        let pts = |path: &Path| path.nodes().iter().map(|q| (q.x, q.y)).collect::<Vec<_>>();
+        let mut files = Vec::new();
+        for (who, u, color) in [
+            ("policy", pu, POLICY_COLOR),
+            ("optimizer", ou, OPTIMIZER_COLOR),
+        ] {
+            let path = Path::from_free_nodes_unchecked(scene, u);
+            let r = evaluate(scene, &p, &path).reward.total;
+            let file = format!("multi_{key}_{who}.png");
+            draw_scene(
+                &fig_dir.join(&file),
+                scene,
+                &[PlotPath {
+                    label: format!("{who} (R = {r:.3})"),
+                    color,
+                    points: pts(&path),
+                    dashed: false,
+                    markers: true,
+                }],
+                &format!("{title}: {who}"),
+            )?;
+            files.push(file);
+        }
+        let sfm = simulate(scene, p.walking_side, &SfmParams::default());
+        let rs = evaluate(scene, &p, &sfm.path).reward.total;
+        let file = format!("multi_{key}_sfm.png");
+        draw_scene(
+            &fig_dir.join(&file),
+            scene,
+            &[PlotPath {
+                label: format!("SFM (R = {rs:.3})"),
+                color: SFM_COLOR,
+                points: sfm.trajectory.iter().map(|(q, _)| (q.x, q.y)).collect(),
+                dashed: false,
+                markers: false,
+            }],
+            &format!("{title}: SFM"),
+        )?;
+        files.push(file);
+        out.push((*title, files.try_into().expect("three images")));
+    }
+    Ok(out)
+}
+
 /// `x` of the path at height `y` (linear between nodes).
 fn path_x_at(scene: &Scene, u: &[f64; FREE_NODES], y: f64) -> f64 {
     let path = Path::from_free_nodes_unchecked(scene, u);
@@ -435,6 +544,35 @@ pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
         name: "(d) at danger 1 the path stays out, ≥ 0.3 m further than at 0.1",
         passed: c1 >= 0.0 && c1 >= c01 + 0.3,
         detail: format!("clearance {c1:.3} m at danger 1, {c01:.3} m at danger 0.1"),
+    });
+    // (c)/(d) among others: the same sweep with two more obstacles in the
+    // scene, off the path; the swept obstacle's own clearance must not fall.
+    let others = among_others(&fig);
+    let among: Vec<(Scene, Personality)> = dangers
+        .iter()
+        .map(|d| (with_others(&fig.at_danger(*d), &others), p))
+        .collect();
+    let among_u = policy(&among)?;
+    let own: Vec<f64> = among
+        .iter()
+        .zip(&among_u)
+        .map(|((s, _), u)| {
+            evaluate(s, &p, &Path::from_free_nodes_unchecked(s, u))
+                .metrics
+                .obstacle_clearances_m[0]
+        })
+        .collect();
+    let monotone_among = own.windows(2).all(|w| w[1] >= w[0] - MONOTONE_TOLERANCE_M);
+    checks.push(Behaviour {
+        name: "(c)/(d) among two other obstacles: clearance rises with danger, out at danger 1",
+        passed: monotone_among && own[10] >= 0.0 && own[10] >= own[1] + 0.3,
+        detail: format!(
+            "the swept obstacle's clearance at danger 0, 0.1, …, 1: [{}] m",
+            own.iter()
+                .map(|c| format!("{c:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     });
     let sfm_c = simulate(&fig.c, p.walking_side, &SfmParams::default()).path;
     let sfm_d = simulate(&fig.d, p.walking_side, &SfmParams::default()).path;
@@ -585,6 +723,7 @@ pub fn report_markdown(
     h: &HeldOut,
     checks: &[Behaviour],
     figures: &[(&str, String, String)],
+    multi: &[(&str, [String; 3])],
     fig_rel_dir: &str,
 ) -> String {
     let mut s = format!(
@@ -644,7 +783,7 @@ pub fn report_markdown(
         ));
     }
     s.push_str(
-        "\n## Behaviours of SPEC §7 (default personality, keep-left)\n\n| behaviour | result | numbers |\n|---|---|---|\n",
+        "\n## Behaviours of docs/model.md §8 (default personality, keep-left)\n\n| behaviour | result | numbers |\n|---|---|---|\n",
     );
     for c in checks {
         s.push_str(&format!(
@@ -659,6 +798,16 @@ pub fn report_markdown(
         s.push_str(&format!(
             "| ![{title}: policy]({fig_rel_dir}/{pol}) | ![{title}: SFM]({fig_rel_dir}/{sfm}) |\n"
         ));
+    }
+    if !multi.is_empty() {
+        s.push_str(
+            "\n## Several obstacles: policy, optimiser and SFM\n\nDefault personality, keep-left.\n\n| policy | optimiser | SFM |\n|---|---|---|\n",
+        );
+        for (title, [pol, opt, sfm]) in multi {
+            s.push_str(&format!(
+                "| ![{title}: policy]({fig_rel_dir}/{pol}) | ![{title}: optimiser]({fig_rel_dir}/{opt}) | ![{title}: SFM]({fig_rel_dir}/{sfm}) |\n"
+            ));
+        }
     }
     s
 }
@@ -739,6 +888,7 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(std::path::Path::new("."));
     let figures = draw_figure4(&report_dir.join(&args.figures), &planner)?;
+    let multi = draw_multi_panels(&report_dir.join(&args.figures), &planner)?;
     let command = format!(
         "pedplan eval --model {} --queries {} --out {}",
         args.model.display(),
@@ -751,6 +901,7 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
         &held_out,
         &checks,
         &figures,
+        &multi,
         &args.figures,
     );
     std::fs::write(&args.out, md).with_context(|| format!("writing {}", args.out.display()))?;

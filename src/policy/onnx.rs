@@ -678,6 +678,8 @@ pub fn write_model(
     let mut card = card.clone();
     card.id = id.into();
     card.onnx_sha256 = sha256_hex(&bytes);
+    // The card states the graph's output shape as it is.
+    card.action.candidates = graph.candidate_count();
     let json = serde_json::to_vec_pretty(&card).expect("a model card serialises");
     write_atomically(&dir.join(format!("{id}.onnx")), &bytes)?;
     write_atomically(&dir.join(format!("{id}.json")), &json)?;

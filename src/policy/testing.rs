@@ -112,6 +112,25 @@ pub fn random_mixture_graph(
     g
 }
 
+/// [`random_graph`] with `k - 1` seeded random candidate means beside its
+/// output layer: a `K`-candidate graph (`[N, K, 10]`) of the bundled model's
+/// shape.
+pub fn random_candidate_graph(
+    seed: u64,
+    obs_dim: usize,
+    hidden: &[usize],
+    offset_scale: f32,
+    k: usize,
+) -> PolicyGraph {
+    let mut g = random_graph(seed, obs_dim, hidden, offset_scale);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xca4d);
+    let in_dim = g.layers.last().expect("at least one layer").in_dim;
+    g.candidate_means = (1..k)
+        .map(|_| random_dense(&mut rng, in_dim, FREE_NODES))
+        .collect();
+    g
+}
+
 /// A card for a fixture model (id and hash are filled in by `write_model`).
 pub fn fixture_card() -> ModelCard {
     let mut card = ModelCard::new(
