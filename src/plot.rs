@@ -1,6 +1,7 @@
 //! Drawings of a scene and its paths (SVG or PNG, by the output's extension):
-//! the corridor to scale, walls, start and goal lines, the obstacle shaded by
-//! its danger, and each path in its own colour with a legend.
+//! the corridor to scale, walls, start and goal lines, every obstacle shaded
+//! by its danger (numbered by its place in the list when there are several),
+//! and each path in its own colour with a legend.
 //!
 //! Used by `pedplan plot` and by the evaluation report's figures.
 
@@ -9,6 +10,7 @@ use std::path::Path as FsPath;
 use anyhow::{Context, Result, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::scene::{GOAL_Y_M, START_Y_M, Scene, WALL_X_M};
 
@@ -79,8 +81,9 @@ where
     let (w, _) = root.dim_in_pixel();
     let (area, legend_area) = root.split_horizontally(w.saturating_sub(LEGEND_PX));
     let mut legend: Vec<(String, RGBColor, LegendKind)> = Vec::new();
+    let (title, title_px) = fitted_title(&area, title);
     let mut chart = ChartBuilder::on(&area)
-        .caption(title, ("sans-serif", 18))
+        .caption(title, ("sans-serif", title_px))
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
@@ -126,48 +129,53 @@ where
             )))
             .map_err(err)?;
     }
-    // Every obstacle, shaded by its danger, labelled with its index.
-    let several = scene.obstacles().len() > 1;
-    for (i, o) in scene.obstacles().iter().enumerate() {
-        let ring: Vec<(f64, f64)> = (0..96)
-            .map(|i| {
-                let a = i as f64 / 96.0 * std::f64::consts::TAU;
-                (
-                    o.center.x + o.radius_m * a.cos(),
-                    o.center.y + o.radius_m * a.sin(),
-                )
-            })
-            .collect();
-        let shade = RGBColor(214, 39, 40).mix(0.1 + 0.75 * o.danger);
+    // Every obstacle, shaded by its danger: all the discs first, then all the
+    // outlines, so that where discs overlap each one's edge still shows.
+    let obstacles = scene.obstacles();
+    let several = obstacles.len() > 1;
+    let rings: Vec<Vec<(f64, f64)>> = obstacles
+        .iter()
+        .map(|o| {
+            (0..=96)
+                .map(|k| {
+                    let a = k as f64 / 96.0 * std::f64::consts::TAU;
+                    (
+                        o.center.x + o.radius_m * a.cos(),
+                        o.center.y + o.radius_m * a.sin(),
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    for (o, ring) in obstacles.iter().zip(&rings) {
         chart
-            .draw_series(std::iter::once(Polygon::new(ring.clone(), shade.filled())))
+            .draw_series(std::iter::once(Polygon::new(
+                ring.clone(),
+                danger_shade(o.danger).filled(),
+            )))
             .map_err(err)?;
-        if several {
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    format!("{i}"),
-                    (o.center.x - 0.12, o.center.y + 0.25),
-                    ("sans-serif", 13),
-                )))
-                .map_err(err)?;
-        }
-        legend.push((
-            if several {
-                format!("obstacle {i}: r={} m, danger={}", o.radius_m, o.danger)
-            } else {
-                format!("obstacle r={} m, danger={}", o.radius_m, o.danger)
-            },
-            RGBColor(214, 39, 40),
-            LegendKind::Disc(0.1 + 0.75 * o.danger),
-        ));
-        let mut closed = ring;
-        closed.push(closed[0]);
+    }
+    for ring in &rings {
         chart
             .draw_series(LineSeries::new(
-                closed,
-                RGBColor(214, 39, 40).stroke_width(1),
+                ring.iter().copied(),
+                OBSTACLE_COLOR.stroke_width(1),
             ))
             .map_err(err)?;
+    }
+    for (i, o) in obstacles.iter().enumerate() {
+        legend.push((
+            if several {
+                format!(
+                    "obstacle {i}: r={:.2} m, danger={:.2}",
+                    o.radius_m, o.danger
+                )
+            } else {
+                format!("obstacle r={:.2} m, danger={:.2}", o.radius_m, o.danger)
+            },
+            OBSTACLE_COLOR,
+            LegendKind::Disc(danger_shade(o.danger)),
+        ));
     }
     // Paths.
     for p in paths {
@@ -208,6 +216,16 @@ where
             Text::new("G", (g.x + 0.25, g.y - 0.6), ("sans-serif", 14)),
         ])
         .map_err(err)?;
+    // Each obstacle's index (its place in the request's list) on a white
+    // badge at its centre, above the paths so that it stays readable.
+    if several {
+        for (i, o) in obstacles.iter().enumerate() {
+            // Backend pixels, made relative to `root` (a tile of a larger figure, perhaps).
+            let (px, py) = chart.backend_coord(&(o.center.x, o.center.y));
+            let (bx, by) = root.get_base_pixel();
+            draw_badge(root, (px - bx, py - by), i)?;
+        }
+    }
     // The legend, beside the corridor.
     for (i, (label, color, kind)) in legend.iter().enumerate() {
         let y = 50 + 24 * i as i32;
@@ -225,9 +243,14 @@ where
                         .map_err(err)?;
                 }
             }
-            LegendKind::Disc(alpha) => legend_area
-                .draw(&Circle::new((20, y), 7, color.mix(*alpha).filled()))
-                .map_err(err)?,
+            LegendKind::Disc(shade) => {
+                legend_area
+                    .draw(&Circle::new((20, y), 9, shade.filled()))
+                    .map_err(err)?;
+                legend_area
+                    .draw(&Circle::new((20, y), 9, color.stroke_width(1)))
+                    .map_err(err)?;
+            }
         }
         legend_area
             .draw(&Text::new(label.clone(), (40, y - 7), ("sans-serif", 13)))
@@ -239,11 +262,79 @@ where
 /// Width of the legend column, pixels.
 const LEGEND_PX: u32 = 260;
 
+/// The caption at the largest size from 18 px down to 12 px at which it fits
+/// the width of `area` (a scene with many obstacles has a long one), cut
+/// short with "…" if it does not fit even at 12 px.
+fn fitted_title<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str) -> (String, u32) {
+    let room = area.dim_in_pixel().0.saturating_sub(20);
+    let fits = |text: &str, px: u32| {
+        area.estimate_text_size(text, &("sans-serif", px).into_text_style(area))
+            .map_or(true, |(w, _)| w <= room)
+    };
+    for px in [18, 16, 14, 12] {
+        if fits(title, px) {
+            return (title.to_string(), px);
+        }
+    }
+    let mut chars: Vec<char> = title.chars().collect();
+    while chars.pop().is_some() {
+        let head: String = chars.iter().collect();
+        let cut = format!("{}…", head.trim_end_matches([',', ' ']));
+        if fits(&cut, 12) {
+            return (cut, 12);
+        }
+    }
+    (String::new(), 12)
+}
+
 /// How a legend entry is drawn.
 enum LegendKind {
     Line,
     Dashed,
-    Disc(f64),
+    /// An obstacle, by its shade.
+    Disc(RGBAColor),
+}
+
+/// Outline of the obstacles.
+const OBSTACLE_COLOR: RGBColor = RGBColor(139, 0, 0);
+
+/// An obstacle's shade, as in the path viewer: from a faint yellow at
+/// danger 0 to a strong red at danger 1 (hue 50° → 0°, opacity 0.2 → 0.8),
+/// so that dangers close to each other still look different.
+fn danger_shade(danger: f64) -> RGBAColor {
+    let d = danger.clamp(0.0, 1.0);
+    // HSL(50 − 50·d, 90 %, 50 %) in RGB: red is full, green falls with the hue.
+    let (l, s) = (0.5, 0.9);
+    let c = (1.0 - (2.0 * l - 1.0_f64).abs()) * s;
+    let m = l - c / 2.0;
+    let h = (50.0 - 50.0 * d) / 60.0;
+    let to_u8 = |v: f64| ((v + m) * 255.0).round() as u8;
+    RGBColor(to_u8(c), to_u8(c * h), to_u8(0.0)).mix(0.2 + 0.6 * d)
+}
+
+/// An obstacle's index on a small white disc with a dark red rim, centred
+/// at pixel `at` of `root`.
+fn draw_badge<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    index: usize,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let r = if index >= 10 { 10 } else { 9 };
+    root.draw(&Circle::new(at, r, WHITE.mix(0.9).filled()))
+        .map_err(err)?;
+    root.draw(&Circle::new(at, r, RGBColor(139, 0, 0).stroke_width(1)))
+        .map_err(err)?;
+    let style = ("sans-serif", 13)
+        .into_font()
+        .style(FontStyle::Bold)
+        .color(&RGBColor(90, 0, 0))
+        .pos(Pos::new(HPos::Center, VPos::Center));
+    root.draw(&Text::new(format!("{index}"), at, style))
+        .map_err(err)?;
+    Ok(())
 }
 
 fn err<E: std::error::Error + Send + Sync + 'static>(e: E) -> anyhow::Error {

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The browser test of the path viewer, end to end (run by `make browser-test`):
-# a models folder (the trained models/ when models/default.onnx exists, else a
-# random-weights fixture), `pedplan serve` on a free loopback port, /readyz,
-# then viewer.test.mjs in headless chromium. The server is always stopped.
+# a models folder (the trained models/ when models/default.onnx exists and
+# plans with this build, else a random-weights fixture), `pedplan serve` on a
+# free loopback port, /readyz, then viewer.test.mjs in headless chromium. The server is always stopped.
 # The screenshot lands in target/browser/viewer.png.
 #
 # Needs: target/debug/pedplan and target/debug/examples/fixture_model built,
@@ -13,14 +13,21 @@ OUT=target/browser
 BIN=target/debug/pedplan
 mkdir -p "$OUT"
 
-if [[ -f models/default.onnx ]]; then
+# The trained model only when this build can load it and plan with it (a model
+# of an older observation layout is refused, e.g. while it is being retrained).
+policy_plans() { echo '{"start":{"x":0},"goal":{"x":0},"planner":"policy"}' | "$BIN" plan - --models models >/dev/null 2>&1; }
+if [[ -f models/default.onnx ]] && policy_plans; then
   MODELS=models
   echo "browser-test: the trained models in models/"
 else
   MODELS=$OUT/models
   rm -rf "$MODELS"
   target/debug/examples/fixture_model "$MODELS" default 7
-  echo "browser-test: no models/default.onnx, so a random-weights fixture model (the danger check only asserts a redraw)"
+  if [[ -f models/default.onnx ]]; then
+    echo "browser-test: models/default.onnx does not load or plan with this build, so a random-weights fixture model (the danger check only asserts a redraw)"
+  else
+    echo "browser-test: no models/default.onnx, so a random-weights fixture model (the danger check only asserts a redraw)"
+  fi
 fi
 
 PORT=$(node -e 'const s=require("net").createServer().listen(0,"127.0.0.1",()=>{console.log(s.address().port);s.close()})')
