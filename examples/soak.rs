@@ -1,4 +1,4 @@
-//! Load and soak test of `pedplan serve` on loopback (SPEC §9: bad input is
+//! Load and soak test of `pedplan serve` on loopback (docs/model.md §11: bad input is
 //! never a 5xx or a dropped connection).
 //!
 //! Starts the server binary on `127.0.0.1:0`, sends mixed traffic at a fixed

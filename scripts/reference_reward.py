@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Independent reference for the reward of SPEC §3-§4 and the metrics of SPEC §9.
+"""Independent reference for the reward of docs/model.md §3-§4 and the metrics of docs/model.md §11.
 
-Written from SPEC.md alone (plain Python + math), to check the Rust
+Written from docs/model.mdalone (plain Python + math), to check the Rust
 implementation (`tests/reference_reward.rs` pipes cases through it).
 
 Input (stdin): a JSON array of cases, each
@@ -30,7 +30,7 @@ KEYS = ["shortest_path", "direction_change", "parallel", "walking_side", "bounda
 
 
 def theta(n):
-    """Heaviside step of SPEC §4: 1 if n >= 0 else 0."""
+    """Heaviside step of docs/model.md §4: 1 if n >= 0 else 0."""
     return 1 if n >= 0 else 0
 
 
@@ -44,7 +44,7 @@ def unsigned_angle_deg(a, b):
 
 
 def samples(points):
-    """s_j for j = 0..N (SPEC §3), by index: s_j = P_i + t p_i, i = j // 20, t = (j % 20) / 20."""
+    """s_j for j = 0..N (docs/model.md §3), by index: s_j = P_i + t p_i, i = j // 20, t = (j % 20) / 20."""
     out = []
     for j in range(N):
         i = j // SAMPLES_PER_SEGMENT
@@ -73,7 +73,7 @@ def score(case):
     else:
         raise ValueError("walking_side must be left or right")
     r5 = -sum(theta(abs(x) - 4.5) for x, _ in s)
-    # R6 = sum over obstacles of the sum over samples (SPEC §4, §10).
+    # R6 = sum over obstacles of the sum over samples (docs/model.md §4, §1.4).
     r6 = 0.0
     clearances = []
     for obs in obstacles:

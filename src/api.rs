@@ -1,4 +1,4 @@
-//! The JSON of SPEC §9: request and response types shared, unchanged, by the
+//! The JSON of docs/model.md §11: request and response types shared, unchanged, by the
 //! CLI and the HTTP server, and their parsing into validated domain types.
 //!
 //! Parse, don't validate: a raw request (`*Request`) becomes a [`PlanQuery`] or

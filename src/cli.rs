@@ -1,5 +1,5 @@
 //! The command-line interface: one subcommand, one library call. Subcommands
-//! read and write the same JSON as the HTTP API (SPEC §9), and report errors
+//! read and write the same JSON as the HTTP API (docs/model.md §11), and report errors
 //! on stderr as the same problem documents, with a non-zero exit.
 
 use std::io::Read;
@@ -29,7 +29,7 @@ pub enum Command {
     Train(crate::train::TrainArgs),
     /// Evaluate a policy against the optimiser and the SFM; write docs/evaluation.md.
     Eval(crate::eval::EvalArgs),
-    /// Serve the HTTP API (SPEC §9) on the models of a folder.
+    /// Serve the HTTP API (docs/model.md §11) on the models of a folder.
     Serve(crate::server::config::ServeArgs),
     /// Print the OpenAPI 3.1 document of the HTTP API (`pedplan openapi > openapi/openapi.json`).
     Openapi,
@@ -226,8 +226,12 @@ fn run_plot(args: &PlotArgs) -> Result<(), CliError> {
         Ok(policy) => {
             q.planner = PlannerKind::Policy;
             q.sfm = false;
-            let r = plan_one(&q, Some(policy.as_ref())).map_err(plan_error)?;
-            paths.push(planned_path("policy", POLICY_COLOR, &r));
+            // A query the policy refuses (too many obstacles, a personality
+            // outside its ranges) is still drawn with the optimiser and SFM.
+            match plan_one(&q, Some(policy.as_ref())) {
+                Ok(r) => paths.push(planned_path("policy", POLICY_COLOR, &r)),
+                Err(e) => eprintln!("note: not drawing the policy's path: {e}"),
+            }
         }
         Err(e) => eprintln!("note: not drawing the policy's path: {e:#}"),
     }

@@ -1,5 +1,5 @@
 //! `pedplan eval`: the trained policy against the optimiser, the straight line
-//! and the SFM on a fixed, seeded held-out set, and the behaviours of SPEC §7
+//! and the SFM on a fixed, seeded held-out set, and the behaviours of docs/model.md §8
 //! (paper Figure 4) as pass/fail checks.
 //!
 //! The held-out set is drawn from the training distribution of scenes (start
@@ -277,7 +277,7 @@ pub fn compare(queries: &[(Scene, Personality)], policy: &PlanFn) -> anyhow::Res
     })
 }
 
-/// One behaviour of SPEC §7 and whether it held.
+/// One behaviour of docs/model.md §8 and whether it held.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Behaviour {
     pub name: &'static str,
@@ -286,7 +286,7 @@ pub struct Behaviour {
     pub detail: String,
 }
 
-/// The scenes of SPEC §7 / paper Figure 4.
+/// The scenes of docs/model.md §8 / paper Figure 4.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FigureScenes {
     /// (a) no obstacle, start and goal on the left half.
@@ -459,7 +459,7 @@ fn max_node_shift(a: &[f64; FREE_NODES], b: &[f64; FREE_NODES]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Checks every behaviour of SPEC §7 for `policy` (default personality, keep-left).
+/// Checks every behaviour of docs/model.md §8 for `policy` (default personality, keep-left).
 pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
     let p = Preset::Default.personality();
     let plain = Scene::new(FIG_START_X, FIG_GOAL_X, &[]).expect("valid");
@@ -869,7 +869,7 @@ pub fn load_model(
 }
 
 /// `pedplan eval`: runs the model through ONNX Runtime on the held-out set
-/// and the SPEC §7 scenes, prints the tables and writes the report.
+/// and the docs/model.md §8 scenes, prints the tables and writes the report.
 pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
     use anyhow::Context;
 

@@ -1,8 +1,8 @@
 //! The `optimizer` planner: a per-request numerical optimiser of the total
-//! reward over the ten free nodes `u_1..u_10` (SPEC §6), the reference optimum
+//! reward over the ten free nodes `u_1..u_10` (docs/model.md §7), the reference optimum
 //! that the policy is measured against.
 //!
-//! Design. The reward of SPEC §4 is a *chain*: every term depends on one
+//! Design. The reward of docs/model.md §4 is a *chain*: every term depends on one
 //! segment (R1, R3 and the samples of R4–R6 that lie on it, two neighbouring
 //! nodes) or on one turn (R2, three neighbouring nodes). It has Heaviside steps
 //! (wrong-side, boundary and direction-change counts, the obstacle's edge), so
@@ -24,7 +24,7 @@
 //!    again.
 //!
 //! The search scores paths with an internal chain form of the reward whose
-//! samples are bit-identical to SPEC §3; the reported total is recomputed by
+//! samples are bit-identical to docs/model.md §3; the reported total is recomputed by
 //! [`total_reward`]. Deterministic for a given seed.
 
 use rand::{Rng, SeedableRng};
@@ -131,7 +131,7 @@ pub struct Optimum {
     pub evaluations: usize,
 }
 
-/// Maximises the total reward of SPEC §4 for `scene` and `personality`.
+/// Maximises the total reward of docs/model.md §4 for `scene` and `personality`.
 /// `seeds` are extra starting paths (e.g. the policy's); values outside the
 /// corridor are clamped into it.
 pub fn optimize(
@@ -402,7 +402,7 @@ struct ChainObstacle {
     rows: [Option<(usize, usize)>; SEGMENT_COUNT],
 }
 
-/// The reward of SPEC §4 as a chain of segment and turn terms, weighted.
+/// The reward of docs/model.md §4 as a chain of segment and turn terms, weighted.
 struct Chain {
     start_x: f64,
     goal_x: f64,
@@ -509,7 +509,7 @@ impl Chain {
     }
 
     /// Segment `i` from `x = a` to `x = b`: R1 and R3 of it and R4–R6 of its
-    /// samples `20i..20i+19`, computed exactly as SPEC §3 places them.
+    /// samples `20i..20i+19`, computed exactly as docs/model.md §3 places them.
     fn segment(&self, i: usize, a: f64, b: f64) -> f64 {
         self.segment_base(a, b) + self.segment_obstacle(i, a, b)
     }
@@ -524,7 +524,7 @@ impl Chain {
         let v = -self.w[0] * (dx * dx + dy * dy) - self.w[2] * dx.abs();
         // The sample terms, counted without visiting every sample: a sample's
         // x is monotone in its index, so each Heaviside count is found by
-        // bisection on the exact sample formula of SPEC §3.
+        // bisection on the exact sample formula of docs/model.md §3.
         let wrong = match self.side {
             WalkingSide::Left => count_where(a, dx, |x| x >= 0.0),
             WalkingSide::Right => count_where(a, dx, |x| -x >= 0.0),

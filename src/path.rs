@@ -1,8 +1,8 @@
-//! The 12-point path and its 221 samples (SPEC §2–§3).
+//! The 12-point path and its 221 samples (docs/model.md §2–§3).
 //!
 //! `P_0 = S`, `P_k = (u_k, -12 + 2k)` for `k = 1..10`, `P_11 = G`. Samples are
 //! computed by index, never from `y`, so `s_{20k} = P_k` exactly and every
-//! implementation of SPEC §3 gets the same bits.
+//! implementation of docs/model.md §3 gets the same bits.
 
 use crate::error::{ValidationError, check_range};
 use crate::scene::{GOAL_Y_M, Point, START_Y_M, Scene, WALL_X_M};
@@ -141,7 +141,7 @@ impl Path {
         }
     }
 
-    /// Sample `j` (SPEC §3): `P_i + t·p_i` with `i = ⌊j/20⌋`, `t = (j mod 20)/20`;
+    /// Sample `j` (docs/model.md §3): `P_i + t·p_i` with `i = ⌊j/20⌋`, `t = (j mod 20)/20`;
     /// `s_N = G`.
     pub fn sample(&self, j: usize) -> Point {
         sample_of(&self.nodes, j)
@@ -153,7 +153,7 @@ impl Path {
     }
 }
 
-/// Sample `j` of a 12-point polyline, exactly as SPEC §3 prescribes.
+/// Sample `j` of a 12-point polyline, exactly as docs/model.md §3 prescribes.
 #[inline]
 pub(crate) fn sample_of(nodes: &[Point; NODE_COUNT], j: usize) -> Point {
     if j >= N {

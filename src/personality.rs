@@ -1,5 +1,5 @@
 //! Personalities: the reward weights `κ1..κ6`, the bias `b` and the walking
-//! side (SPEC §5), with the named presets users pick from.
+//! side (docs/model.md §6), with the named presets users pick from.
 //!
 //! Only the *ratios* of the weights decide which path is best (scaling every
 //! `κ` by one factor, or shifting `b`, never changes the optimum), which is what
@@ -27,7 +27,7 @@ pub struct Weights {
     pub obstacle: f64,
 }
 
-/// The API keys of the six components, in the order of SPEC §4.
+/// The API keys of the six components, in the order of docs/model.md §4.
 pub const COMPONENT_KEYS: [&str; 6] = [
     "shortest_path",
     "direction_change",
@@ -38,7 +38,7 @@ pub const COMPONENT_KEYS: [&str; 6] = [
 ];
 
 impl Weights {
-    /// The authors' published weights, mapped onto SPEC §4.
+    /// The authors' published weights, mapped onto docs/model.md §4.
     pub const DEFAULT: Weights = Weights {
         shortest_path: 0.004,
         direction_change: 0.03,
@@ -96,7 +96,7 @@ impl WalkingSide {
     }
 }
 
-/// A complete personality: what the reward of SPEC §4 is weighted by.
+/// A complete personality: what the six reward components are weighted by.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Personality {
     pub weights: Weights,
@@ -159,7 +159,7 @@ impl Personality {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
-    /// The authors' published weights (SPEC §5), keep-left.
+    /// The authors' published weights (docs/model.md §6), keep-left.
     Default,
     /// Follows the rules: 3× walking-side and 3× boundary weight.
     LawAbiding,
@@ -197,7 +197,7 @@ impl Preset {
 
     pub fn description(self) -> &'static str {
         match self {
-            Preset::Default => "The authors' published weights (SPEC §5), keeping left.",
+            Preset::Default => "The authors' published weights, keeping left.",
             Preset::LawAbiding => {
                 "Keeps to its side and away from walls: 3x walking_side and 3x boundary."
             }

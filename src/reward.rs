@@ -1,7 +1,7 @@
-//! The reward of SPEC §4 (paper §6), broken down per component, and the
-//! metrics of SPEC §9.
+//! The reward of docs/model.md §4 (paper §6), broken down per component, and the
+//! metrics of docs/model.md §5.
 //!
-//! This module is the project's ground truth: it follows SPEC §4 literally,
+//! This module is the project's ground truth: it follows docs/model.md §4 literally,
 //! Heaviside edges included (`θ(0) = 1`), with samples computed by index. The
 //! optimiser and the trainer call [`total_reward`], which computes the same
 //! sums in the same order without building the breakdown.
@@ -144,7 +144,7 @@ fn obstacle_term(s: &Point, o: &Obstacle) -> (f64, f64) {
     (g, dist2)
 }
 
-/// `R1..R6` of the 12-point polyline `nodes`, exactly as SPEC §4 defines them;
+/// `R1..R6` of the 12-point polyline `nodes`, exactly as docs/model.md §4 defines them;
 /// R6 is `Σ_o Σ_j g_j(o)`, summed obstacle by obstacle in the given order.
 pub fn raw_rewards(
     nodes: &[Point; NODE_COUNT],

@@ -1,5 +1,5 @@
 //! The corridor frame and the scene: start, goal and up to
-//! [`MAX_OBSTACLES`] obstacles (SPEC §1, §10).
+//! [`MAX_OBSTACLES`] obstacles (docs/model.md §1, §1.4).
 //!
 //! `x` runs across the corridor (positive to the walker's right), `y` along it;
 //! the walker goes towards +y. A [`Scene`] can only be built through
@@ -20,7 +20,7 @@ pub const GOAL_Y_M: f64 = 10.0;
 pub const MIN_RADIUS_M: f64 = 0.5;
 pub const MAX_RADIUS_M: f64 = 2.0;
 
-/// The most obstacles a scene holds (SPEC §10).
+/// The most obstacles a scene holds (docs/model.md §1.4).
 pub const MAX_OBSTACLES: usize = 16;
 
 /// A point in the corridor frame, metres.
@@ -213,7 +213,7 @@ impl Scene {
     }
 
     /// The scene mirrored `x → -x`: a keep-left problem becomes the keep-right
-    /// one exactly (SPEC §5).
+    /// one exactly (docs/model.md §6).
     pub fn mirrored(&self) -> Self {
         let mut m = *self;
         m.start = Point::new(-self.start.x, self.start.y);

@@ -1,4 +1,4 @@
-//! The Social Force Model baseline (SPEC §6; Helbing & Molnár 1995, paper §2).
+//! The Social Force Model baseline (docs/model.md §7; Helbing & Molnár 1995, paper §2).
 //!
 //! One walker starts at rest at S and heads for G. Each force is its own small
 //! function returning a vector; [`simulate`] sums them and integrates with a
@@ -143,7 +143,7 @@ pub fn simulate(scene: &Scene, side: WalkingSide, p: &SfmParams) -> SfmOutcome {
     for step in 1..=max_steps {
         let to_goal = goal - pos;
         let mut a = driving_force(&pos, &vel, &goal, p) + wall_force(&pos, p);
-        // Each obstacle pushes on its own and the pushes add (SPEC §10); the
+        // Each obstacle pushes on its own and the pushes add (docs/model.md §1.4); the
         // head-on tie-break applies to each.
         for o in scene.obstacles() {
             a += obstacle_force(&pos, &to_goal, o, side, p);

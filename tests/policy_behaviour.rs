@@ -1,4 +1,4 @@
-//! SPEC §7 (paper Figure 4) asserted on the bundled policy
+//! docs/model.md §8 (paper Figure 4) asserted on the bundled policy
 //! `models/default.onnx`, run through ONNX Runtime as the server runs it.
 //!
 //! Needs the ONNX Runtime library (`make ort`).

@@ -268,17 +268,20 @@ fn a_graph_whose_input_does_not_fit_is_refused() {
         "{err}"
     );
 
-    // A 15-wide graph behind a card that says 16.
+    // A graph one narrower than the card's observation width.
     let dir = tempfile::tempdir().unwrap();
     write_model(
         dir.path(),
         "narrow",
-        &random_graph(1, 15, &[8], 5.0),
+        &random_graph(1, OBS_DIM - 1, &[8], 5.0),
         &fixture_card(),
     )
     .unwrap();
     let err = load_err(dir.path());
-    assert!(err.contains("narrow.onnx") && err.contains("16"), "{err}");
+    assert!(
+        err.contains("narrow.onnx") && err.contains(&OBS_DIM.to_string()),
+        "{err}"
+    );
 }
 
 #[test]

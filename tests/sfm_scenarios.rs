@@ -1,4 +1,4 @@
-//! Scenario tests of the Social Force baseline (SPEC §6), with asserted numbers.
+//! Scenario tests of the Social Force baseline (docs/model.md §7), with asserted numbers.
 
 use pedplan::personality::WalkingSide;
 use pedplan::scene::{GOAL_Y_M, Obstacle, Point, START_Y_M, Scene, WALL_X_M};
@@ -184,7 +184,7 @@ fn a_head_on_obstacle_is_passed_on_the_preferred_side_without_stalling() {
 
 #[test]
 fn without_the_tie_break_a_symmetric_head_on_walker_stalls_until_the_time_limit() {
-    // The reason for SPEC §6's tie-break: on the axis of symmetry the forces
+    // The reason for docs/model.md §7's tie-break: on the axis of symmetry the forces
     // balance exactly and nothing pushes the walker sideways.
     let no_tie_break = SfmParams {
         head_on_tolerance_deg: 0.0,

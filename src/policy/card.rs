@@ -1,4 +1,4 @@
-//! The model card (SPEC §8): the JSON file `models/<id>.json` beside each
+//! The model card (docs/model.md §9): the JSON file `models/<id>.json` beside each
 //! `models/<id>.onnx`, saying what the network reads and returns, which
 //! personalities it was trained for, how it was trained, and the sha256 of
 //! the ONNX file. Served as is at `GET /v1/models`.

@@ -1,7 +1,7 @@
 //! The policy network as plain numbers: what the trainer hands to the ONNX
 //! exporter, and what the exporter turns into a graph.
 //!
-//! The deterministic action of SPEC §8 is computed in the graph itself:
+//! The deterministic action of docs/model.md §9 is computed in the graph itself:
 //!
 //! ```text
 //! h_0  = obs                                   (float32[N, D])

@@ -1,4 +1,4 @@
-//! The trained policy (SPEC §6 `policy`, §8).
+//! The trained policy (docs/model.md §7 `policy`, §8).
 //!
 //! - [`observation`] — what the network reads (layout `pedplan-obs-v1`), keep-right
 //!   mirroring, the weight-ratio ranges, and the mapping of its output to nodes.
@@ -7,7 +7,7 @@
 //!   `protoc`) and writing `models/<id>.onnx` with its card.
 //! - [`card`] — the model card `models/<id>.json`.
 //! - [`runtime`] — finding and loading ONNX Runtime, loading a models folder
-//!   (refusing what SPEC §8 refuses), and serving it as a
+//!   (refusing what docs/model.md §9 refuses), and serving it as a
 //!   [`PolicyPlanner`](crate::plan::PolicyPlanner) with batched inference.
 //! - [`testing`] — seeded random models for tests and benchmarks.
 

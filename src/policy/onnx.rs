@@ -1,5 +1,5 @@
 //! Export of a [`PolicyGraph`] to an ONNX model file, and writing a model
-//! with its card into `models/` (SPEC §8).
+//! with its card into `models/` (docs/model.md §9).
 //!
 //! The few ONNX protobuf messages the exporter needs are declared here by hand
 //! with `prost` derives, using the field numbers of the official `onnx.proto`
@@ -602,7 +602,7 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
         producer_version: env!("CARGO_PKG_VERSION").into(),
         domain: String::new(),
         model_version: 1,
-        doc_string: "pedplan PPO policy (SPEC §8)".into(),
+        doc_string: "pedplan PPO policy (docs/model.md §9)".into(),
         graph: Some(graph),
         opset_import: vec![OperatorSetIdProto {
             domain: String::new(),
@@ -615,7 +615,7 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
     }
 }
 
-/// The ONNX file's bytes for a graph (SPEC §8: `obs: float32[N, D]` →
+/// The ONNX file's bytes for a graph (docs/model.md §9: `obs: float32[N, D]` →
 /// `action: float32[N, 10]`).
 ///
 /// # Panics

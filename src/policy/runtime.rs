@@ -3,7 +3,7 @@
 //! - [`resolve_ort_library`] / [`init_ort`]: find `libonnxruntime.so` and
 //!   initialise `ort` from it, once per process.
 //! - [`PolicyRuntime::load`]: every `models/<id>.onnx` with its card, refusing
-//!   (with the file's name) what SPEC §8 says to refuse.
+//!   (with the file's name) what docs/model.md §9 says to refuse.
 //! - [`PolicyRuntime`] implements [`PolicyPlanner`]: encode the queries
 //!   (keep-right mirrored), one batched `Session::run`, decode.
 //!
@@ -59,7 +59,7 @@ pub enum RuntimeError {
     /// The models folder cannot be read.
     #[error("models folder {}: {message}", .path.display())]
     ModelsDir { path: PathBuf, message: String },
-    /// One model file is refused (SPEC §8).
+    /// One model file is refused (docs/model.md §9).
     #[error("refusing model {}: {message}", .path.display())]
     Model { path: PathBuf, message: String },
     /// The configured default model is not in the folder.
@@ -308,7 +308,7 @@ struct ModelEntry {
     pool: SessionPool,
 }
 
-/// Every policy model of a folder, ready to plan (SPEC §6 `policy`, §8).
+/// Every policy model of a folder, ready to plan (docs/model.md §7 `policy`, §8).
 pub struct PolicyRuntime {
     /// Sorted by id.
     models: Vec<ModelEntry>,
@@ -380,7 +380,7 @@ fn load_model(
     let card_path = onnx_path.with_extension("json");
     if !card_path.is_file() {
         return Err(refuse(format!(
-            "its model card {} is missing (SPEC §8: every model needs one; the trainer writes it)",
+            "its model card {} is missing (docs/model.md §9: every model needs one; the trainer writes it)",
             card_path.display()
         )));
     }
@@ -625,7 +625,7 @@ pub fn check_obstacle_count(
         return Err(ValidationError::single(
             "/obstacles",
             format!(
-                "model {model_id:?} takes at most {max_obstacles} obstacles that can change the reward (danger > 0); this scene has {n}. Use \"planner\": \"optimizer\", which plans any number, or drop obstacles of danger 0 from the count by setting their danger to 0"
+                "model {model_id:?} takes at most {max_obstacles} obstacles that can change the reward; this scene has {n}. Use \"planner\": \"optimizer\", which plans any number of obstacles (obstacles of danger 0, and all obstacles when the obstacle weight is 0, do not count)"
             ),
         ));
     }

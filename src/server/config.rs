@@ -22,7 +22,7 @@ pub enum LogFormat {
     Json,
 }
 
-/// `pedplan serve`: the HTTP API of SPEC §9.
+/// `pedplan serve`: the HTTP API of docs/model.md §11.
 #[derive(Debug, Clone, Args)]
 pub struct ServeArgs {
     /// Address to listen on (HOST:PORT; port 0 picks a free one).

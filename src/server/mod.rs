@@ -1,4 +1,4 @@
-//! The HTTP service (`pedplan serve`): the v1 API of SPEC §9 on axum + tokio.
+//! The HTTP service (`pedplan serve`): the v1 API of docs/model.md §11 on axum + tokio.
 //!
 //! Design (after zero-to-production's `startup.rs` and mini-redis):
 //! [`Application::build`] loads the models, binds the listener and builds the

@@ -1,4 +1,4 @@
-//! The handlers of SPEC §9, each with its OpenAPI description.
+//! The handlers of docs/model.md §11, each with its OpenAPI description.
 //!
 //! Handlers are thin: read the body with [`ApiJson`], parse it into a validated
 //! query (`api`), hand the work to the planning core, answer with the core's

@@ -82,7 +82,7 @@ pub struct PpoConfig {
     /// Width of the training-only safety margin around the obstacle, metres
     /// (see [`super::env::SafetyMargin`]).
     pub safety_margin_m: f64,
-    /// Strength of the safety margin's penalty (0: off, the plain SPEC reward).
+    /// Strength of the safety margin's penalty (0: off, the plain docs/model.mdreward).
     pub safety_coef: f64,
     /// Keep a scene whose path entered the obstacle for another attempt (paper §4).
     pub reset_on_success: bool,

@@ -1,4 +1,4 @@
-//! The training environment (SPEC §1–§5, paper §4–§5) as a vectorised batch:
+//! The training environment (docs/model.md §1–§6, paper §4–§5) as a vectorised batch:
 //! `num_envs` scenes with personalities, each stepped once per episode
 //! (observe → ten node positions → reward), and the paper's reset mechanism.
 //!
@@ -43,7 +43,7 @@ fn min_distance2(scene: &Scene, o: &Obstacle, u: &[f64; FREE_NODES]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// The trainer's safety margin (not part of SPEC's reward): while training,
+/// The trainer's safety margin (not part of docs/model.md's reward): while training,
 /// a path whose samples come within `margin_m` of an obstacle's edge loses
 /// `coef · w_obstacle · danger² · depth`, `depth` the deepest intrusion into
 /// the obstacle grown by `margin_m` (metres). The reward rewards hugging the

@@ -1,5 +1,5 @@
 //! The trained actor as `models/<id>.onnx` + its card `models/<id>.json`
-//! (SPEC §8), through the project's ONNX writer.
+//! (docs/model.md §9), through the project's ONNX writer.
 
 use std::path::Path as FsPath;
 

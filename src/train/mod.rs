@@ -1,9 +1,8 @@
-//! `pedplan train`: the offline PPO trainer of the bundled policy (SPEC §6
+//! `pedplan train`: the offline PPO trainer of the bundled policy (docs/model.md §7
 //! `policy`, paper §3.2, §4, §7).
 //!
 //! Design note. The paper trains with Unity ML-Agents: one step per episode
-//! (observe the scene, output ten node positions, receive the reward of SPEC
-//! §4), so the task is a contextual bandit and PPO's machinery reduces to a
+//! (observe the scene, output ten node positions, receive the reward of docs/model.md//! §4), so the task is a contextual bandit and PPO's machinery reduces to a
 //! clipped policy-gradient step on `R - V(obs)`. The pieces:
 //!
 //! - [`config`] — every hyperparameter in one [`PpoConfig`], the named configs
@@ -13,7 +12,7 @@
 //! - [`ppo`] — the actor-critic on candle (automatic differentiation) and the
 //!   training loop in cleanrl's phases.
 //! - [`export`] — the trained actor as a `PolicyGraph`, written as
-//!   `models/<id>.onnx` + its card (SPEC §8), the reward curve as CSV and plot.
+//!   `models/<id>.onnx` + its card (docs/model.md §9), the reward curve as CSV and plot.
 //!
 //! The policy is conditioned on the personality (weight ratios are part of the
 //! observation) and only ever sees keep-left scenes; keep-right is served by
@@ -132,7 +131,7 @@ pub struct TrainJob {
     /// Draw the progress bar.
     pub progress: bool,
     /// After training, compare the network with the optimiser on this many
-    /// held-out queries and check SPEC §7 (0: skip).
+    /// held-out queries and check docs/model.md §8 (0: skip).
     pub eval_queries: usize,
 }
 
@@ -200,7 +199,7 @@ pub fn run_cli(args: &TrainArgs) -> Result<()> {
     run(&job).map(|_| ())
 }
 
-/// Trains, then writes the model, its card (SPEC §8), its reward curve (CSV
+/// Trains, then writes the model, its card (docs/model.md §9), its reward curve (CSV
 /// and plot, the paper's Figure 3); returns the training outcome.
 pub fn run(job: &TrainJob) -> Result<Trained> {
     let derived = job.config.derive().map_err(anyhow::Error::msg)?;

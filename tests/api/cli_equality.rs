@@ -196,7 +196,7 @@ async fn evaluate_with_several_obstacles_gives_the_same_json_from_the_cli_and_th
 async fn bad_several_obstacle_requests_give_the_same_problem_from_the_cli_and_the_server() {
     let app = spawn_app().await;
     let seventeen = vec![r#"{"x":4,"y":0,"radius":0.5,"danger":0.5}"#; 17].join(",");
-    let five = vec![r#"{"x":4,"y":0,"radius":0.5,"danger":0.5}"#; 5].join(",");
+    let five = [r#"{"x":4,"y":0,"radius":0.5,"danger":0.5}"#; 5].join(",");
     for (route, args, body) in [
         // Both forms.
         (

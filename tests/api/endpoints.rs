@@ -1,4 +1,4 @@
-//! Every endpoint answers as SPEC §9 says.
+//! Every endpoint answers as docs/model.md §11 says.
 
 use serde_json::{Value, json};
 

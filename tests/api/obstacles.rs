@@ -155,8 +155,9 @@ async fn an_optimizer_plan_with_several_obstacles_keeps_their_order_in_every_ans
         &json!({"start": {"x": -1.0}, "goal": {"x": -0.5}, "obstacles": three(), "path": v["path"]}),
     )
     .await;
-    assert_eq!(e["metrics"], v["metrics"]);
-    assert_eq!(e["reward"], v["reward"]);
+    // JSON numbers read back may differ in the last bit, so within 1e-9.
+    assert_close(&e["metrics"], &v["metrics"]);
+    assert_close(&e["reward"], &v["reward"]);
     app.stop().await;
 }
 
@@ -610,4 +611,25 @@ async fn a_start_or_goal_inside_a_listed_obstacle_names_the_end_and_the_obstacle
                       "obstacles": [far, o(1.0, -12.0, 1.0, 0.5)]});
     ok_json(&app, "/v1/plan", &edge).await;
     app.stop().await;
+}
+
+/// Every number of `a` within 1e-9 (relative) of `b`'s, everything else equal.
+fn assert_close(a: &Value, b: &Value) {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{x} vs {y}");
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len());
+            x.iter().zip(y).for_each(|(x, y)| assert_close(x, y));
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.len(), y.len(), "{a} vs {b}");
+            for (k, v) in x {
+                assert_close(v, &y[k]);
+            }
+        }
+        _ => assert_eq!(a, b),
+    }
 }

@@ -97,8 +97,16 @@ fn several_obstacles_are_documented_with_their_limit_and_examples() {
             text.contains("order") && text.contains("obstacle_clearances_m"),
             "{request}.obstacles says the order is kept: {text}"
         );
+        // An optional `$ref` is a oneOf of null and the reference, which
+        // carries the description.
         let one = props["obstacle"]["description"]
             .as_str()
+            .or_else(|| {
+                props["obstacle"]["oneOf"]
+                    .as_array()?
+                    .iter()
+                    .find_map(|v| v["description"].as_str())
+            })
             .unwrap_or_default();
         assert!(one.contains("both"), "{request}.obstacle: {one}");
     }

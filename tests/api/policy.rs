@@ -1,5 +1,5 @@
 //! The policy planner through ONNX Runtime: models, readiness, picking a
-//! model, range checks, batches, and startup refusals (SPEC §6, §8).
+//! model, range checks, batches, and startup refusals (docs/model.md §7, §9).
 
 use std::process::Command;
 use std::time::{Duration, Instant};
