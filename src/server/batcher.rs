@@ -9,6 +9,10 @@
 //! the thread idle is planned alone at once, so light load pays only the
 //! thread hop, and heavy load forms batches by itself.
 //!
+//! The queue is bounded ([`MAX_QUEUED`] jobs; past it a handler answers 503
+//! overloaded at once) and a job whose handler has gone (timeout, client
+//! disconnect) is dropped unplanned when its batch is taken.
+//!
 //! Results are exactly those of [`plan_one`]: a batch whose planning fails
 //! as a whole (for example a personality outside a model's ranges) is
 //! replanned query by query, so each query gets its own answer or error.
@@ -26,6 +30,10 @@ use crate::plan::{PlanError, PolicyPlanner, plan_batch, plan_one};
 /// spreading answers over threads, so the batching thread stays one thread).
 pub const MAX_BATCH: usize = 64;
 
+/// Most jobs waiting for the batching thread: 16 full batches, about 2 ms of
+/// inference.
+pub const MAX_QUEUED: usize = 16 * MAX_BATCH;
+
 type Reply = oneshot::Sender<Result<PlanResponse, PlanError>>;
 
 struct Job {
@@ -35,17 +43,22 @@ struct Job {
 
 /// The handle of the batching thread; the thread ends when the last handle is dropped.
 pub struct PolicyBatcher {
-    jobs: mpsc::Sender<Job>,
+    jobs: mpsc::SyncSender<Job>,
 }
 
-/// Why a batched plan got no answer: the batching thread is gone (a fault).
+/// Why a batched plan got no answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct BatcherGone;
+pub enum BatcherError {
+    /// The queue is full: the server is overloaded.
+    Full,
+    /// The batching thread is gone (a fault).
+    Gone,
+}
 
 impl PolicyBatcher {
     /// Starts the batching thread for `planner`.
     pub fn start(planner: Arc<dyn PolicyPlanner>) -> std::io::Result<Self> {
-        let (jobs, queue) = mpsc::channel::<Job>();
+        let (jobs, queue) = mpsc::sync_channel::<Job>(MAX_QUEUED);
         std::thread::Builder::new()
             .name("pedplan-batcher".into())
             .spawn(move || {
@@ -57,6 +70,11 @@ impl PolicyBatcher {
                             Ok(job) => batch.push(job),
                             Err(_) => break,
                         }
+                    }
+                    // Nobody waits for these any more.
+                    batch.retain(|job| !job.reply.is_closed());
+                    if batch.is_empty() {
+                        continue;
                     }
                     // A panic drops this batch's reply senders (their handlers
                     // answer 500) and the thread goes on with the next batch.
@@ -71,12 +89,15 @@ impl PolicyBatcher {
     pub async fn plan(
         &self,
         query: PlanQuery,
-    ) -> Result<Result<PlanResponse, PlanError>, BatcherGone> {
+    ) -> Result<Result<PlanResponse, PlanError>, BatcherError> {
         let (reply, answer) = oneshot::channel();
         self.jobs
-            .send(Job { query, reply })
-            .map_err(|_| BatcherGone)?;
-        answer.await.map_err(|_| BatcherGone)
+            .try_send(Job { query, reply })
+            .map_err(|e| match e {
+                mpsc::TrySendError::Full(_) => BatcherError::Full,
+                mpsc::TrySendError::Disconnected(_) => BatcherError::Gone,
+            })?;
+        answer.await.map_err(|_| BatcherError::Gone)
     }
 }
 
@@ -155,6 +176,7 @@ mod tests {
             personality,
             planner: PlannerKind::Policy,
             sfm: false,
+            sfm_trajectory: true,
             model: None,
         }
     }

@@ -68,6 +68,10 @@ pub struct AppState {
     pub batcher: Option<Arc<crate::server::batcher::PolicyBatcher>>,
     /// Most queries one batch may hold.
     pub batch_limit: usize,
+    /// Most optimiser queries one batch may hold.
+    pub batch_optimizer_limit: usize,
+    /// The planning capacity every planning request is admitted against.
+    pub admission: crate::server::admission::Admission,
 }
 
 impl AppState {

@@ -220,39 +220,30 @@ impl BatchEnv {
 }
 
 /// Rewards and collisions of `actions` on `tasks` (`k` consecutive actions
-/// per task), split over `threads`.
+/// per task), on rayon's pool unless `threads` is 1 (order kept).
 pub fn score_parallel(
     tasks: &[Task],
     actions: &[[f64; FREE_NODES]],
     threads: usize,
 ) -> (Vec<f64>, Vec<bool>) {
-    let k = actions.len() / tasks.len().max(1);
-    let n = actions.len();
-    let mut rewards = vec![0.0; n];
-    let mut collided = vec![false; n];
-    let chunk = tasks.len().div_ceil(threads.max(1)).max(1);
-    let score = |t: &[Task], a: &[[f64; FREE_NODES]], r: &mut [f64], c: &mut [bool]| {
-        for i in 0..a.len() {
-            let task = &t[i / k];
-            r[i] = total_reward(&task.scene, &task.personality, &a[i]);
-            c[i] = enters_obstacle(&task.scene, &a[i]);
-        }
+    use rayon::prelude::*;
+    let k = (actions.len() / tasks.len().max(1)).max(1);
+    let score = |i: usize| {
+        let task = &tasks[i / k];
+        (
+            total_reward(&task.scene, &task.personality, &actions[i]),
+            enters_obstacle(&task.scene, &actions[i]),
+        )
     };
-    if threads <= 1 || n < 256 {
-        score(tasks, actions, &mut rewards, &mut collided);
+    if threads <= 1 || actions.len() < 256 {
+        (0..actions.len()).map(score).unzip()
     } else {
-        std::thread::scope(|s| {
-            for (((t, a), r), c) in tasks
-                .chunks(chunk)
-                .zip(actions.chunks(chunk * k))
-                .zip(rewards.chunks_mut(chunk * k))
-                .zip(collided.chunks_mut(chunk * k))
-            {
-                s.spawn(move || score(t, a, r, c));
-            }
-        });
+        (0..actions.len())
+            .into_par_iter()
+            .with_min_len(64)
+            .map(score)
+            .unzip()
     }
-    (rewards, collided)
 }
 
 #[cfg(test)]
