@@ -604,3 +604,99 @@ async fn a_flood_of_optimiser_batches_leaves_policy_plans_fast_and_the_server_id
         "the server still burnt {idle_cpu:?} of CPU in 0.5 s after the flood"
     );
 }
+
+/// The resident memory of process `pid`, bytes.
+fn rss_bytes(pid: u32) -> u64 {
+    let status =
+        std::fs::read_to_string(format!("/proc/{pid}/status")).expect("/proc/<pid>/status");
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        .expect("VmRSS")
+        * 1024
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_batch_of_10000_plans_with_the_sfm_raises_the_servers_memory_by_at_most_128_mib() {
+    let _serial = serial().await;
+    let server = start_binary(&[]);
+    let pid = server.child.id();
+    let client = reqwest::Client::builder()
+        .timeout(Duration::from_secs(600))
+        .build()
+        .unwrap();
+    let queries: Vec<Value> = (0..10_000)
+        .map(|i| {
+            let mut q = policy_plan(i);
+            q["sfm"] = json!(true);
+            q
+        })
+        .collect();
+    let body = serde_json::to_vec(&json!({"queries": queries})).unwrap();
+    // Warm up: the pools, ONNX Runtime, the allocator's arenas.
+    let small = serde_json::to_vec(&json!({"queries": &queries[..300]})).unwrap();
+    for _ in 0..2 {
+        let r = client
+            .post(format!("{}/v1/plan/batch", server.base))
+            .header("content-type", "application/json")
+            .body(small.clone())
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200);
+        let _ = r.bytes().await.unwrap();
+    }
+    let before = rss_bytes(pid);
+    let peak = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(before));
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let sampler = {
+        let (peak, done) = (peak.clone(), done.clone());
+        std::thread::spawn(move || {
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                peak.fetch_max(rss_bytes(pid), std::sync::atomic::Ordering::Relaxed);
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        })
+    };
+    let mut r = client
+        .post(format!("{}/v1/plan/batch", server.base))
+        .header("content-type", "application/json")
+        .body(body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let (mut bytes, mut head, mut tail) = (0usize, Vec::new(), Vec::new());
+    while let Some(chunk) = r.chunk().await.unwrap() {
+        if head.len() < 16 {
+            head.extend_from_slice(&chunk[..chunk.len().min(16)]);
+        }
+        tail = chunk[chunk.len().saturating_sub(2)..].to_vec();
+        bytes += chunk.len();
+    }
+    done.store(true, std::sync::atomic::Ordering::Relaxed);
+    sampler.join().unwrap();
+    let rise = peak
+        .load(std::sync::atomic::Ordering::Relaxed)
+        .saturating_sub(before);
+    println!(
+        "10 000 plans with the SFM: {:.0} MB of JSON; server RSS {:.0} MiB before, peak {:.0} MiB (+{:.0} MiB), {:.0} MiB after",
+        bytes as f64 / 1e6,
+        before as f64 / 1048576.0,
+        (before + rise) as f64 / 1048576.0,
+        rise as f64 / 1048576.0,
+        rss_bytes(pid) as f64 / 1048576.0
+    );
+    assert!(
+        head.starts_with(br#"{"results":[{"#),
+        "{:?}",
+        String::from_utf8_lossy(&head)
+    );
+    assert_eq!(tail, b"]}", "the answer is complete");
+    assert!(
+        bytes > 100_000_000,
+        "{bytes} bytes: the trajectories are there"
+    );
+    assert!(rise <= 128 << 20, "RSS rose by {} MiB", rise >> 20);
+}

@@ -57,12 +57,21 @@ pub fn query_cost(q: &PlanQuery) -> u64 {
     planner + sfm
 }
 
+/// What parsing a batch body of `bytes` costs: a unit per KiB (a policy
+/// query is about 120 bytes of request and takes about as long to plan as a
+/// kilobyte takes to parse and validate).
+pub fn parse_cost(bytes: usize) -> u64 {
+    (bytes as u64).div_ceil(1024).max(1)
+}
+
 /// What all of `queries` cost.
 pub fn batch_cost(queries: &[PlanQuery]) -> u64 {
     queries.iter().map(query_cost).sum()
 }
 
-/// The cost of the largest batch that `batch_limit` and `optimizer_limit` allow.
+/// The cost of the largest batch that `batch_limit` and `optimizer_limit`
+/// allow. Its body is parsed (and weighed by [`parse_cost`]) before it is
+/// planned, never at the same time, so the capacity need not hold both.
 pub fn largest_batch_cost(batch_limit: usize, optimizer_limit: usize) -> u64 {
     let optimizer = optimizer_limit.min(batch_limit) as u64;
     let policy = batch_limit as u64 - optimizer;

@@ -64,15 +64,7 @@ impl PolicyBatcher {
             .spawn(move || {
                 let mut batch = Vec::with_capacity(MAX_BATCH);
                 while let Ok(first) = queue.recv() {
-                    batch.push(first);
-                    while batch.len() < MAX_BATCH {
-                        match queue.try_recv() {
-                            Ok(job) => batch.push(job),
-                            Err(_) => break,
-                        }
-                    }
-                    // Nobody waits for these any more.
-                    batch.retain(|job| !job.reply.is_closed());
+                    take_batch(first, &queue, &mut batch);
                     if batch.is_empty() {
                         continue;
                     }
@@ -99,6 +91,19 @@ impl PolicyBatcher {
             })?;
         answer.await.map_err(|_| BatcherError::Gone)
     }
+}
+
+/// `first` and every job waiting behind it (up to [`MAX_BATCH`]), less those
+/// whose handler has gone: nobody waits for their answers any more.
+fn take_batch(first: Job, queue: &mpsc::Receiver<Job>, batch: &mut Vec<Job>) {
+    batch.push(first);
+    while batch.len() < MAX_BATCH {
+        match queue.try_recv() {
+            Ok(job) => batch.push(job),
+            Err(_) => break,
+        }
+    }
+    batch.retain(|job| !job.reply.is_closed());
 }
 
 fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
@@ -199,6 +204,58 @@ mod tests {
         for (q, mut a) in queries.iter().zip(answers) {
             assert_eq!(a.try_recv().unwrap(), plan_one(q, Some(&Straight)));
         }
+    }
+
+    #[test]
+    fn jobs_whose_handler_has_gone_are_not_planned() {
+        let (jobs, queue) = mpsc::sync_channel::<Job>(8);
+        let mut waiting = Vec::new();
+        for i in 0..4 {
+            let (reply, answer) = oneshot::channel();
+            jobs.send(Job {
+                query: query(-1.0 + i as f64, 0.1),
+                reply,
+            })
+            .unwrap();
+            waiting.push(answer);
+        }
+        // The handlers of jobs 1 and 2 time out.
+        drop(waiting.remove(2));
+        drop(waiting.remove(1));
+        let first = queue.recv().unwrap();
+        let mut batch = Vec::new();
+        take_batch(first, &queue, &mut batch);
+        let xs: Vec<f64> = batch.iter().map(|j| j.query.scene.start().x).collect();
+        assert_eq!(xs, [-1.0, 2.0]);
+    }
+
+    #[test]
+    fn a_full_queue_is_refused_at_once() {
+        let batcher = PolicyBatcher {
+            jobs: mpsc::sync_channel::<Job>(1).0,
+        };
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .unwrap();
+        // The receiver is gone: the thread has stopped.
+        assert_eq!(
+            rt.block_on(batcher.plan(query(0.0, 0.1))),
+            Err(BatcherError::Gone)
+        );
+        let (jobs, _queue) = mpsc::sync_channel::<Job>(1);
+        let batcher = PolicyBatcher { jobs };
+        let (reply, _answer) = oneshot::channel();
+        batcher
+            .jobs
+            .try_send(Job {
+                query: query(0.0, 0.1),
+                reply,
+            })
+            .unwrap();
+        assert_eq!(
+            rt.block_on(batcher.plan(query(0.0, 0.1))),
+            Err(BatcherError::Full)
+        );
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

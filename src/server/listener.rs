@@ -314,6 +314,9 @@ impl AsyncWrite for Watched {
 /// Raises the soft open-file limit to fit `connections` sockets plus the
 /// process's own files (models, logs, the listener), up to the hard limit.
 /// Returns the soft limit in force afterwards.
+// `rlim_t` is u64 on 64-bit Linux, narrower elsewhere: the casts are not
+// the same type everywhere.
+#[allow(clippy::unnecessary_cast)]
 pub fn raise_open_file_limit(connections: u32) -> Option<u64> {
     #[cfg(unix)]
     {

@@ -26,7 +26,7 @@ use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::admission::{batch_cost, query_cost};
+use super::admission::{batch_cost, parse_cost, query_cost};
 use super::metrics;
 use super::problem::{ApiError, ApiJson, JsonBytes, Problem};
 use super::state::{AppState, ModelsResponse};
@@ -199,8 +199,13 @@ pub async fn plan_batch_route(
     // A batch is up to megabytes of JSON each way: parsing, planning and
     // serialising all run on the blocking pool. The parser refuses a batch
     // at its first query beyond the limit.
+    // Parsing is admitted too (a unit per kilobyte, about what planning one
+    // policy query costs), so a flood of large bodies cannot queue parsing
+    // work without bound before the planning is weighed.
     let limit = state.batch_limit;
+    let parsing = state.admission.try_admit(parse_cost(body.0.len()))?;
     let queries = blocking(move || -> Result<Vec<PlanQuery>, ApiError> {
+        let _parsing = parsing;
         let request: BatchRequest = with_batch_limit(limit, || body.parse())?;
         drop(body);
         Ok(parse_batch(&request, limit)?)
