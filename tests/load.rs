@@ -5,7 +5,8 @@
 //! These tests read process-wide figures (the planned-query counter, CPU
 //! time), so they run one at a time (`serial`). The flood is short here
 //! (`FLOOD_SECONDS`, default 4; batches of 32 optimiser queries against
-//! limits of 64 and 32) with CI bounds; `make flood` runs it for 20 s on the
+//! limits of 64 and 32) with CI bounds (250 ms: the CI machine is shared
+//! and the test binary is not optimised); `make flood` runs it for 20 s on the
 //! release build with the default limits, batches of 256 and the bounds of
 //! SPEC §12 (`FLOOD_P99_MS=10`, `FLOOD_REFUSAL_MS=10`) and prints its figures.
 
@@ -474,8 +475,8 @@ fn percentile(sorted: &[Duration], p: f64) -> Duration {
 async fn a_flood_of_optimiser_batches_leaves_policy_plans_fast_and_the_server_idle_after() {
     let _serial = serial().await;
     let seconds: f64 = env_or("FLOOD_SECONDS", 4.0);
-    let p99_bound = Duration::from_millis(env_or("FLOOD_P99_MS", 100));
-    let refusal_bound = Duration::from_millis(env_or("FLOOD_REFUSAL_MS", 50));
+    let p99_bound = Duration::from_millis(env_or("FLOOD_P99_MS", 250));
+    let refusal_bound = Duration::from_millis(env_or("FLOOD_REFUSAL_MS", 250));
     let flooders: usize = env_or("FLOOD_CLIENTS", 4);
     // CI: batches of 32 optimiser queries on a server whose limits (and so
     // capacity) fit one such batch; `make flood`: the default limits and
