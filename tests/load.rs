@@ -701,3 +701,57 @@ async fn a_batch_of_10000_plans_with_the_sfm_raises_the_servers_memory_by_at_mos
     );
     assert!(rise <= 128 << 20, "RSS rose by {} MiB", rise >> 20);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_that_stops_reading_a_streamed_answer_gives_up_its_work() {
+    let _serial = serial().await;
+    let app = spawn_app_with(|a| a.request_timeout = Duration::from_millis(500)).await;
+    let queries: Vec<Value> = (0..10_000)
+        .map(|i| {
+            let mut q = policy_plan(i);
+            q["sfm"] = json!(true);
+            q
+        })
+        .collect();
+    let body = serde_json::to_vec(&json!({"queries": queries})).unwrap();
+    let start = planned(&app.client, &app.address, "policy").await;
+    let addr = app.address.trim_start_matches("http://").to_string();
+    // Send the request, read the first bytes of the answer, then nothing.
+    let mut stalled = tokio::task::spawn_blocking(move || {
+        let mut s = TcpStream::connect(&addr).unwrap();
+        write!(
+            s,
+            "POST /v1/plan/batch HTTP/1.1\r\nHost: pedplan\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
+            body.len()
+        )
+        .unwrap();
+        s.write_all(&body).unwrap();
+        let mut head = [0u8; 64];
+        s.read_exact(&mut head).unwrap();
+        assert!(head.starts_with(b"HTTP/1.1 200"), "{:?}", String::from_utf8_lossy(&head));
+        s
+    })
+    .await
+    .unwrap();
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let settled = planned(&app.client, &app.address, "policy").await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let later = planned(&app.client, &app.address, "policy").await;
+    assert_eq!(
+        later, settled,
+        "planning went on for a client that stopped reading"
+    );
+    assert!(
+        settled - start < 10_000,
+        "the whole batch was planned ({})",
+        settled - start
+    );
+    // The server ended the answer (cut it short).
+    stalled
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut rest = Vec::new();
+    let _ = stalled.read_to_end(&mut rest);
+    assert!(!rest.ends_with(b"]}"), "the answer was not completed");
+    app.stop().await;
+}

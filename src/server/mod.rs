@@ -332,6 +332,7 @@ impl Application {
             batch_limit: args.batch_limit,
             batch_optimizer_limit: args.batch_optimizer_limit,
             admission,
+            stream_stall_limit: args.request_timeout,
         };
         let router = router(state, &settings)?;
         listener::raise_open_file_limit(args.max_connections);

@@ -231,6 +231,8 @@ pub async fn plan_batch_route(
     // whole in memory.
     let (chunks, mut ready) = tokio::sync::mpsc::channel::<Bytes>(2);
     let planner = state.planner();
+    let stall_limit = state.stream_stall_limit;
+    let runtime = tokio::runtime::Handle::current();
     let worker = tokio::task::spawn_blocking(move || -> Result<(), ApiError> {
         let _admitted = admitted;
         let started = Instant::now();
@@ -248,9 +250,12 @@ pub async fn plan_batch_route(
             if end == n {
                 out.extend_from_slice(b"]}");
             }
-            if chunks.blocking_send(Bytes::from(out)).is_err() {
-                // Nobody reads the answer any more.
-                return Err(ApiError::Internal("the client went away".into()));
+            // Nobody reads the answer any more, or the client stopped
+            // reading it: either way the work ends and its capacity is freed.
+            if let Err(e) = runtime.block_on(chunks.send_timeout(Bytes::from(out), stall_limit)) {
+                return Err(ApiError::Internal(format!(
+                    "the client did not read the answer on: {e}"
+                )));
             }
             start = end;
         }
