@@ -274,15 +274,19 @@ fn closed_within(s: &mut TcpStream, limit: Duration) -> bool {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn half_sent_requests_are_closed_after_the_header_timeout_and_healthz_stays_fast() {
     let _serial = serial().await;
-    let app = spawn_app_with(|a| a.header_timeout = Duration::from_secs(3)).await;
+    let app = spawn_app_with(|a| a.header_timeout = Duration::from_secs(5)).await;
     let addr = app.address.trim_start_matches("http://").to_string();
     let opened = Instant::now();
-    let mut slow = tokio::task::spawn_blocking({
+    // Eight threads of 50 each, so that opening them takes well under the timeout.
+    let mut openers = Vec::new();
+    for _ in 0..8 {
         let addr = addr.clone();
-        move || half_sent(&addr, 400)
-    })
-    .await
-    .unwrap();
+        openers.push(tokio::task::spawn_blocking(move || half_sent(&addr, 50)));
+    }
+    let mut slow = Vec::new();
+    for o in openers {
+        slow.extend(o.await.unwrap());
+    }
     let all_open = opened.elapsed();
     // While they hang, a fresh connection is answered at once.
     let mut worst = Duration::ZERO;
@@ -317,7 +321,7 @@ async fn half_sent_requests_are_closed_after_the_header_timeout_and_healthz_stay
     );
     // Every slow connection is closed soon after the header timeout.
     let closed = tokio::task::spawn_blocking(move || {
-        let deadline = opened + Duration::from_secs(6);
+        let deadline = opened + Duration::from_secs(9);
         slow.iter_mut()
             .map(|s| {
                 let left = deadline.saturating_duration_since(Instant::now());
