@@ -11,11 +11,21 @@
 //!
 //! One unit is one policy query: its inference, scoring and its ~1.2 kB of
 //! JSON. The other weights are set against it from the time each takes on
-//! one thread (`RAYON_NUM_THREADS=1 cargo run --release --example costs`
-//! prints them; PROVISIONAL until measured on the release build): an
-//! optimiser query [`OPTIMIZER_COST`], the SFM beside a query [`SFM_COST`],
-//! and the SFM's trajectory in the answer (~27 kB of JSON to format and hold)
-//! [`TRAJECTORY_COST`].
+//! one thread, `RAYON_NUM_THREADS=1 cargo run --release --example costs`
+//! (two runs on the project's 2-core VM while it ran at a load average of
+//! about 15, so the spread is wide; see docs/benchmarks.md, "Under load"):
+//!
+//! | work (with its JSON)                   | measured per query | ratio to a policy query | weight |
+//! |----------------------------------------|--------------------|-------------------------|--------|
+//! | policy query in a batch of 2 000       | 8.4–27.3 µs        | 1                       | [`POLICY_COST`] = 1 |
+//! | optimiser query (default settings)     | 37.8–40.3 ms       | 1 500–4 500             | [`OPTIMIZER_COST`] = 1000 |
+//! | the SFM beside a query                 | 60–73 µs           | 2.7–7.2                 | [`SFM_COST`] = 8 |
+//! | the SFM's trajectory in the answer (23.7 kB) | 59–93 µs     | 3.4–7.1                 | [`TRAJECTORY_COST`] = 8 |
+//!
+//! The optimiser weight stays at SPEC §12's "about a thousand": the measured
+//! ratio is of that order, and a larger weight would only shrink how many
+//! optimiser queries the capacity (fixed by the limits) admits beside policy
+//! work, not change which requests fit on an idle server.
 //!
 //! The capacity is the cost of the largest batch the limits allow (every
 //! query with the SFM and its trajectory, as many optimiser queries as the
