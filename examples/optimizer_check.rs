@@ -42,7 +42,7 @@ fn main() {
             .ok()
             .map(|v| v.parse::<usize>().expect(name))
     };
-    if let Some(v) = std::env::var("OPTIMIZER_GRID_STEP").ok() {
+    if let Ok(v) = std::env::var("OPTIMIZER_GRID_STEP") {
         fast_config.grid_step_m = v.parse().expect("OPTIMIZER_GRID_STEP");
     }
     if let Some(v) = var("OPTIMIZER_GRIDS") {
