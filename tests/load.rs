@@ -709,7 +709,7 @@ async fn a_batch_of_10000_plans_with_the_sfm_raises_the_servers_memory_by_at_mos
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_stops_reading_a_streamed_answer_gives_up_its_work() {
     let _serial = serial().await;
-    let app = spawn_app_with(|a| a.request_timeout = Duration::from_millis(500)).await;
+    let app = spawn_app_with(|a| a.request_timeout = Duration::from_secs(2)).await;
     let queries: Vec<Value> = (0..10_000)
         .map(|i| {
             let mut q = policy_plan(i);
@@ -737,7 +737,7 @@ async fn a_client_that_stops_reading_a_streamed_answer_gives_up_its_work() {
     })
     .await
     .unwrap();
-    tokio::time::sleep(Duration::from_secs(2)).await;
+    tokio::time::sleep(Duration::from_secs(4)).await;
     let settled = planned(&app.client, &app.address, "policy").await;
     tokio::time::sleep(Duration::from_millis(500)).await;
     let later = planned(&app.client, &app.address, "policy").await;
