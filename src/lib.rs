@@ -6,6 +6,7 @@
 //!
 //! Module map:
 //! - [`scene`] — the corridor frame, the obstacle and the validated scene (SPEC §1).
+//! - [`frame`] — the world frame of SPEC §11: a simulator's coordinates to and from the corridor's.
 //! - [`path`] — the 12-point path and its 221 index-based samples (SPEC §2–§3).
 //! - [`reward`] — the six reward components, their breakdown and the metrics (SPEC §4, §9).
 //! - [`personality`] — weights, bias, walking side and the named presets (SPEC §5).
@@ -25,6 +26,7 @@ pub mod cli;
 pub mod distribution;
 pub mod error;
 pub mod eval;
+pub mod frame;
 pub mod optimizer;
 pub mod path;
 pub mod personality;
