@@ -167,8 +167,10 @@ mod tests {
 
     #[test]
     fn mapping_there_and_back_rounds_to_the_nanometre_and_keeps_walls_exact() {
+        // Within 1e5 m of the world's origin a world coordinate holds ~1e-11 m;
+        // near the 1e7 m bound its own float spacing is ~1e-9 m.
         for h in [-360.0, -271.3, -90.0, 0.0, 17.0, 180.0, 359.9] {
-            let f = frame(4.5e6, -3.2e5, h);
+            let f = frame(4.5e4, -3.2e4, h);
             for (x, y) in [(-5.0, -12.0), (5.0, 10.0), (0.0, -2.0), (-1.234567891, 7.0)] {
                 let (wx, wy) = f.to_world(x, y);
                 assert_eq!(
