@@ -14,17 +14,19 @@ PORT=${PORT:-18182}
 REQUESTS=${REQUESTS:-50}
 OUT=target/bench-world
 ADDR=127.0.0.1:$PORT
-BIN=target/release/pedplan
+# PEDPLAN_BIN / FIXTURE_BIN: measure other builds (default: release, built here).
+BIN=${PEDPLAN_BIN:-target/release/pedplan}
+FIXTURE=${FIXTURE_BIN:-target/release/examples/fixture_model}
 mkdir -p "$OUT"
 export ORT_DYLIB_PATH=${ORT_DYLIB_PATH:-$PWD/.ort/libonnxruntime.so.1.31.1}
-cargo build --release --bin pedplan --example fixture_model
+[[ -n "${PEDPLAN_BIN:-}" ]] || cargo build --release --bin pedplan --example fixture_model
 
 if [[ -f models/default.onnx ]] &&
     echo '{"start":{"x":0},"goal":{"x":0}}' | "$BIN" plan --models models >/dev/null 2>&1; then
     MODELS=models; NOTE="trained model models/default.onnx"
 else
     MODELS=$OUT/models; rm -rf "$MODELS"
-    target/release/examples/fixture_model "$MODELS" default 7 128,128
+    "$FIXTURE" "$MODELS" default 7 128,128
     NOTE="random-weights fixture model of the trained shape (seed 7, hidden 128,128)"
 fi
 "$BIN" serve --addr "$ADDR" --models "$MODELS" 2>"$OUT/server.log" &
