@@ -242,14 +242,7 @@ fn weighted_total(raw: &RawRewards, p: &Personality) -> f64 {
 /// The total reward of the path with free nodes `u` in `scene`: the optimiser's
 /// and trainer's objective. Equal to `evaluate(..).reward.total`.
 pub fn total_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NODES]) -> f64 {
-    let path = Path::from_free_nodes_unchecked(scene, u);
-    let raw = raw_rewards(
-        path.nodes(),
-        scene.obstacles(),
-        personality.bias,
-        personality.walking_side,
-    );
-    weighted_total(&raw, personality)
+    total_reward_and_distances(scene, personality, u).0
 }
 
 /// [`total_reward`] and, from the same pass over the samples, each
