@@ -392,7 +392,7 @@ pub fn draw_multi_panels(
     fig_dir: &std::path::Path,
     policy: &PlanFn,
 ) -> anyhow::Result<Vec<(&'static str, [String; 3])>> {
-    use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR, PlotPath, SFM_COLOR, draw_scene};
+    use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR};
     std::fs::create_dir_all(fig_dir)?;
     let p = Preset::Default.personality();
     let panels = multi_obstacle_scenes();
@@ -401,44 +401,17 @@ pub fn draw_multi_panels(
     let opt = optimum_paths(&queries, &pol);
     let mut out = Vec::new();
     for (((key, title, scene), pu), ou) in panels.iter().zip(&pol).zip(&opt) {
-        let pts = |path: &Path| path.nodes().iter().map(|q| (q.x, q.y)).collect::<Vec<_>>();
         let mut files = Vec::new();
         for (who, u, color) in [
             ("policy", pu, POLICY_COLOR),
             ("optimizer", ou, OPTIMIZER_COLOR),
         ] {
-            let path = Path::from_free_nodes_unchecked(scene, u);
-            let r = evaluate(scene, &p, &path).reward.total;
             let file = format!("multi_{key}_{who}.png");
-            draw_scene(
-                &fig_dir.join(&file),
-                scene,
-                &[PlotPath {
-                    label: format!("{who} (R = {r:.3})"),
-                    color,
-                    points: pts(&path),
-                    dashed: false,
-                    markers: true,
-                }],
-                &format!("{title}: {who}"),
-            )?;
+            draw_planned(fig_dir, &file, scene, &p, who, color, u, title)?;
             files.push(file);
         }
-        let sfm = simulate(scene, p.walking_side, &SfmParams::default());
-        let rs = evaluate(scene, &p, &sfm.path).reward.total;
         let file = format!("multi_{key}_sfm.png");
-        draw_scene(
-            &fig_dir.join(&file),
-            scene,
-            &[PlotPath {
-                label: format!("SFM (R = {rs:.3})"),
-                color: SFM_COLOR,
-                points: sfm.trajectory.iter().map(|(q, _)| (q.x, q.y)).collect(),
-                dashed: false,
-                markers: false,
-            }],
-            &format!("{title}: SFM"),
-        )?;
+        draw_sfm(fig_dir, &file, scene, &p, title)?;
         files.push(file);
         out.push((*title, files.try_into().expect("three images")));
     }
@@ -658,13 +631,71 @@ pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
     s
 }
 
+/// One planner's 12-point path in `scene`, drawn alone into `fig_dir/file`
+/// and labelled with its reward.
+#[allow(clippy::too_many_arguments)]
+fn draw_planned(
+    fig_dir: &std::path::Path,
+    file: &str,
+    scene: &Scene,
+    p: &Personality,
+    who: &str,
+    color: plotters::style::RGBColor,
+    u: &[f64; FREE_NODES],
+    title: &str,
+) -> anyhow::Result<()> {
+    use crate::plot::{PlotPath, draw_scene};
+    let path = Path::from_free_nodes_unchecked(scene, u);
+    let r = evaluate(scene, p, &path).reward.total;
+    draw_scene(
+        &fig_dir.join(file),
+        scene,
+        &[PlotPath {
+            label: format!("{who} (R = {r:.3})"),
+            color,
+            points: path.nodes().iter().map(|q| (q.x, q.y)).collect(),
+            dashed: false,
+            markers: true,
+        }],
+        &format!("{title}: {who}"),
+    )?;
+    Ok(())
+}
+
+/// The SFM's trajectory in `scene`, drawn alone into `fig_dir/file` and
+/// labelled with its reward.
+fn draw_sfm(
+    fig_dir: &std::path::Path,
+    file: &str,
+    scene: &Scene,
+    p: &Personality,
+    title: &str,
+) -> anyhow::Result<()> {
+    use crate::plot::{PlotPath, SFM_COLOR, draw_scene};
+    let sfm = simulate(scene, p.walking_side, &SfmParams::default());
+    let rs = evaluate(scene, p, &sfm.path).reward.total;
+    draw_scene(
+        &fig_dir.join(file),
+        scene,
+        &[PlotPath {
+            label: format!("SFM (R = {rs:.3})"),
+            color: SFM_COLOR,
+            points: sfm.trajectory.iter().map(|(q, _)| (q.x, q.y)).collect(),
+            dashed: false,
+            markers: false,
+        }],
+        &format!("{title}: SFM"),
+    )?;
+    Ok(())
+}
+
 /// Draws the Figure 4 panels (a)–(d) into `fig_dir`, two images a panel
 /// (policy, SFM); returns `(panel, policy image, SFM image)` file names.
 pub fn draw_figure4(
     fig_dir: &std::path::Path,
     policy: &PlanFn,
 ) -> anyhow::Result<Vec<(&'static str, String, String)>> {
-    use crate::plot::{POLICY_COLOR, PlotPath, SFM_COLOR, draw_scene};
+    use crate::plot::POLICY_COLOR;
     std::fs::create_dir_all(fig_dir)?;
     let p = Preset::Default.personality();
     let plain = Scene::new(FIG_START_X, FIG_GOAL_X, &[]).expect("valid");
@@ -680,37 +711,19 @@ pub fn draw_figure4(
     let us = policy(&scenes)?;
     let mut out = Vec::new();
     for ((key, title, scene), u) in panels.iter().zip(&us) {
-        let path = Path::from_free_nodes_unchecked(scene, u);
-        let pts = |path: &Path| path.nodes().iter().map(|q| (q.x, q.y)).collect::<Vec<_>>();
         let policy_file = format!("fig4{key}_policy.png");
-        let r = evaluate(scene, &p, &path).reward.total;
-        draw_scene(
-            &fig_dir.join(&policy_file),
+        draw_planned(
+            fig_dir,
+            &policy_file,
             scene,
-            &[PlotPath {
-                label: format!("policy (R = {r:.3})"),
-                color: POLICY_COLOR,
-                points: pts(&path),
-                dashed: false,
-                markers: true,
-            }],
-            &format!("{title}: policy"),
+            &p,
+            "policy",
+            POLICY_COLOR,
+            u,
+            title,
         )?;
-        let sfm = simulate(scene, p.walking_side, &SfmParams::default());
-        let rs = evaluate(scene, &p, &sfm.path).reward.total;
         let sfm_file = format!("fig4{key}_sfm.png");
-        draw_scene(
-            &fig_dir.join(&sfm_file),
-            scene,
-            &[PlotPath {
-                label: format!("SFM (R = {rs:.3})"),
-                color: SFM_COLOR,
-                points: sfm.trajectory.iter().map(|(q, _)| (q.x, q.y)).collect(),
-                dashed: false,
-                markers: false,
-            }],
-            &format!("{title}: SFM"),
-        )?;
+        draw_sfm(fig_dir, &sfm_file, scene, &p, title)?;
         out.push((*title, policy_file, sfm_file));
     }
     Ok(out)
