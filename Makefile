@@ -15,7 +15,7 @@ PY := $(VENV)/bin/python
 
 .PHONY: run test ort build lint fmt clippy unit browser-test bench clean-ort venv \
 	openapi lint-openapi lint-docker lint-k8s lint-deploy bench-http \
-	e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak
+	e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak flood
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -124,7 +124,16 @@ lint-docker: venv
 lint-k8s: venv
 	$(VENV)/bin/yamllint -s deploy/k8s
 	$(VENV)/bin/kubernetes-validate --strict --quiet -k 1.30.0 \
-	    deploy/k8s/deployment.yaml deploy/k8s/service.yaml deploy/k8s/hpa.yaml
+	    deploy/k8s/deployment.yaml deploy/k8s/service.yaml deploy/k8s/hpa.yaml \
+	    deploy/k8s/secret.yaml deploy/k8s/networkpolicy.yaml
+
+## The flood of docs/model.md §11.6 at full length on the release build, with its bounds
+## (policy p99 and refusals within 10 ms); `make test` runs it for 4 s with
+## looser bounds. Figures: docs/benchmarks.md, "Flood".
+flood: ort
+	FLOOD_SECONDS=20 FLOOD_P99_MS=10 FLOOD_REFUSAL_MS=10 \
+	    FLOOD_OPTIMIZER_LIMIT=256 FLOOD_BATCH_LIMIT=10000 \
+	    $(CARGO) test --release --test load a_flood -- --nocapture
 
 ## HTTP load benchmarks with wrk (docs/benchmarks.md, "HTTP service").
 bench-http: ort

@@ -58,6 +58,7 @@ fn queries(n: usize) -> Vec<PlanQuery> {
             personality: Personality::default().with_side(side),
             planner: PlannerKind::Policy,
             sfm: false,
+            sfm_trajectory: true,
             model: None,
         });
     }

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end checks against a live `pedplan serve` on loopback:
 #   sdk           generate the Python SDK from openapi/openapi.json, install it
-#                 in a throwaway venv, run scripts/sdk_roundtrip.py
+#                 in a throwaway venv, run scripts/sdk_roundtrip.py against a
+#                 server started with an access key (--api-keys-file)
 #   schemathesis  every schemathesis check, fixed seed (printed)
 #   soak          examples/soak.rs: mixed load, RSS, SIGTERM under load
 #   all           the three, in that order (the default)
@@ -43,7 +44,7 @@ else
 fi
 
 start_server() {
-    "$BIN" serve --addr 127.0.0.1:0 --models "$MODELS" --log-format json 2>"$tmp/server.log" &
+    "$BIN" serve --addr 127.0.0.1:0 --models "$MODELS" --log-format json "$@" 2>"$tmp/server.log" &
     server_pid=$!
     for _ in $(seq 1 100); do
         port="$(grep -o '"addr":"127.0.0.1:[0-9]*"' "$tmp/server.log" 2>/dev/null | head -1 | grep -o '[0-9]*"$' | tr -d '"' || true)"
@@ -76,7 +77,18 @@ run_sdk() {
     fi
     python3 -m venv "$tmp/sdk-venv"
     "$tmp/sdk-venv/bin/pip" install --quiet "$tmp/sdk"
-    "$tmp/sdk-venv/bin/python" scripts/sdk_roundtrip.py "$BASE"
+    "$tmp/sdk-venv/bin/python" scripts/sdk_roundtrip.py "$BASE" "$API_KEY"
+    if grep -qF "$API_KEY" "$tmp/server.log"; then
+        echo "e2e: the access key appears in the server log" >&2
+        exit 1
+    fi
+}
+
+# The SDK round trip runs against a server that requires an access key.
+API_KEY="e2e-$(od -An -N16 -tx1 /dev/urandom | tr -d ' \n')"
+start_keyed_server() {
+    printf '# e2e access key\n%s\n' "$API_KEY" >"$tmp/api-keys"
+    start_server --api-keys-file "$tmp/api-keys"
 }
 
 run_schemathesis() {
@@ -93,15 +105,22 @@ run_soak() {
 }
 
 case "$what" in
-    sdk|schemathesis)
+    sdk)
+        start_keyed_server
+        run_sdk
+        stop_server
+        ;;
+    schemathesis)
         start_server
-        "run_$what"
+        run_schemathesis
         stop_server
         ;;
     soak) run_soak ;;
     all)
-        start_server
+        start_keyed_server
         run_sdk
+        stop_server
+        start_server
         run_schemathesis
         stop_server
         run_soak

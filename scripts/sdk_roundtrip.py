@@ -1,5 +1,7 @@
 """SDK round trip: the Python client generated from openapi/openapi.json
-(openapi-python-client) against a live server. Usage: sdk_roundtrip.py BASE_URL.
+(openapi-python-client) against a live server. Usage: sdk_roundtrip.py BASE_URL [API_KEY].
+With API_KEY (a server started with --api-keys-file) every call goes through the
+generated AuthenticatedClient, and a call without the key must be a 401 Problem.
 
 Covers one obstacle (the `obstacle` form) and several (`obstacles`, with
 `metrics.obstacle_clearances_m` in the request's order, and the 422s of
@@ -11,7 +13,7 @@ that does not parse into its model fails here.
 
 import sys
 
-from pedplan_client import Client
+from pedplan_client import AuthenticatedClient, Client
 from pedplan_client.api.planning import evaluate_route, plan, plan_batch_route
 from pedplan_client.api.reference import models, personalities
 from pedplan_client.models import (
@@ -43,8 +45,16 @@ def check(cond, what):
     print(f"ok  {what}")
 
 
-def main(base_url: str) -> None:
-    client = Client(base_url=base_url, raise_on_unexpected_status=True, timeout=60.0)
+def main(base_url: str, api_key: str | None = None) -> None:
+    if api_key:
+        client = AuthenticatedClient(base_url=base_url, token=api_key, raise_on_unexpected_status=True, timeout=60.0)
+        anonymous = Client(base_url=base_url, raise_on_unexpected_status=True, timeout=60.0)
+        denied = models.sync_detailed(client=anonymous)
+        check(denied.status_code == 401 and isinstance(denied.parsed, Problem), "without the key: a 401 parsed as Problem")
+        check(denied.parsed.type_ == "/problems/unauthorized", "the Problem is /problems/unauthorized")
+        check(denied.headers.get("www-authenticate", "").startswith("Bearer"), "WWW-Authenticate starts with Bearer")
+    else:
+        client = Client(base_url=base_url, raise_on_unexpected_status=True, timeout=60.0)
     obstacle = ObstacleDto(x=-1.2, y=0.0, radius=1.0, danger=0.8)
     personality = PersonalityDto(
         preset="default", weights=WeightsPatch(obstacle=0.2), bias=40.0, walking_side=WalkingSide.LEFT
@@ -192,4 +202,4 @@ def several_obstacles(client, personality):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None)

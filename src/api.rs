@@ -129,6 +129,55 @@ pub(crate) mod object_only {
     ) -> Result<Vec<T>, D::Error> {
         d.deserialize_seq(Objects::<T>(PhantomData))
     }
+
+    std::thread_local! {
+        /// Most queries a batch read on this thread may hold (see [`super::with_batch_limit`]).
+        pub(super) static BATCH_LIMIT: std::cell::Cell<usize> = const { std::cell::Cell::new(usize::MAX) };
+    }
+
+    struct LimitedObjects<T>(PhantomData<T>);
+
+    impl<'de, T: Deserialize<'de>> Visitor<'de> for LimitedObjects<T> {
+        type Value = Vec<T>;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("an array of JSON objects")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<T>, A::Error> {
+            let limit = BATCH_LIMIT.with(|l| l.get());
+            let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(1024));
+            while out.len() < limit {
+                match seq.next_element_seed(Object::<T>(PhantomData))? {
+                    Some(v) => out.push(v),
+                    None => return Ok(out),
+                }
+            }
+            // One more item (skipped unread) is one too many.
+            if seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+                return Err(serde::de::Error::custom(format!(
+                    "holds more than {limit} queries; at most {limit} are allowed per batch: split it into several requests"
+                )));
+            }
+            Ok(out)
+        }
+    }
+
+    /// An array of objects of at most [`BATCH_LIMIT`] items, refused at the
+    /// first item too many (so an oversized batch is never held whole).
+    pub fn batch_objects<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+        d: D,
+    ) -> Result<Vec<T>, D::Error> {
+        d.deserialize_seq(LimitedObjects::<T>(PhantomData))
+    }
+}
+
+/// Runs `parse` (e.g. `from_json_slice::<BatchRequest>`) with `limit` as the
+/// most queries a batch may hold: the parser refuses the batch at the first
+/// query beyond it, naming `/queries`, instead of building it whole first.
+pub fn with_batch_limit<R>(limit: usize, parse: impl FnOnce() -> R) -> R {
+    let before = object_only::BATCH_LIMIT.with(|l| l.replace(limit));
+    let out = parse();
+    object_only::BATCH_LIMIT.with(|l| l.set(before));
+    out
 }
 
 /// A start or goal: `y` may be left out (it is -12 for the start, 10 for the goal).
@@ -316,6 +365,14 @@ fn preset_schema() -> utoipa::openapi::schema::Schema {
         .into()
 }
 
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
+}
+
 /// `POST /v1/plan`: plan one walker's path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -361,6 +418,10 @@ pub struct PlanRequest {
     /// Also run the Social Force Model baseline and return it under `sfm`.
     #[serde(default)]
     pub sfm: bool,
+    /// With `sfm`: `false` leaves the simulated `trajectory` (about 27 kB of JSON) out of the `sfm` answer; its 12-point path, reward and metrics stay.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    #[schema(default = true)]
+    pub sfm_trajectory: bool,
     /// A model id from `GET /v1/models` (policy planner only); default: the server's default model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(min_length = 1, max_length = 128)]
@@ -416,8 +477,8 @@ pub struct EvaluateRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BatchRequest {
-    /// At least one; at most the server's batch limit (10 000 by default).
-    #[serde(deserialize_with = "object_only::objects")]
+    /// At least one; at most the server's batch limit (10 000 by default), of which at most the optimiser limit (256 by default) with `planner: optimizer`.
+    #[serde(deserialize_with = "object_only::batch_objects")]
     #[schema(min_items = 1, max_items = 10_000)]
     pub queries: Vec<PlanRequest>,
 }
@@ -436,7 +497,8 @@ pub struct ModelRef {
 /// The SFM baseline's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct SfmResultDto {
-    /// The simulated trajectory, one point per step of 0.05 s.
+    /// The simulated trajectory, one point per step of 0.05 s; left out when the query says `"sfm_trajectory": false`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub trajectory: Vec<TimedPoint>,
     /// The trajectory resampled onto the 12-point form (x where it crosses each node line).
     pub path: Vec<PointDto>,
@@ -517,6 +579,8 @@ pub struct PlanQuery {
     pub personality: Personality,
     pub planner: PlannerKind,
     pub sfm: bool,
+    /// With `sfm`: whether its answer carries the simulated trajectory.
+    pub sfm_trajectory: bool,
     pub model: Option<String>,
 }
 
@@ -671,6 +735,7 @@ impl TryFrom<&PlanRequest> for PlanQuery {
                 personality,
                 planner: r.planner,
                 sfm: r.sfm,
+                sfm_trajectory: r.sfm_trajectory,
                 model: r.model.clone(),
             }),
             (s, p) => {

@@ -10,10 +10,11 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::api::{EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, PlannerKind};
 use crate::error::{Problem, from_json_slice};
-use crate::plan::{PlanError, PolicyError, PolicyPlanner, plan_one};
+use crate::plan::{PlanError, PolicyPlanner, plan_one};
 use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR, PlotPath, SFM_COLOR, STRAIGHT_COLOR, draw_scene};
 use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};
 use crate::reward::evaluate;
+use crate::server::problem::ApiError;
 
 /// Pedestrian path planning around a dangerous obstacle.
 #[derive(Debug, Parser)]
@@ -182,16 +183,13 @@ fn load_policy(args: &ModelArgs) -> Result<Box<dyn PolicyPlanner>, anyhow::Error
     Ok(Box::new(runtime))
 }
 
+/// The server's mapping of planning errors ([`ApiError`]), so that the CLI
+/// prints the same problem document the server answers for the same input;
+/// a server fault there is an error of the environment here.
 fn plan_error(e: PlanError) -> CliError {
-    match e {
-        PlanError::Invalid(v) => CliError::Problem(Problem::validation(&v)),
-        PlanError::Policy(p @ PolicyError::Runtime(_)) => CliError::Other(anyhow::anyhow!("{p}")),
-        PlanError::Policy(p) => CliError::Problem(Problem::other(
-            503,
-            "/problems/no-model",
-            "No policy model",
-            p.to_string(),
-        )),
+    match ApiError::from(e) {
+        ApiError::Internal(why) => CliError::Other(anyhow::anyhow!("{why}")),
+        api => CliError::Problem(api.problem()),
     }
 }
 

@@ -132,12 +132,16 @@ fn collides(o: &Outcome, avoidable: &[usize]) -> bool {
     avoidable.iter().any(|&i| o.clearances[i] < 0.0)
 }
 
-/// Runs `f` on every query over all cores.
+/// Runs `f` on every query over all cores (rayon; results in the queries' order).
 fn par_map<T: Send>(
     queries: &[(Scene, Personality)],
     f: impl Fn(&Scene, &Personality, usize) -> T + Sync,
 ) -> Vec<T> {
-    crate::plan::parallel_map(queries.len(), 1, |i| f(&queries[i].0, &queries[i].1, i))
+    use rayon::prelude::*;
+    (0..queries.len())
+        .into_par_iter()
+        .map(|i| f(&queries[i].0, &queries[i].1, i))
+        .collect()
 }
 
 /// The optimiser's paths for `queries`, each seeded with `seeds[i]` (the

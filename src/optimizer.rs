@@ -140,12 +140,27 @@ pub fn optimize(
     seeds: &[[f64; FREE_NODES]],
     config: &OptimizerConfig,
 ) -> Optimum {
+    optimize_until(scene, personality, seeds, config, &|| false)
+}
+
+/// As [`optimize`], asking `stop` between the grids, the polishes and the
+/// restarts (each well under a millisecond at the default settings) and
+/// returning the best path so far once it says yes: a server stops the
+/// work of a request nobody waits for any more.
+pub fn optimize_until(
+    scene: &Scene,
+    personality: &Personality,
+    seeds: &[[f64; FREE_NODES]],
+    config: &OptimizerConfig,
+    stop: &dyn Fn() -> bool,
+) -> Optimum {
     let chain = Chain::new(scene, personality);
     let mut work = Dp::default();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
 
     // Phase 1: the optima of the global grids.
     let mut starts: Vec<[f64; FREE_NODES]> = (0..config.grids.max(1))
+        .take_while(|_| !stop())
         .map(|g| {
             let grid = grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
             work.solve_grid(&chain, &grid, grid[1] - grid[0]).0
@@ -166,6 +181,9 @@ pub fn optimize(
         if starts[..i].iter().any(|o| same_path(o, u)) {
             continue;
         }
+        if stop() && !optima.is_empty() {
+            break;
+        }
         optima.push(polish(&chain, &mut work, *u, config));
     }
     optima.sort_by(|a, b| b.1.total_cmp(&a.1));
@@ -183,6 +201,9 @@ pub fn optimize(
         restarts.push((u, 2.0 * config.initial_sigma_m));
     }
     for (mean, sigma) in restarts {
+        if stop() {
+            break;
+        }
         let found = cem(&chain, mean, sigma, config, &mut rng);
         optima.push(polish(&chain, &mut work, found, config));
     }

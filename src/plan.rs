@@ -5,11 +5,16 @@
 //! The policy is reached through the [`PolicyPlanner`] trait, so this module
 //! (and the rest of the core) knows nothing of ONNX Runtime.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rayon::prelude::*;
+
 use crate::api::{
     ModelRef, PlanQuery, PlanResponse, PlannerKind, PointDto, SfmResultDto, TimedPoint, path_points,
 };
 use crate::error::ValidationError;
-use crate::optimizer::{OptimizerConfig, optimize};
+use crate::optimizer::{OptimizerConfig, optimize_until};
 use crate::path::{FREE_NODES, Path};
 use crate::personality::Personality;
 use crate::reward::evaluate;
@@ -68,22 +73,35 @@ pub enum PlanError {
     /// A model was asked for that is not loaded, or none is.
     #[error("{0}")]
     Policy(PolicyError),
+    /// Nobody waits for the answer any more (see [`Cancel`]).
+    #[error("planning was cancelled: nobody waits for the answer any more")]
+    Cancelled,
 }
 
 /// The SFM baseline for a scene, scored with the personality.
 pub fn sfm_result(scene: &Scene, personality: &Personality) -> SfmResultDto {
+    sfm_result_with(scene, personality, true)
+}
+
+/// As [`sfm_result`]; without `trajectory` its answer leaves the simulated
+/// trajectory out (`"sfm_trajectory": false`, about 27 kB of JSON less).
+pub fn sfm_result_with(scene: &Scene, personality: &Personality, trajectory: bool) -> SfmResultDto {
     let outcome = simulate(scene, personality.walking_side, &SfmParams::default());
     let eval = evaluate(scene, personality, &outcome.path);
     SfmResultDto {
-        trajectory: outcome
-            .trajectory
-            .iter()
-            .map(|(p, t)| TimedPoint {
-                x: p.x,
-                y: p.y,
-                t: *t,
-            })
-            .collect(),
+        trajectory: if trajectory {
+            outcome
+                .trajectory
+                .iter()
+                .map(|(p, t)| TimedPoint {
+                    x: p.x,
+                    y: p.y,
+                    t: *t,
+                })
+                .collect()
+        } else {
+            Vec::new()
+        },
         path: path_points(&outcome.path),
         reward: eval.reward,
         metrics: eval.metrics,
@@ -101,7 +119,9 @@ fn respond(q: &PlanQuery, u: &[f64; FREE_NODES], model: Option<ModelRef>) -> Pla
         path: path_points(&path),
         reward: eval.reward,
         metrics: eval.metrics,
-        sfm: q.sfm.then(|| sfm_result(&q.scene, &q.personality)),
+        sfm: q
+            .sfm
+            .then(|| sfm_result_with(&q.scene, &q.personality, q.sfm_trajectory)),
     }
 }
 
@@ -111,24 +131,88 @@ pub fn optimizer_response(
     seed: Option<&[f64; FREE_NODES]>,
     model: Option<ModelRef>,
 ) -> PlanResponse {
+    optimizer_response_until(q, seed, model, &|| false)
+}
+
+/// As [`optimizer_response`], giving up early (with a useless answer) once
+/// `stop` says so.
+fn optimizer_response_until(
+    q: &PlanQuery,
+    seed: Option<&[f64; FREE_NODES]>,
+    model: Option<ModelRef>,
+    stop: &dyn Fn() -> bool,
+) -> PlanResponse {
     let seeds: Vec<[f64; FREE_NODES]> = seed.into_iter().copied().collect();
-    let best = optimize(
+    let best = optimize_until(
         &q.scene,
         &q.personality,
         &seeds,
         &OptimizerConfig::default(),
+        stop,
     );
     respond(q, &best.free_nodes, model)
 }
 
-/// Plans every query (all or nothing): policy queries are grouped by model and
-/// run as one batched inference each. Errors of the policy's range checks name
-/// `/queries/<i>/...` when `batch` is set.
-pub fn plan_batch(
-    queries: &[PlanQuery],
+/// Set when nobody waits for an answer any more (the request timed out or its
+/// client went away): planning checks it between queries and inside each
+/// optimiser run, so abandoned work stops within milliseconds.
+///
+/// A shared flag rather than a future: the planning core is synchronous and
+/// runs on worker threads, where a relaxed atomic load costs about a nanosecond.
+#[derive(Debug, Clone, Default)]
+pub struct Cancel(Arc<AtomicBool>);
+
+impl Cancel {
+    /// A flag that is not set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sets the flag: every check from now on says stop.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    /// A guard that sets the flag when it is dropped: held by a request
+    /// handler's future, it cancels the work when the future is dropped
+    /// (timeout, client gone) as well as when it finishes.
+    pub fn on_drop(&self) -> CancelOnDrop {
+        CancelOnDrop(self.clone())
+    }
+}
+
+/// See [`Cancel::on_drop`].
+#[derive(Debug)]
+pub struct CancelOnDrop(Cancel);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
+    }
+}
+
+/// A batch whose policy work is done: every query checked, every policy
+/// query's (and optimiser seed's) inference run. What is left, answering
+/// each query ([`Prepared::answer`]), is independent per query, so it can be
+/// done in chunks (a server streams a large batch's answer chunk by chunk).
+pub struct Prepared<'q> {
+    queries: &'q [PlanQuery],
+    refs: Vec<Option<ModelRef>>,
+    seeds: Vec<Option<[f64; FREE_NODES]>>,
+}
+
+/// Checks every query and runs the policy (all or nothing): policy queries are
+/// grouped by model and run as one batched inference each. Errors of the
+/// policy's range checks name `/queries/<i>/...` when `batch` is set.
+pub fn prepare<'q>(
+    queries: &'q [PlanQuery],
     policy: Option<&dyn PolicyPlanner>,
     batch: bool,
-) -> Result<Vec<PlanResponse>, PlanError> {
+) -> Result<Prepared<'q>, PlanError> {
     let prefix = |i: usize| {
         if batch {
             format!("/queries/{i}")
@@ -192,25 +276,114 @@ pub fn plan_batch(
             }
         }
     }
-    // 3. Answer each query, spread over the cores for large batches (each
-    //    answer is independent; the order of the results is kept).
-    let answer = |i: usize| {
-        let q = &queries[i];
-        match q.planner {
-            PlannerKind::Policy => respond(
-                q,
-                seeds[i]
-                    .as_ref()
-                    .expect("policy output for every policy query"),
-                refs[i].clone(),
-            ),
-            PlannerKind::Optimizer => optimizer_response(q, seeds[i].as_ref(), refs[i].clone()),
+    Ok(Prepared {
+        queries,
+        refs,
+        seeds,
+    })
+}
+
+/// Fewest policy answers worth handing to the worker pool (one answer takes
+/// a few microseconds; below this the hand-off costs more than it saves).
+const POLICY_ANSWERS_PER_TASK: usize = 64;
+
+impl Prepared<'_> {
+    /// How many queries the batch holds.
+    pub fn len(&self) -> usize {
+        self.queries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.queries.is_empty()
+    }
+
+    /// The answers to the queries `range`, in order. Policy answers run on
+    /// rayon's global pool, optimiser queries on [`optimizer_pool`] (fewer
+    /// threads than cores, at a lower priority), so policy work never waits
+    /// behind optimiser work. Stops with [`PlanError::Cancelled`] soon after
+    /// `cancel` is set.
+    pub fn answer(
+        &self,
+        range: std::ops::Range<usize>,
+        cancel: &Cancel,
+    ) -> Result<Vec<PlanResponse>, PlanError> {
+        let answer = |i: usize| -> Option<PlanResponse> {
+            if cancel.is_cancelled() {
+                return None;
+            }
+            let q = &self.queries[i];
+            let r = match q.planner {
+                PlannerKind::Policy => respond(
+                    q,
+                    self.seeds[i]
+                        .as_ref()
+                        .expect("policy output for every policy query"),
+                    self.refs[i].clone(),
+                ),
+                PlannerKind::Optimizer => optimizer_response_until(
+                    q,
+                    self.seeds[i].as_ref(),
+                    self.refs[i].clone(),
+                    &|| cancel.is_cancelled(),
+                ),
+            };
+            if cancel.is_cancelled() {
+                return None;
+            }
+            record_planned(q.planner);
+            Some(r)
+        };
+        let (optimizer, policy): (Vec<usize>, Vec<usize>) = range
+            .clone()
+            .partition(|&i| self.queries[i].planner == PlannerKind::Optimizer);
+        let policy_answers: Vec<Option<PlanResponse>> =
+            if policy.len() >= 2 * POLICY_ANSWERS_PER_TASK {
+                policy
+                    .par_iter()
+                    .with_min_len(POLICY_ANSWERS_PER_TASK)
+                    .map(|&i| answer(i))
+                    .collect()
+            } else {
+                policy.iter().map(|&i| answer(i)).collect()
+            };
+        let optimizer_answers: Vec<Option<PlanResponse>> = match optimizer.len() {
+            0 => Vec::new(),
+            1 => vec![answer(optimizer[0])],
+            _ => optimizer_pool().install(|| optimizer.par_iter().map(|&i| answer(i)).collect()),
+        };
+        // Merge back into the queries' order.
+        let mut out = Vec::with_capacity(range.len());
+        let (mut p, mut o) = (policy_answers.into_iter(), optimizer_answers.into_iter());
+        for i in range {
+            let next = if self.queries[i].planner == PlannerKind::Optimizer {
+                o.next()
+            } else {
+                p.next()
+            };
+            out.push(next.flatten().ok_or(PlanError::Cancelled)?);
         }
+        Ok(out)
+    }
+}
+
+/// Counts one planned query in `pedplan_planned_queries_total{planner}`
+/// (a no-op where no metrics recorder is installed, e.g. the CLI).
+fn record_planned(planner: PlannerKind) {
+    let label = match planner {
+        PlannerKind::Policy => "policy",
+        PlannerKind::Optimizer => "optimizer",
     };
-    // An optimiser query costs milliseconds, a policy answer microseconds.
-    let any_optimizer = queries.iter().any(|q| q.planner == PlannerKind::Optimizer);
-    let min_per_thread = if any_optimizer { 1 } else { 64 };
-    Ok(parallel_map(queries.len(), min_per_thread, answer))
+    metrics::counter!("pedplan_planned_queries_total", "planner" => label).increment(1);
+}
+
+/// Plans every query (all or nothing): [`prepare`], then every answer.
+pub fn plan_batch(
+    queries: &[PlanQuery],
+    policy: Option<&dyn PolicyPlanner>,
+    batch: bool,
+) -> Result<Vec<PlanResponse>, PlanError> {
+    let prepared = prepare(queries, policy, batch)?;
+    prepared.answer(0..queries.len(), &Cancel::new())
 }
 
 /// The number of CPUs the process may use, read once: on Linux
@@ -221,33 +394,33 @@ pub fn cpu_count() -> usize {
     *CPUS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
 }
 
-/// `(0..n).map(f)` on all cores when there is enough work to share.
-pub fn parallel_map<T: Send>(
-    n: usize,
-    min_per_thread: usize,
-    f: impl Fn(usize) -> T + Sync,
-) -> Vec<T> {
-    let threads = cpu_count().min(n.div_ceil(min_per_thread.max(1))).max(1);
-    if threads == 1 {
-        return (0..n).map(f).collect();
-    }
-    let chunk = n.div_ceil(threads);
-    std::thread::scope(|scope| {
-        let f = &f;
-        let handles: Vec<_> = (0..threads)
-            .map(|t| {
-                scope.spawn(move || {
-                    (t * chunk..((t + 1) * chunk).min(n))
-                        .map(f)
-                        .collect::<Vec<T>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("planning threads do not panic"))
-            .collect()
+/// The worker pool of optimiser queries: one thread fewer than there are
+/// cores (at least one), each at a lower scheduling priority (nice 10 on
+/// Linux), so that policy work on rayon's global pool always finds a core.
+/// A separate pool rather than lower-priority tasks on one pool: a rayon
+/// worker runs the jobs of its own deque before injected ones, so a policy
+/// job queued behind an optimiser batch would wait for it.
+pub fn optimizer_pool() -> &'static rayon::ThreadPool {
+    static POOL: std::sync::OnceLock<rayon::ThreadPool> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(cpu_count().saturating_sub(1).max(1))
+            .thread_name(|i| format!("pedplan-optimizer-{i}"))
+            .start_handler(|_| lower_this_threads_priority())
+            .build()
+            .expect("the optimiser's worker threads start")
     })
+}
+
+/// Nice 10 for the calling thread only (Linux schedules threads, and
+/// `setpriority` on a thread id changes that thread alone).
+fn lower_this_threads_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: plain system calls on the calling thread's own id.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        let _ = libc::setpriority(libc::PRIO_PROCESS, tid, 10);
+    }
 }
 
 /// Plans one query.

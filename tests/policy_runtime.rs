@@ -355,6 +355,7 @@ fn policy_query(scene: Scene, personality: Personality, model: Option<&str>) -> 
         personality,
         planner: PlannerKind::Policy,
         sfm: false,
+        sfm_trajectory: true,
         model: model.map(str::to_string),
     }
 }

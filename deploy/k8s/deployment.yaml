@@ -34,6 +34,8 @@ spec:
         runAsNonRoot: true
         runAsUser: 10001
         runAsGroup: 10001
+        # The mounted key file (mode 0440) is readable through this group.
+        fsGroup: 10001
         seccompProfile:
           type: RuntimeDefault
       containers:
@@ -52,6 +54,9 @@ spec:
               value: 30s
             - name: PEDPLAN_SESSIONS
               value: "2"
+            # Every /v1 request needs one of these keys (secret.yaml).
+            - name: PEDPLAN_API_KEYS_FILE
+              value: /etc/pedplan/api-keys/keys
             - name: RUST_LOG
               value: info
           readinessProbe:
@@ -82,8 +87,17 @@ spec:
             limits:
               cpu: "2"
               memory: 512Mi
+          volumeMounts:
+            - name: api-keys
+              mountPath: /etc/pedplan/api-keys
+              readOnly: true
           securityContext:
             allowPrivilegeEscalation: false
             readOnlyRootFilesystem: true
             capabilities:
               drop: ["ALL"]
+      volumes:
+        - name: api-keys
+          secret:
+            secretName: pedplan-api-keys
+            defaultMode: 0440

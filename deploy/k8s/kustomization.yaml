@@ -6,3 +6,5 @@ resources:
   - deployment.yaml
   - service.yaml
   - hpa.yaml
+  - secret.yaml
+  - networkpolicy.yaml

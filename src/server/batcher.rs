@@ -9,6 +9,10 @@
 //! the thread idle is planned alone at once, so light load pays only the
 //! thread hop, and heavy load forms batches by itself.
 //!
+//! The queue is bounded ([`MAX_QUEUED`] jobs; past it a handler answers 503
+//! overloaded at once) and a job whose handler has gone (timeout, client
+//! disconnect) is dropped unplanned when its batch is taken.
+//!
 //! Results are exactly those of [`plan_one`]: a batch whose planning fails
 //! as a whole (for example a personality outside a model's ranges) is
 //! replanned query by query, so each query gets its own answer or error.
@@ -26,6 +30,10 @@ use crate::plan::{PlanError, PolicyPlanner, plan_batch, plan_one};
 /// spreading answers over threads, so the batching thread stays one thread).
 pub const MAX_BATCH: usize = 64;
 
+/// Most jobs waiting for the batching thread: 16 full batches, about 2 ms of
+/// inference.
+pub const MAX_QUEUED: usize = 16 * MAX_BATCH;
+
 type Reply = oneshot::Sender<Result<PlanResponse, PlanError>>;
 
 struct Job {
@@ -35,28 +43,30 @@ struct Job {
 
 /// The handle of the batching thread; the thread ends when the last handle is dropped.
 pub struct PolicyBatcher {
-    jobs: mpsc::Sender<Job>,
+    jobs: mpsc::SyncSender<Job>,
 }
 
-/// Why a batched plan got no answer: the batching thread is gone (a fault).
+/// Why a batched plan got no answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct BatcherGone;
+pub enum BatcherError {
+    /// The queue is full: the server is overloaded.
+    Full,
+    /// The batching thread is gone (a fault).
+    Gone,
+}
 
 impl PolicyBatcher {
     /// Starts the batching thread for `planner`.
     pub fn start(planner: Arc<dyn PolicyPlanner>) -> std::io::Result<Self> {
-        let (jobs, queue) = mpsc::channel::<Job>();
+        let (jobs, queue) = mpsc::sync_channel::<Job>(MAX_QUEUED);
         std::thread::Builder::new()
             .name("pedplan-batcher".into())
             .spawn(move || {
                 let mut batch = Vec::with_capacity(MAX_BATCH);
                 while let Ok(first) = queue.recv() {
-                    batch.push(first);
-                    while batch.len() < MAX_BATCH {
-                        match queue.try_recv() {
-                            Ok(job) => batch.push(job),
-                            Err(_) => break,
-                        }
+                    take_batch(first, &queue, &mut batch);
+                    if batch.is_empty() {
+                        continue;
                     }
                     // A panic drops this batch's reply senders (their handlers
                     // answer 500) and the thread goes on with the next batch.
@@ -71,13 +81,29 @@ impl PolicyBatcher {
     pub async fn plan(
         &self,
         query: PlanQuery,
-    ) -> Result<Result<PlanResponse, PlanError>, BatcherGone> {
+    ) -> Result<Result<PlanResponse, PlanError>, BatcherError> {
         let (reply, answer) = oneshot::channel();
         self.jobs
-            .send(Job { query, reply })
-            .map_err(|_| BatcherGone)?;
-        answer.await.map_err(|_| BatcherGone)
+            .try_send(Job { query, reply })
+            .map_err(|e| match e {
+                mpsc::TrySendError::Full(_) => BatcherError::Full,
+                mpsc::TrySendError::Disconnected(_) => BatcherError::Gone,
+            })?;
+        answer.await.map_err(|_| BatcherError::Gone)
     }
+}
+
+/// `first` and every job waiting behind it (up to [`MAX_BATCH`]), less those
+/// whose handler has gone: nobody waits for their answers any more.
+fn take_batch(first: Job, queue: &mpsc::Receiver<Job>, batch: &mut Vec<Job>) {
+    batch.push(first);
+    while batch.len() < MAX_BATCH {
+        match queue.try_recv() {
+            Ok(job) => batch.push(job),
+            Err(_) => break,
+        }
+    }
+    batch.retain(|job| !job.reply.is_closed());
 }
 
 fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
@@ -160,6 +186,7 @@ mod tests {
             personality,
             planner: PlannerKind::Policy,
             sfm: false,
+            sfm_trajectory: true,
             model: None,
         }
     }
@@ -182,6 +209,58 @@ mod tests {
         for (q, mut a) in queries.iter().zip(answers) {
             assert_eq!(a.try_recv().unwrap(), plan_one(q, Some(&Straight)));
         }
+    }
+
+    #[test]
+    fn jobs_whose_handler_has_gone_are_not_planned() {
+        let (jobs, queue) = mpsc::sync_channel::<Job>(8);
+        let mut waiting = Vec::new();
+        for i in 0..4 {
+            let (reply, answer) = oneshot::channel();
+            jobs.send(Job {
+                query: query(-1.0 + i as f64, 0.1),
+                reply,
+            })
+            .unwrap();
+            waiting.push(answer);
+        }
+        // The handlers of jobs 1 and 2 time out.
+        drop(waiting.remove(2));
+        drop(waiting.remove(1));
+        let first = queue.recv().unwrap();
+        let mut batch = Vec::new();
+        take_batch(first, &queue, &mut batch);
+        let xs: Vec<f64> = batch.iter().map(|j| j.query.scene.start().x).collect();
+        assert_eq!(xs, [-1.0, 2.0]);
+    }
+
+    #[test]
+    fn a_full_queue_is_refused_at_once() {
+        let batcher = PolicyBatcher {
+            jobs: mpsc::sync_channel::<Job>(1).0,
+        };
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .unwrap();
+        // The receiver is gone: the thread has stopped.
+        assert_eq!(
+            rt.block_on(batcher.plan(query(0.0, 0.1))),
+            Err(BatcherError::Gone)
+        );
+        let (jobs, _queue) = mpsc::sync_channel::<Job>(1);
+        let batcher = PolicyBatcher { jobs };
+        let (reply, _answer) = oneshot::channel();
+        batcher
+            .jobs
+            .try_send(Job {
+                query: query(0.0, 0.1),
+                reply,
+            })
+            .unwrap();
+        assert_eq!(
+            rt.block_on(batcher.plan(query(0.0, 0.1))),
+            Err(BatcherError::Full)
+        );
     }
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -13,6 +13,9 @@ use clap::{Args, ValueEnum};
 
 use crate::api::DEFAULT_BATCH_LIMIT;
 
+/// Most optimiser queries one batch may hold by default (docs/model.md §11.6).
+pub const DEFAULT_BATCH_OPTIMIZER_LIMIT: usize = 256;
+
 /// How log lines are written to stderr.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LogFormat {
@@ -57,9 +60,29 @@ pub struct ServeArgs {
     #[arg(long, env = "PEDPLAN_BATCH_LIMIT", default_value_t = DEFAULT_BATCH_LIMIT)]
     pub batch_limit: usize,
 
+    /// Most queries with `"planner": "optimizer"` in one `POST /v1/plan/batch` (each costs about a thousand policy queries).
+    #[arg(long, env = "PEDPLAN_BATCH_OPTIMIZER_LIMIT", default_value_t = DEFAULT_BATCH_OPTIMIZER_LIMIT)]
+    pub batch_optimizer_limit: usize,
+
     /// Longest time a request may take before it is answered 503, e.g. `30s`, `500ms`, `2m`.
     #[arg(long, env = "PEDPLAN_REQUEST_TIMEOUT", default_value = "30s", value_parser = parse_duration)]
     pub request_timeout: Duration,
+
+    /// A connection that has not sent a whole request head within this time is closed (also the longest wait for the next request on a keep-alive HTTP/1 connection).
+    #[arg(long, env = "PEDPLAN_HEADER_TIMEOUT", default_value = "10s", value_parser = parse_duration)]
+    pub header_timeout: Duration,
+
+    /// A keep-alive connection with no request in flight and no traffic for this long is closed.
+    #[arg(long, env = "PEDPLAN_IDLE_TIMEOUT", default_value = "60s", value_parser = parse_duration)]
+    pub idle_timeout: Duration,
+
+    /// Most client connections open at once; past it a new connection gets a 503 and is closed. The open-file limit is raised to fit.
+    #[arg(long, env = "PEDPLAN_MAX_CONNECTIONS", default_value_t = 4096, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub max_connections: u32,
+
+    /// File of access keys, one a line (`#` comments and blank lines ignored); with it every /v1 request needs `Authorization: Bearer <key>`.
+    #[arg(long, env = "PEDPLAN_API_KEYS_FILE")]
+    pub api_keys_file: Option<PathBuf>,
 
     /// Log format on stderr (the level is set by `RUST_LOG`, default `info`).
     #[arg(long, env = "PEDPLAN_LOG_FORMAT", value_enum, default_value = "text")]
@@ -82,7 +105,12 @@ impl ServeArgs {
             body_limit: 1 << 20,
             batch_body_limit: 16 << 20,
             batch_limit: DEFAULT_BATCH_LIMIT,
+            batch_optimizer_limit: DEFAULT_BATCH_OPTIMIZER_LIMIT,
             request_timeout: Duration::from_secs(30),
+            header_timeout: Duration::from_secs(10),
+            idle_timeout: Duration::from_secs(60),
+            max_connections: 4096,
+            api_keys_file: None,
             log_format: LogFormat::Text,
             cors_origins: Vec::new(),
         }

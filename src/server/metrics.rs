@@ -11,6 +11,12 @@
 //! - `pedplan_policy_batch_queries` (histogram): lone `/v1/plan` policy
 //!   queries answered together by one ONNX Runtime call (the micro-batcher).
 //! - `pedplan_models_loaded` (gauge).
+//! - `pedplan_planned_queries_total{planner}` (counter): queries planned, by
+//!   planner (`policy`, `optimizer`), counted by the planning core as each
+//!   answer is made; it stops growing when abandoned work is cancelled.
+//! - `pedplan_refused_requests_total` (counter): requests refused with 503
+//!   overloaded by the admission control.
+//! - `pedplan_open_connections` (gauge).
 //!
 //! The recorder is process-global (the `metrics` facade is), installed once;
 //! several servers in one process (the tests) share it. Histograms buffer raw
@@ -96,6 +102,30 @@ fn describe() {
         "Lone /v1/plan policy queries answered by one shared inference"
     );
     metrics::describe_gauge!("pedplan_models_loaded", "Policy models loaded at start");
+    metrics::describe_counter!(
+        "pedplan_planned_queries_total",
+        "Queries planned, by planner"
+    );
+    metrics::describe_counter!(
+        "pedplan_refused_requests_total",
+        "Requests refused at once because the planning capacity was in use (503 overloaded)"
+    );
+    metrics::describe_gauge!("pedplan_open_connections", "Open client connections");
+    // Shown from the start (at 0), not only after the first query.
+    for planner in ["policy", "optimizer"] {
+        metrics::counter!("pedplan_planned_queries_total", "planner" => planner).increment(0);
+    }
+    metrics::counter!("pedplan_refused_requests_total").increment(0);
+}
+
+/// Counts one request refused by the admission control.
+pub fn record_refusal() {
+    metrics::counter!("pedplan_refused_requests_total").increment(1);
+}
+
+/// Sets the number of open client connections.
+pub fn set_open_connections(n: usize) {
+    metrics::gauge!("pedplan_open_connections").set(n as f64);
 }
 
 /// Drains histogram buffers every 5 s while the server runs.

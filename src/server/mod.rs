@@ -9,6 +9,9 @@
 //!
 //! Modules:
 //! - [`config`] — flags and environment variables.
+//! - [`admission`] — admission control by cost (503 overloaded past capacity).
+//! - [`auth`] — optional access keys (401 before the body is read).
+//! - [`listener`] — the accept loop: header and idle timeouts, connection cap.
 //! - [`state`] — what handlers share: the policy planner, the model listing, limits.
 //! - [`routes`] — the handlers, each with its OpenAPI annotation.
 //! - [`problem`] — every error as `application/problem+json`, the JSON extractor.
@@ -19,11 +22,14 @@
 //! The layers, outermost first: request id (accept `x-request-id` or make a
 //! UUID) → one tracing span per request carrying it → echo the id back →
 //! catch panics (a 500 problem, never a dropped connection) → metrics → CORS →
-//! turn any bare error status into a problem → request timeout → routes (each
-//! with its body limit).
+//! turn any bare error status into a problem → access keys (when configured)
+//! → request timeout → routes (each with its body limit).
 
+pub mod admission;
+pub mod auth;
 pub mod batcher;
 pub mod config;
+pub mod listener;
 pub mod metrics;
 pub mod openapi;
 pub mod problem;
@@ -43,7 +49,6 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
-use axum::serve::ListenerExt;
 use axum::{Extension, Router};
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
@@ -66,16 +71,24 @@ pub struct RouterSettings {
     pub batch_body_limit: usize,
     pub request_timeout: Duration,
     pub cors_origins: Vec<String>,
+    /// With keys, every `/v1/*` request needs one of them.
+    pub api_keys: Option<auth::ApiKeys>,
 }
 
-impl From<&ServeArgs> for RouterSettings {
-    fn from(a: &ServeArgs) -> Self {
-        RouterSettings {
+impl RouterSettings {
+    /// The settings of `args`; reads the access keys file if one is named.
+    pub fn from_args(a: &ServeArgs) -> anyhow::Result<Self> {
+        Ok(RouterSettings {
             body_limit: a.body_limit,
             batch_body_limit: a.batch_body_limit,
             request_timeout: a.request_timeout,
             cors_origins: a.cors_origins.clone(),
-        }
+            api_keys: a
+                .api_keys_file
+                .as_deref()
+                .map(auth::ApiKeys::load)
+                .transpose()?,
+        })
     }
 }
 
@@ -107,6 +120,7 @@ fn cors_layer(origins: &[String]) -> anyhow::Result<Option<CorsLayer>> {
             .allow_methods([axum::http::Method::GET, axum::http::Method::POST])
             .allow_headers([
                 header::CONTENT_TYPE,
+                header::AUTHORIZATION,
                 "x-request-id".parse().expect("static header name"),
             ])
             .expose_headers(["x-request-id".parse().expect("static header name")]),
@@ -227,6 +241,12 @@ pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Rout
         .layer(middleware::from_fn(metrics::track))
         .option_layer(cors_layer(&settings.cors_origins)?)
         .layer(middleware::from_fn(problem_for_bare_errors))
+        .option_layer(
+            settings
+                .api_keys
+                .clone()
+                .map(|keys| middleware::from_fn_with_state(keys, auth::require_key)),
+        )
         .layer(middleware::from_fn_with_state(
             settings.request_timeout,
             timeout,
@@ -271,6 +291,7 @@ pub struct Application {
     listener: tokio::net::TcpListener,
     router: Router,
     local_addr: SocketAddr,
+    limits: listener::ConnectionLimits,
 }
 
 impl Application {
@@ -285,6 +306,11 @@ impl Application {
     /// As [`Application::build`], with the policy models given (for tests and
     /// embedders that bring their own planner).
     pub async fn build_with(args: &ServeArgs, policy: PolicyModels) -> anyhow::Result<Self> {
+        // Read first: a broken keys file stops startup before anything else.
+        let settings = RouterSettings::from_args(args)?;
+        if let Some(keys) = &settings.api_keys {
+            tracing::info!(keys = keys.len(), "access keys required on /v1");
+        }
         let _ = metrics::handle();
         metrics::set_models_loaded(policy.listing.models.len());
         let batcher = match &policy.planner {
@@ -294,12 +320,22 @@ impl Application {
             )),
             None => None,
         };
+        anyhow::ensure!(
+            args.batch_limit >= 1,
+            "--batch-limit (PEDPLAN_BATCH_LIMIT) must be at least 1"
+        );
+        let admission =
+            admission::Admission::for_limits(args.batch_limit, args.batch_optimizer_limit);
         let state = AppState {
             policy,
             batcher,
             batch_limit: args.batch_limit,
+            batch_optimizer_limit: args.batch_optimizer_limit,
+            admission,
+            stream_stall_limit: args.request_timeout,
         };
-        let router = router(state, &RouterSettings::from(args))?;
+        let router = router(state, &settings)?;
+        listener::raise_open_file_limit(args.max_connections);
         let listener = tokio::net::TcpListener::bind(args.addr)
             .await
             .with_context(|| {
@@ -313,6 +349,11 @@ impl Application {
             listener,
             router,
             local_addr,
+            limits: listener::ConnectionLimits {
+                header_timeout: args.header_timeout,
+                idle_timeout: args.idle_timeout,
+                max_connections: args.max_connections,
+            },
         })
     }
 
@@ -338,14 +379,7 @@ impl Application {
         shutdown: impl Future<Output = ()> + Send + 'static,
     ) -> std::io::Result<()> {
         let upkeep = metrics::spawn_upkeep(metrics::handle());
-        let listener = self.listener.tap_io(|tcp| {
-            if let Err(e) = tcp.set_nodelay(true) {
-                tracing::debug!("cannot set TCP_NODELAY: {e}");
-            }
-        });
-        let result = axum::serve(listener, self.router)
-            .with_graceful_shutdown(shutdown)
-            .await;
+        let result = listener::serve(self.listener, self.router, self.limits, shutdown).await;
         upkeep.abort();
         result
     }

@@ -53,6 +53,12 @@ pub enum ApiError {
     NoModel,
     /// The request took longer than the configured limit.
     Timeout(Duration),
+    /// The server's capacity is in use: try again after `retry_after_s` seconds.
+    Overloaded { retry_after_s: u64 },
+    /// More optimiser queries in one batch than `--batch-optimizer-limit`.
+    TooManyOptimizerQueries { got: usize, limit: usize },
+    /// An access key is required and was missing, malformed or wrong.
+    Unauthorized(Unauthorized),
     /// A server fault; the message is logged, not sent.
     Internal(String),
 }
@@ -124,6 +130,32 @@ impl ApiError {
                     limit.as_secs_f64()
                 ),
             ),
+            ApiError::Overloaded { retry_after_s } => Problem::other(
+                503,
+                "/problems/overloaded",
+                "The server is at capacity",
+                format!(
+                    "the server's planning capacity is in use; retry after {retry_after_s} s (the Retry-After header), or send smaller batches"
+                ),
+            ),
+            ApiError::TooManyOptimizerQueries { got, limit } => {
+                Problem::validation(&ValidationError::single(
+                    "/queries",
+                    format!(
+                        "holds {got} queries with \"planner\": \"optimizer\"; at most {limit} are allowed per batch (--batch-optimizer-limit): split it into several requests"
+                    ),
+                ))
+            }
+            ApiError::Unauthorized(why) => Problem::other(
+                401,
+                "/problems/unauthorized",
+                "An access key is required",
+                match why {
+                    Unauthorized::Missing => "this server requires an access key: send the header Authorization: Bearer <key>",
+                    Unauthorized::Malformed => "the Authorization header is not of the form Bearer <key>; send Authorization: Bearer <key>",
+                    Unauthorized::Wrong => "the access key is not valid on this server; send one of its keys as Authorization: Bearer <key>",
+                },
+            ),
             ApiError::Internal(_) => Problem::other(
                 500,
                 "/problems/internal",
@@ -132,6 +164,17 @@ impl ApiError {
             ),
         }
     }
+}
+
+/// Why a request without a valid access key was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unauthorized {
+    /// No `Authorization` header.
+    Missing,
+    /// An `Authorization` header that is not `Bearer <key>`.
+    Malformed,
+    /// A key that is not one of the server's.
+    Wrong,
 }
 
 impl From<ValidationError> for ApiError {
@@ -152,6 +195,9 @@ impl From<PlanError> for ApiError {
             PlanError::Policy(PolicyError::Runtime(why)) => {
                 ApiError::Internal(format!("policy inference failed: {why}"))
             }
+            // Only a request nobody waits for is cancelled; should one be
+            // answered all the same, it ran out of time.
+            PlanError::Cancelled => ApiError::Internal("planning was cancelled".into()),
         }
     }
 }
@@ -173,7 +219,25 @@ impl IntoResponse for ApiError {
         if let ApiError::Internal(cause) = &self {
             tracing::error!(cause = %cause, "request failed");
         }
-        problem_response(&self.problem())
+        let mut response = problem_response(&self.problem());
+        match &self {
+            ApiError::Overloaded { retry_after_s } => {
+                response
+                    .headers_mut()
+                    .insert(header::RETRY_AFTER, HeaderValue::from(*retry_after_s));
+            }
+            ApiError::Unauthorized(why) => {
+                response.headers_mut().insert(
+                    header::WWW_AUTHENTICATE,
+                    HeaderValue::from_static(match why {
+                        Unauthorized::Missing => r#"Bearer realm="pedplan""#,
+                        _ => r#"Bearer realm="pedplan", error="invalid_token""#,
+                    }),
+                );
+            }
+            _ => {}
+        }
+        response
     }
 }
 
@@ -298,6 +362,8 @@ mod tests {
             ApiError::UnsupportedMediaType { got: None },
             ApiError::PayloadTooLarge { limit: Some(1) },
             ApiError::UnreadableBody("x".into()),
+            ApiError::Unauthorized(Unauthorized::Malformed),
+            ApiError::TooManyOptimizerQueries { got: 2, limit: 1 },
             ApiError::NotFound { path: "/x".into() },
             ApiError::MethodNotAllowed {
                 method: Method::PUT,
@@ -309,6 +375,7 @@ mod tests {
         }
         for e in [
             ApiError::NoModel,
+            ApiError::Overloaded { retry_after_s: 1 },
             ApiError::Timeout(Duration::from_secs(1)),
             ApiError::Internal("x".into()),
         ] {

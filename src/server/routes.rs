@@ -1,29 +1,41 @@
 //! The handlers of docs/model.md §11, each with its OpenAPI description.
 //!
 //! Handlers are thin: read the body with [`ApiJson`], parse it into a validated
-//! query (`api`), hand the work to the planning core, answer with the core's
-//! DTO. The optimiser (milliseconds) and batches run on tokio's blocking pool
-//! so that they cannot stall the async workers; one policy plan (an inference
-//! of about 10 µs, with the SFM about 40 µs) and scoring one given path
-//! (`/v1/evaluate`) run inline, where a thread hop would cost more than the work.
+//! query (`api`), weigh it and admit it ([`admission`](super::admission)),
+//! hand the work to the planning core, answer with the core's DTO.
+//!
+//! No planning or inference runs on the async workers: lone policy plans go
+//! to the micro-batching thread, everything else (the SFM, the optimiser,
+//! batches) to tokio's blocking pool, whose threads hand optimiser queries on
+//! to their own rayon pool. Only scoring one given path (`/v1/evaluate`, a
+//! few microseconds) runs inline.
+//!
+//! Each planning handler holds a [`Cancel`] guard: when its future is dropped
+//! (the request timed out, the client went away) the flag is set and the
+//! planning stops between queries and inside optimiser runs. The admission
+//! permits travel with the work, so they are given back when the work has
+//! stopped, not when the handler gave up.
 
 use std::time::Instant;
 
 use axum::Json;
+use axum::body::Bytes;
 use axum::extract::State;
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use super::admission::{batch_cost, parse_cost, query_cost};
 use super::metrics;
 use super::problem::{ApiError, ApiJson, JsonBytes, Problem};
 use super::state::{AppState, ModelsResponse};
+use crate::api::with_batch_limit;
 use crate::api::{
     BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, PersonalitiesResponse, PlanQuery,
     PlanRequest, PlanResponse, PlannerKind, parse_batch,
 };
-use crate::plan::{plan_batch, plan_one};
+use crate::plan::{Cancel, prepare};
 use crate::reward::{Evaluation, evaluate};
 
 /// `GET /healthz`: the process is up.
@@ -96,15 +108,8 @@ fn planner_label(q: &PlanQuery) -> &'static str {
         (status = 400, description = "The body is not valid JSON (including numbers too large for a 64-bit float)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid fields, each named by its JSON pointer: wrong types, unknown or missing fields, out-of-range values (an obstacle entry as `/obstacles/3/radius`), more than 16 obstacles (`/obstacles`), both `obstacle` and `obstacles` (`/obstacle`), a start or goal inside an obstacle (`/start` or `/goal`, the message naming the obstacle, e.g. `/obstacles/2`), an unknown preset or model; for the policy planner, a personality outside the model's trained ranges or more obstacles of danger above 0 than the model takes (`/obstacles`; the optimiser plans both)", body = Problem, content_type = "application/problem+json",
-            example = json!({
-                "type": "urn:pedplan:problem:validation",
-                "title": "The request has invalid fields",
-                "status": 422,
-                "detail": "/obstacles/3/radius: must be between 0.5 and 2 (metres); got 3",
-                "errors": [{"pointer": "/obstacles/3/radius", "message": "must be between 0.5 and 2 (metres); got 3"}]
-            })),
-        (status = 503, description = "A policy request while no policy model is loaded (use `planner: optimizer`), or the request took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid fields, each named by its JSON pointer: wrong types, unknown or missing fields, out-of-range values (an obstacle entry as `/obstacles/3/radius`), more than 16 obstacles (`/obstacles`), both `obstacle` and `obstacles` (`/obstacle`), a start or goal inside an obstacle (`/start` or `/goal`, the message naming the obstacle, e.g. `/obstacles/2`), an unknown preset or model; for the policy planner, a personality outside the model's trained ranges or more obstacles of danger above 0 than the model takes (`/obstacles`; the optimiser plans both)", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The server is at capacity (`/problems/overloaded`, with `Retry-After`), a policy request while no policy model is loaded (use `planner: optimizer`), or the request took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
         (status = 500, description = "A server fault; its cause is logged under the request's x-request-id", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -113,32 +118,42 @@ pub async fn plan(
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<Response, ApiError> {
     let query = PlanQuery::try_from(&request)?;
+    let admitted = state.admission.try_admit(query_cost(&query))?;
     let query_sfm = query.sfm;
     let planner = state.planner();
     let label = planner_label(&query);
     let started = Instant::now();
+    let cancel = Cancel::new();
+    let _cancel_on_drop = cancel.on_drop();
     let response = if let (PlannerKind::Policy, false, Some(batcher)) =
         (query.planner, query.sfm, state.batcher.as_ref())
     {
-        // Lone policy plans share ONNX Runtime calls (see `batcher`).
-        batcher
-            .plan(query)
-            .await
-            .map_err(|_| ApiError::Internal("the policy batching thread is gone".into()))??
-    } else if query.planner == PlannerKind::Policy {
-        // One inference on a pooled session plus scoring (and the SFM when
-        // asked) takes microseconds: the hop to the blocking pool and back
-        // would cost more than the work, so it runs here.
-        plan_one(&query, planner.as_deref())?
+        // Lone policy plans share ONNX Runtime calls (see `batcher`); a job
+        // whose handler is gone is skipped.
+        let answer = batcher.plan(query).await;
+        drop(admitted);
+        answer.map_err(|e| match e {
+            super::batcher::BatcherError::Full => ApiError::Overloaded {
+                retry_after_s: super::admission::RETRY_AFTER_S,
+            },
+            super::batcher::BatcherError::Gone => {
+                ApiError::Internal("the policy batching thread is gone".into())
+            }
+        })??
     } else {
-        blocking(move || plan_one(&query, planner.as_deref())).await??
+        blocking(move || {
+            let _admitted = admitted;
+            let prepared = prepare(std::slice::from_ref(&query), planner.as_deref(), false)?;
+            prepared.answer(0..1, &cancel).map(|mut v| v.remove(0))
+        })
+        .await??
     };
     metrics::record_planner("plan", label, started.elapsed());
     // A plan without the SFM serialises to about 1.2 kB: one allocation
     // instead of the doublings from axum's 128-byte start.
     Ok(json_response(
         &response,
-        if query_sfm { 4096 } else { 2048 },
+        if query_sfm { 32768 } else { 2048 },
     ))
 }
 
@@ -178,18 +193,8 @@ fn json_response<T: Serialize>(value: &T, capacity: usize) -> Response {
         (status = 400, description = "The body is not valid JSON", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the batch body limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid queries (each listed with its index), or more queries than the batch limit", body = Problem, content_type = "application/problem+json",
-            example = json!({
-                "type": "urn:pedplan:problem:validation",
-                "title": "The request has invalid fields",
-                "status": 422,
-                "detail": "2 fields are invalid; fix each one listed under `errors`",
-                "errors": [
-                    {"pointer": "/queries/1/start/x", "message": "must be between -5 and 5 (metres across the corridor); got 9"},
-                    {"pointer": "/queries/4/obstacles/2/danger", "message": "must be between 0 and 1 (danger level); got 1.5"}
-                ]
-            })),
-        (status = 503, description = "Policy queries while no policy model is loaded, or the batch took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid queries (each listed with its index), or more queries than the batch limit", body = Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The server is at capacity (`/problems/overloaded`, with `Retry-After`), policy queries while no policy model is loaded, or the batch took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
         (status = 500, description = "A server fault", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -197,74 +202,158 @@ pub async fn plan_batch_route(
     State(state): State<AppState>,
     body: JsonBytes,
 ) -> Result<Response, ApiError> {
+    let cancel = Cancel::new();
+    let cancel_on_drop = cancel.on_drop();
     // A batch is up to megabytes of JSON each way: parsing, planning and
-    // serialising all run on the blocking pool.
-    let planner = state.planner();
+    // serialising all run on the blocking pool. The parser refuses a batch
+    // at its first query beyond the limit.
+    // Parsing is admitted too (a unit per kilobyte, about what planning one
+    // policy query costs), so a flood of large bodies cannot queue parsing
+    // work without bound before the planning is weighed.
     let limit = state.batch_limit;
-    let json = blocking(move || -> Result<Vec<u8>, ApiError> {
-        let request: BatchRequest = body.parse()?;
-        let queries = parse_batch(&request, limit)?;
-        drop(request);
-        metrics::record_batch_size(queries.len());
-        let started = Instant::now();
-        let results = plan_batch(&queries, planner.as_deref(), true)?;
-        metrics::record_planner("batch", "batch", started.elapsed());
-        batch_json(&results).map_err(|e| ApiError::Internal(format!("serialising the batch: {e}")))
+    let parsing = state.admission.try_admit(parse_cost(body.0.len()))?;
+    let queries = blocking(move || -> Result<Vec<PlanQuery>, ApiError> {
+        let _parsing = parsing;
+        let request: BatchRequest = with_batch_limit(limit, || body.parse())?;
+        drop(body);
+        Ok(parse_batch(&request, limit)?)
     })
     .await??;
-    Ok(([(header::CONTENT_TYPE, "application/json")], json).into_response())
+    let optimizer = queries
+        .iter()
+        .filter(|q| q.planner == PlannerKind::Optimizer)
+        .count();
+    if optimizer > state.batch_optimizer_limit {
+        return Err(ApiError::TooManyOptimizerQueries {
+            got: optimizer,
+            limit: state.batch_optimizer_limit,
+        });
+    }
+    let admitted = state.admission.try_admit(batch_cost(&queries))?;
+    metrics::record_batch_size(queries.len());
+
+    // The answer is made chunk by chunk on the blocking pool and handed
+    // over a short channel: a small answer is sent whole (and a timeout
+    // before its end is still a 503), a large one is streamed once more
+    // than `STREAM_AFTER_BYTES` are ready, so that no answer is ever held
+    // whole in memory.
+    let (chunks, mut ready) = tokio::sync::mpsc::channel::<Bytes>(2);
+    let planner = state.planner();
+    let stall_limit = state.stream_stall_limit;
+    let runtime = tokio::runtime::Handle::current();
+    let worker = tokio::task::spawn_blocking(move || -> Result<(), ApiError> {
+        let _admitted = admitted;
+        let started = Instant::now();
+        let prepared = prepare(&queries, planner.as_deref(), true)?;
+        let n = prepared.len();
+        let mut start = 0;
+        while start < n {
+            let end = (start + CHUNK_QUERIES).min(n);
+            let results = prepared.answer(start..end, &cancel)?;
+            let mut out = Vec::with_capacity(results.len() * 1300 + 16);
+            out.extend_from_slice(if start == 0 { br#"{"results":["# } else { b"," });
+            write_results(&mut out, &results)
+                .map_err(|e| ApiError::Internal(format!("serialising the batch: {e}")))?;
+            drop(results);
+            if end == n {
+                out.extend_from_slice(b"]}");
+            }
+            // Nobody reads the answer any more, or the client stopped
+            // reading it: either way the work ends and its capacity is freed.
+            if let Err(e) = runtime.block_on(chunks.send_timeout(Bytes::from(out), stall_limit)) {
+                return Err(ApiError::Internal(format!(
+                    "the client did not read the answer on: {e}"
+                )));
+            }
+            start = end;
+        }
+        metrics::record_planner("batch", "batch", started.elapsed());
+        Ok(())
+    });
+    let mut head: Vec<Bytes> = Vec::new();
+    let mut buffered = 0;
+    while buffered <= STREAM_AFTER_BYTES {
+        match ready.recv().await {
+            Some(chunk) => {
+                buffered += chunk.len();
+                head.push(chunk);
+            }
+            None => {
+                // The whole answer is here, or planning failed before it.
+                worker
+                    .await
+                    .map_err(|e| ApiError::Internal(format!("planning task failed: {e}")))??;
+                let mut body = Vec::with_capacity(buffered);
+                for chunk in head {
+                    body.extend_from_slice(&chunk);
+                }
+                return Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response());
+            }
+        }
+    }
+    // Stream the rest: the cancel guard travels with the body, so a client
+    // that stops reading stops the planning too. Should planning fail after
+    // the head was sent, the body ends in an error (hyper then cuts the
+    // connection) rather than in a silently truncated document.
+    let rest =
+        futures_util::stream::unfold(Some((ready, worker, cancel_on_drop)), |state| async move {
+            let (mut ready, worker, guard) = state?;
+            match ready.recv().await {
+                Some(chunk) => Some((Ok(chunk), Some((ready, worker, guard)))),
+                None => match worker.await {
+                    Ok(Ok(())) => None,
+                    Ok(Err(e)) => Some((Err(std::io::Error::other(format!("{e:?}"))), None)),
+                    Err(e) => Some((Err(std::io::Error::other(e.to_string())), None)),
+                },
+            }
+        });
+    let head = futures_util::stream::iter(head.into_iter().map(Ok::<_, std::io::Error>));
+    let body = axum::body::Body::from_stream(futures_util::StreamExt::chain(head, rest));
+    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
 }
 
-/// Fewest results per thread when serialising a batch in parallel.
-const RESULTS_PER_THREAD: usize = 256;
+/// Queries answered (and serialised) per chunk of a batch answer: with the
+/// SFM's trajectories a chunk is about 7 MB of JSON.
+const CHUNK_QUERIES: usize = 256;
 
-/// The JSON of `BatchResponse { results }`, byte for byte what serde_json
-/// writes, serialised in chunks on all cores: a batch of 1 000 plans is
-/// about a megabyte of numbers, which one core takes milliseconds to format.
-pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
-    let threads = crate::plan::cpu_count()
-        .min(results.len() / RESULTS_PER_THREAD)
-        .max(1);
-    let chunk = results.len().div_ceil(threads).max(1);
-    let write_chunk = |items: &[PlanResponse]| -> serde_json::Result<Vec<u8>> {
-        let mut out = Vec::with_capacity(items.len() * 1200);
-        for (i, item) in items.iter().enumerate() {
-            if i > 0 {
-                out.push(b',');
-            }
-            serde_json::to_writer(&mut out, item)?;
-        }
-        Ok(out)
-    };
-    let parts: Vec<serde_json::Result<Vec<u8>>> = if threads == 1 {
-        vec![write_chunk(results)]
+/// A batch answer larger than this is streamed rather than sent whole.
+const STREAM_AFTER_BYTES: usize = 8 << 20;
+
+/// Fewest results per rayon task when serialising.
+const RESULTS_PER_TASK: usize = 32;
+
+/// `results` as JSON array items (comma-separated, no brackets), each
+/// serialised on rayon's pool: a thousand plans are about a megabyte of
+/// numbers, which one core takes milliseconds to format.
+fn write_results(out: &mut Vec<u8>, results: &[PlanResponse]) -> serde_json::Result<()> {
+    use rayon::prelude::*;
+    let parts: Vec<Vec<u8>> = if results.len() >= 2 * RESULTS_PER_TASK {
+        results
+            .par_iter()
+            .with_min_len(RESULTS_PER_TASK)
+            .map(serde_json::to_vec)
+            .collect::<serde_json::Result<_>>()?
     } else {
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = results
-                .chunks(chunk)
-                .map(|items| scope.spawn(move || write_chunk(items)))
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().expect("serialising a chunk does not panic"))
-                .collect()
-        })
-    };
-    let mut out = Vec::with_capacity(
-        parts
+        results
             .iter()
-            .map(|p| p.as_ref().map_or(0, Vec::len))
-            .sum::<usize>()
-            + 16,
-    );
-    out.extend_from_slice(br#"{"results":["#);
-    for (i, part) in parts.into_iter().enumerate() {
-        let part = part?;
-        if i > 0 && !part.is_empty() {
+            .map(serde_json::to_vec)
+            .collect::<serde_json::Result<_>>()?
+    };
+    for (i, part) in parts.iter().enumerate() {
+        if i > 0 {
             out.push(b',');
         }
-        out.extend_from_slice(&part);
+        out.extend_from_slice(part);
     }
+    Ok(())
+}
+
+/// The JSON of `BatchResponse { results }`, byte for byte what serde_json
+/// writes (the batch route writes the same bytes chunk by chunk).
+pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
+    let mut out = Vec::with_capacity(results.len() * 1300 + 16);
+    out.extend_from_slice(br#"{"results":["#);
+    write_results(&mut out, results)?;
     out.extend_from_slice(b"]}");
     Ok(out)
 }

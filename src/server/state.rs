@@ -68,6 +68,13 @@ pub struct AppState {
     pub batcher: Option<Arc<crate::server::batcher::PolicyBatcher>>,
     /// Most queries one batch may hold.
     pub batch_limit: usize,
+    /// Most optimiser queries one batch may hold.
+    pub batch_optimizer_limit: usize,
+    /// The planning capacity every planning request is admitted against.
+    pub admission: crate::server::admission::Admission,
+    /// Longest a streamed answer may wait for its client to read on (the
+    /// request timeout): a client that stops reading gives up its capacity.
+    pub stream_stall_limit: std::time::Duration,
 }
 
 impl AppState {

@@ -181,63 +181,45 @@ impl BatchEnv {
 }
 
 /// Rewards, collisions and (with `safety`) shaping penalties of `actions`
-/// on `tasks` (`k` consecutive actions per task), split over `threads`; one
-/// pass over each path's samples gives all three.
+/// on `tasks` (`k` consecutive actions per task), on rayon's pool unless
+/// `threads` is 1 (order kept); one pass over each path's samples gives all
+/// three.
 pub fn score_parallel(
     tasks: &[Task],
     actions: &[[f64; FREE_NODES]],
     threads: usize,
     safety: Option<&SafetyMargin>,
 ) -> (Vec<f64>, Vec<bool>, Vec<f64>) {
-    let k = actions.len() / tasks.len().max(1);
+    use rayon::prelude::*;
+    let k = (actions.len() / tasks.len().max(1)).max(1);
     let n = actions.len();
-    let mut rewards = vec![0.0; n];
-    let mut collided = vec![false; n];
-    let mut penalties = vec![0.0; if safety.is_some() { n } else { 0 }];
-    let chunk = tasks.len().div_ceil(threads.max(1)).max(1);
-    let score =
-        |t: &[Task], a: &[[f64; FREE_NODES]], r: &mut [f64], c: &mut [bool], p: &mut [f64]| {
-            for i in 0..a.len() {
-                let task = &t[i / k];
-                let (reward, dist2) =
-                    total_reward_and_distances(&task.scene, &task.personality, &a[i]);
-                r[i] = reward;
-                c[i] = task
-                    .scene
-                    .obstacles()
-                    .iter()
-                    .zip(&dist2)
-                    .any(|(o, d2)| o.danger > 0.0 && *d2 < o.radius_m * o.radius_m);
-                if let Some(s) = safety {
-                    p[i] = s.penalty_from(task, &dist2);
-                }
-            }
-        };
-    if threads <= 1 || n < 256 {
-        score(tasks, actions, &mut rewards, &mut collided, &mut penalties);
+    let score = |i: usize| -> (f64, bool, f64) {
+        let task = &tasks[i / k];
+        let (reward, dist2) =
+            total_reward_and_distances(&task.scene, &task.personality, &actions[i]);
+        let collided = task
+            .scene
+            .obstacles()
+            .iter()
+            .zip(&dist2)
+            .any(|(o, d2)| o.danger > 0.0 && *d2 < o.radius_m * o.radius_m);
+        let penalty = safety.map_or(0.0, |s| s.penalty_from(task, &dist2));
+        (reward, collided, penalty)
+    };
+    let scored: Vec<(f64, bool, f64)> = if threads <= 1 || n < 256 {
+        (0..n).map(score).collect()
     } else {
-        let pchunk = if safety.is_some() {
-            chunk * k
-        } else {
-            usize::MAX
-        };
-        let mut pen_chunks: Vec<&mut [f64]> = if safety.is_some() {
-            penalties.chunks_mut(pchunk).collect()
-        } else {
-            Vec::new()
-        };
-        pen_chunks.reverse();
-        std::thread::scope(|s| {
-            for (((t, a), r), c) in tasks
-                .chunks(chunk)
-                .zip(actions.chunks(chunk * k))
-                .zip(rewards.chunks_mut(chunk * k))
-                .zip(collided.chunks_mut(chunk * k))
-            {
-                let p = pen_chunks.pop().unwrap_or(&mut []);
-                s.spawn(move || score(t, a, r, c, p));
-            }
-        });
+        (0..n).into_par_iter().with_min_len(64).map(score).collect()
+    };
+    let mut rewards = Vec::with_capacity(n);
+    let mut collided = Vec::with_capacity(n);
+    let mut penalties = Vec::with_capacity(if safety.is_some() { n } else { 0 });
+    for (r, c, p) in scored {
+        rewards.push(r);
+        collided.push(c);
+        if safety.is_some() {
+            penalties.push(p);
+        }
     }
     (rewards, collided, penalties)
 }

@@ -118,6 +118,10 @@ async fn a_bad_request_gives_the_same_problem_from_the_cli_and_the_server() {
         r#"{"start":{"x":"left"},"goal":{"x":0}}"#,
         r#"{"start":{"x":1e999},"goal":{"x":0}}"#,
         r#"{"start":{"x":0}"#,
+        // Planning errors too: an unknown model, a personality outside the
+        // model's trained ranges (once a 503 no-model from the CLI).
+        r#"{"start":{"x":0},"goal":{"x":0},"model":"no-such-model"}"#,
+        r#"{"start":{"x":0},"goal":{"x":0},"personality":{"weights":{"obstacle":50}}}"#,
     ] {
         let (code, _, err) = pedplan(&app, &["plan", "-"], body);
         assert_ne!(code, 0);

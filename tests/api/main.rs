@@ -1,5 +1,6 @@
 //! The HTTP service end to end: the real server on port 0, reqwest as the client.
 
+mod access_keys;
 mod bad_input;
 mod batch;
 mod cli_equality;

@@ -2,7 +2,9 @@
 
 use serde_json::Value;
 
-use crate::helpers::spawn_app;
+use std::io::Write;
+
+use crate::helpers::{spawn_app, spawn_app_with, spawn_app_without_models};
 
 const COMMITTED: &str = include_str!("../../openapi/openapi.json");
 
@@ -72,6 +74,44 @@ fn every_endpoint_of_spec_section_9_is_documented_with_its_error_responses() {
     }
 }
 
+#[tokio::test]
+async fn every_problem_example_of_the_document_is_what_the_server_answers() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    let plain = spawn_app().await;
+    let bare = spawn_app_without_models().await;
+    let mut keys = tempfile::NamedTempFile::new().unwrap();
+    writeln!(keys, "a-key").unwrap();
+    let keys_path = keys.path().to_path_buf();
+    let guarded = spawn_app_with(|a| a.api_keys_file = Some(keys_path)).await;
+    let examples = pedplan::server::openapi::problem_examples();
+    assert!(examples.len() >= 6);
+    for ex in examples {
+        let app = if ex.needs_keys {
+            &guarded
+        } else if ex.needs_no_model {
+            &bare
+        } else {
+            &plain
+        };
+        let r = app
+            .post_raw(ex.path, ex.body.clone(), Some(ex.content_type))
+            .await;
+        assert_eq!(r.status().as_u16(), ex.status, "{} {}", ex.path, ex.status);
+        let real: Value = r.json().await.unwrap();
+        let documented = &doc["paths"][ex.path]["post"]["responses"][ex.status.to_string()]["content"]
+            ["application/problem+json"]["example"];
+        assert_eq!(
+            &real, documented,
+            "{} {}: the document's example",
+            ex.path, ex.status
+        );
+        assert_eq!(real, serde_json::to_value(&ex.problem).unwrap());
+    }
+    for app in [plain, bare, guarded] {
+        app.stop().await;
+    }
+}
+
 #[test]
 fn the_document_explains_itself_without_citing_a_contract_users_do_not_have() {
     // Its readers (SDK users) have no "SPEC"; descriptions say what a field
@@ -82,6 +122,18 @@ fn the_document_explains_itself_without_citing_a_contract_users_do_not_have() {
             "openapi/openapi.json cites {needle:?}: describe the field instead"
         );
     }
+}
+
+#[test]
+fn the_document_declares_the_bearer_scheme_on_the_v1_operations_only() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    assert_eq!(
+        doc["components"]["securitySchemes"]["bearer"]["scheme"],
+        "bearer"
+    );
+    assert!(doc["paths"]["/v1/plan"]["post"]["security"].is_array());
+    assert!(doc["paths"]["/v1/plan"]["post"]["responses"]["401"].is_object());
+    assert!(doc["paths"]["/healthz"]["get"]["security"].is_null());
 }
 
 #[test]

@@ -1,0 +1,97 @@
+//! Measures the admission weights of `src/server/admission.rs`: the time one
+//! policy query, one optimiser query, the SFM and the SFM's trajectory in the
+//! answer take, each with its JSON, on one thread.
+//!
+//! `RAYON_NUM_THREADS=1 cargo run --release --example costs` (needs `make ort`).
+
+use std::time::Instant;
+
+use pedplan::api::{PlanQuery, PlanRequest};
+use pedplan::plan::{optimizer_response, plan_batch, sfm_result_with};
+use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
+use pedplan::policy::testing::write_random_model;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn queries(n: usize, planner: &str) -> Vec<PlanQuery> {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let json = serde_json::json!({
+            "start": {"x": rng.random_range(-4.5..4.5)},
+            "goal": {"x": rng.random_range(-4.5..4.5)},
+            "obstacle": {"x": rng.random_range(-4.0..4.0), "y": rng.random_range(-8.0..6.0),
+                         "radius": rng.random_range(0.5..2.0), "danger": rng.random_range(0.0..1.0)},
+            "planner": planner,
+        });
+        let request: PlanRequest = serde_json::from_value(json).expect("a plan request");
+        if let Ok(q) = PlanQuery::try_from(&request) {
+            out.push(q);
+        }
+    }
+    out
+}
+
+fn main() -> anyhow::Result<()> {
+    let dir = tempfile::tempdir()?;
+    write_random_model(dir.path(), "default", 7)?;
+    let runtime = PolicyRuntime::load(&RuntimeConfig::new(dir.path()))?;
+
+    // Policy: a batch of 2 000, inference + scoring + JSON.
+    let policy = queries(2000, "policy");
+    let _ = plan_batch(&policy[..100], Some(&runtime), true)?;
+    let t = Instant::now();
+    let answers = plan_batch(&policy, Some(&runtime), true)?;
+    let bytes: usize = answers
+        .iter()
+        .map(|a| serde_json::to_vec(a).map(|v| v.len()).unwrap_or(0))
+        .sum();
+    let policy_s = t.elapsed().as_secs_f64() / policy.len() as f64;
+
+    // Optimiser: 100 queries seeded by the policy, as the server runs them.
+    let optimizer = queries(100, "optimizer");
+    let t = Instant::now();
+    for q in &optimizer {
+        let r = optimizer_response(q, None, None);
+        std::hint::black_box(serde_json::to_vec(&r)?);
+    }
+    let optimizer_s = t.elapsed().as_secs_f64() / optimizer.len() as f64;
+
+    // SFM without and with its trajectory (simulation, scoring, JSON).
+    let t = Instant::now();
+    for q in &policy[..500] {
+        let r = sfm_result_with(&q.scene, &q.personality, false);
+        std::hint::black_box(serde_json::to_vec(&r)?);
+    }
+    let sfm_s = t.elapsed().as_secs_f64() / 500.0;
+    let t = Instant::now();
+    let mut trajectory_bytes = 0;
+    for q in &policy[..500] {
+        let r = sfm_result_with(&q.scene, &q.personality, true);
+        trajectory_bytes += serde_json::to_vec(&r)?.len();
+    }
+    let sfm_trajectory_s = t.elapsed().as_secs_f64() / 500.0;
+
+    println!(
+        "policy query:        {:8.1} µs  ({} B of JSON)",
+        policy_s * 1e6,
+        bytes / policy.len()
+    );
+    println!(
+        "optimiser query:     {:8.1} µs  = {:.0} policy queries",
+        optimizer_s * 1e6,
+        optimizer_s / policy_s
+    );
+    println!(
+        "SFM:                 {:8.1} µs  = {:.1} policy queries",
+        sfm_s * 1e6,
+        sfm_s / policy_s
+    );
+    println!(
+        "SFM trajectory:      {:8.1} µs  = {:.1} policy queries ({} B of JSON with it)",
+        (sfm_trajectory_s - sfm_s) * 1e6,
+        (sfm_trajectory_s - sfm_s) / policy_s,
+        trajectory_bytes / 500
+    );
+    Ok(())
+}
