@@ -15,7 +15,8 @@ PY := $(VENV)/bin/python
 
 .PHONY: run test ort build lint fmt clippy unit browser-test bench clean-ort venv \
 	openapi lint-openapi lint-docker lint-k8s lint-deploy bench-http \
-	e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak flood
+	e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak flood \
+	jupedsim jupedsim-venv
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
 ort: $(ORT_LIB)
@@ -87,7 +88,7 @@ $(E2E_VENV)/.done: requirements-e2e.txt
 e2e-build: ort
 	$(CARGO) test --no-run --quiet
 
-e2e: e2e-build e2e-venv
+e2e: e2e-build e2e-venv jupedsim-venv
 	scripts/e2e.sh all
 
 sdk-test: e2e-build e2e-venv
@@ -104,6 +105,26 @@ soak: build
 	$(CARGO) build --release --example soak --example fixture_model
 	PEDPLAN_BIN=target/release/pedplan SOAK_BIN=target/release/examples/soak \
 	    FIXTURE_BIN=target/release/examples/fixture_model SOAK_SECONDS=60 scripts/e2e.sh soak
+
+## The JuPedSim example (examples/jupedsim/README.md): 120 pedestrians planned
+## by pedplan in one world-frame batch and walked in JuPedSim, against
+## JuPedSim's own routing; trajectories, picture and table in target/jupedsim/.
+## Its Python packages go into an ignored venv; the SDK is generated from
+## openapi/openapi.json as for the SDK round trip.
+JUPEDSIM_VENV := .venv-jupedsim
+
+jupedsim-venv: $(JUPEDSIM_VENV)/.done
+
+$(JUPEDSIM_VENV)/.done: examples/jupedsim/requirements.txt
+	$(PYTHON) -m venv $(JUPEDSIM_VENV)
+	$(JUPEDSIM_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(JUPEDSIM_VENV)/bin/python -m pip install --quiet -r examples/jupedsim/requirements.txt
+	@touch $@
+
+jupedsim: ort e2e-venv jupedsim-venv
+	$(CARGO) build --release --bin pedplan --example fixture_model
+	PEDPLAN_BIN=target/release/pedplan FIXTURE_BIN=target/release/examples/fixture_model \
+	    JUPEDSIM_AGENTS=$${JUPEDSIM_AGENTS:-120} scripts/e2e.sh jupedsim
 
 bench: ort
 	$(CARGO) bench

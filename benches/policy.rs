@@ -56,6 +56,8 @@ fn queries(n: usize) -> Vec<PlanQuery> {
         out.push(PlanQuery {
             scene,
             personality: Personality::default().with_side(side),
+            speed_mps: pedplan::personality::DEFAULT_SPEED_MPS,
+            frame: None,
             planner: PlannerKind::Policy,
             sfm: false,
             sfm_trajectory: true,

@@ -60,14 +60,14 @@ fn main() -> anyhow::Result<()> {
     // SFM without and with its trajectory (simulation, scoring, JSON).
     let t = Instant::now();
     for q in &policy[..500] {
-        let r = sfm_result_with(&q.scene, &q.personality, false);
+        let r = sfm_result_with(&q.scene, &q.personality, None, false);
         std::hint::black_box(serde_json::to_vec(&r)?);
     }
     let sfm_s = t.elapsed().as_secs_f64() / 500.0;
     let t = Instant::now();
     let mut trajectory_bytes = 0;
     for q in &policy[..500] {
-        let r = sfm_result_with(&q.scene, &q.personality, true);
+        let r = sfm_result_with(&q.scene, &q.personality, None, true);
         trajectory_bytes += serde_json::to_vec(&r)?.len();
     }
     let sfm_trajectory_s = t.elapsed().as_secs_f64() / 500.0;

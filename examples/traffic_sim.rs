@@ -1,8 +1,11 @@
 //! A traffic simulation as an integrator would drive pedplan: a stream of
-//! pedestrians enters a corridor with one obstacle; every simulation tick the
-//! new arrivals are planned in one `POST /v1/plan/batch`, and every walker
-//! then advances along its planned 12-point path at its own speed. All
-//! positions are written to a CSV, one row per walker per tick.
+//! pedestrians enters a corridor placed in the simulator's own world (at an
+//! angle, docs/model.md §10) with three obstacles of different danger; every
+//! simulation tick the new arrivals are planned in one `POST /v1/plan/batch`
+//! in the world frame, and every walker then advances along its planned
+//! 12-point path by the path's own times `t` (its personality's `speed_mps`).
+//! All positions are world positions, written to a CSV, one row per walker
+//! per tick.
 //!
 //! ```text
 //! pedplan serve &                       # on 127.0.0.1:8080 with models/
@@ -42,40 +45,48 @@ struct Args {
     /// Seed of the arrivals.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// World coordinates of the centre of the corridor's start line, metres.
+    #[arg(long, num_args = 2, default_values_t = [250.0, -40.0])]
+    origin: Vec<f64>,
+    /// The corridor's walking direction, degrees counter-clockwise from the world's +x.
+    #[arg(long, default_value_t = 62.0, allow_negative_numbers = true)]
+    heading_deg: f64,
 }
 
-/// One walker: its planned polyline and how far along it it is.
+/// The world point of a corridor point (docs/model.md §10): `origin + x·r̂ + (y + 12)·f̂`.
+fn to_world(origin: (f64, f64), heading_deg: f64, (x, y): (f64, f64)) -> (f64, f64) {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    let along = y + 12.0;
+    (origin.0 + x * s + along * c, origin.1 - x * c + along * s)
+}
+
+/// One walker: its planned world polyline with the time of each point, and
+/// how long it has walked.
 struct Walker {
     id: usize,
     preset: &'static str,
-    path: Vec<(f64, f64)>,
-    speed_m_s: f64,
-    walked_m: f64,
+    /// `(x, y, t)`: world metres, seconds since it entered.
+    path: Vec<(f64, f64, f64)>,
+    walked_s: f64,
 }
 
 impl Walker {
-    fn length_m(&self) -> f64 {
-        self.path
-            .windows(2)
-            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
-            .sum()
+    fn done(&self) -> bool {
+        self.walked_s >= self.path.last().unwrap().2
     }
 
-    /// The point `walked_m` metres along the path.
+    /// Where the walker is `walked_s` seconds after entering (linear in `t`
+    /// between the path's points).
     fn position(&self) -> (f64, f64) {
-        let mut left = self.walked_m;
         for w in self.path.windows(2) {
-            let seg = (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1);
-            if left <= seg && seg > 0.0 {
-                let f = left / seg;
-                return (
-                    w[0].0 + f * (w[1].0 - w[0].0),
-                    w[0].1 + f * (w[1].1 - w[0].1),
-                );
+            let ((x0, y0, t0), (x1, y1, t1)) = (w[0], w[1]);
+            if self.walked_s <= t1 && t1 > t0 {
+                let f = ((self.walked_s - t0) / (t1 - t0)).max(0.0);
+                return (x0 + f * (x1 - x0), y0 + f * (y1 - y0));
             }
-            left -= seg;
         }
-        *self.path.last().unwrap()
+        let (x, y, _) = *self.path.last().unwrap();
+        (x, y)
     }
 }
 
@@ -92,7 +103,21 @@ async fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let client = reqwest::Client::new();
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
-    let obstacle = json!({"x": 0.5, "y": 0.0, "radius": 1.5, "danger": 0.9});
+    let origin = (args.origin[0], args.origin[1]);
+    let world = |p: (f64, f64)| to_world(origin, args.heading_deg, p);
+    let frame = json!({"origin": {"x": origin.0, "y": origin.1}, "heading_deg": args.heading_deg});
+    // Corridor-frame positions, sent as world points: centre, felt radius, danger.
+    let obstacles: Vec<Value> = [
+        ((-1.5, -4.0), 1.4, 0.9),
+        ((2.0, 1.0), 1.2, 0.5),
+        ((-0.5, 6.0), 0.8, 0.2),
+    ]
+    .into_iter()
+    .map(|(c, radius, danger)| {
+        let (x, y) = world(c);
+        json!({"x": x, "y": y, "radius": radius, "danger": danger})
+    })
+    .collect();
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&args.out)?);
     writeln!(csv, "tick,t_s,walker,preset,x_m,y_m,done")?;
     let mut walkers: Vec<Walker> = Vec::new();
@@ -110,8 +135,10 @@ async fn main() -> anyhow::Result<()> {
             let queries: Vec<Value> = presets
                 .iter()
                 .map(|preset| {
-                    json!({"start": {"x": rng.random_range(-4.5..4.5)}, "goal": {"x": rng.random_range(-4.5..4.5)},
-                           "obstacle": obstacle, "personality": {"preset": preset}, "planner": args.planner})
+                    let (sx, sy) = world((rng.random_range(-4.5..4.5), -12.0));
+                    let (gx, gy) = world((rng.random_range(-4.5..4.5), 10.0));
+                    json!({"frame": frame, "start": {"x": sx, "y": sy}, "goal": {"x": gx, "y": gy},
+                           "obstacles": obstacles, "personality": {"preset": preset}, "planner": args.planner})
                 })
                 .collect();
             let response = client
@@ -131,14 +158,16 @@ async fn main() -> anyhow::Result<()> {
                     .as_array()
                     .unwrap()
                     .iter()
-                    .map(|p| (p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()))
+                    .map(|p| {
+                        let f = |k: &str| p[k].as_f64().unwrap();
+                        (f("x"), f("y"), f("t"))
+                    })
                     .collect();
                 walkers.push(Walker {
                     id: next_id,
                     preset,
                     path,
-                    speed_m_s: rng.random_range(1.0..1.6),
-                    walked_m: 0.0,
+                    walked_s: 0.0,
                 });
                 next_id += 1;
                 planned += 1;
@@ -148,13 +177,13 @@ async fn main() -> anyhow::Result<()> {
         let t_s = tick as f64 * args.tick_s;
         walkers.retain_mut(|w| {
             let (x, y) = w.position();
-            let done = w.walked_m >= w.length_m();
+            let done = w.done();
             let _ = writeln!(
                 csv,
                 "{tick},{t_s:.2},{},{},{x:.4},{y:.4},{}",
                 w.id, w.preset, done as u8
             );
-            w.walked_m += w.speed_m_s * args.tick_s;
+            w.walked_s += args.tick_s;
             !done
         });
     }

@@ -5,11 +5,16 @@
 #                 server started with an access key (--api-keys-file)
 #   schemathesis  every schemathesis check, fixed seed (printed)
 #   soak          examples/soak.rs: mixed load, RSS, SIGTERM under load
-#   all           the three, in that order (the default)
-# Usage: scripts/e2e.sh [sdk|schemathesis|soak|all]
+#   jupedsim      examples/jupedsim/crowd.py on the same generated SDK: a crowd
+#                 planned in one world-frame batch and walked in JuPedSim
+#                 against JuPedSim's own routing (JUPEDSIM_AGENTS, default 30,
+#                 with --check unless JUPEDSIM_CHECK=0)
+#   all           sdk, schemathesis, jupedsim, soak (the default)
+# Usage: scripts/e2e.sh [sdk|schemathesis|soak|jupedsim|all]
 # Environment: PEDPLAN_BIN (default target/debug/pedplan), E2E_VENV (.venv-e2e),
+# JUPEDSIM_VENV (.venv-jupedsim), JUPEDSIM_OUT (target/jupedsim),
 # SCHEMATHESIS_SEED, SCHEMATHESIS_MAX_EXAMPLES, SOAK_SECONDS, SOAK_CONCURRENCY.
-# The models are models/ when it holds default.onnx, else a random-weights
+# The models are models/ when its default.onnx loads, else a random-weights
 # fixture model (examples/fixture_model.rs, seed 7) written to a temp folder.
 # The server is always stopped.
 set -euo pipefail
@@ -18,6 +23,9 @@ cd "$(dirname "$0")/.."
 what="${1:-all}"
 BIN="${PEDPLAN_BIN:-target/debug/pedplan}"
 VENV="${E2E_VENV:-.venv-e2e}"
+JVENV="${JUPEDSIM_VENV:-.venv-jupedsim}"
+JUPEDSIM_AGENTS="${JUPEDSIM_AGENTS:-30}"
+JUPEDSIM_OUT="${JUPEDSIM_OUT:-target/jupedsim}"
 SEED="${SCHEMATHESIS_SEED:-20261214}"
 MAX_EXAMPLES="${SCHEMATHESIS_MAX_EXAMPLES:-100}"
 SOAK_SECONDS="${SOAK_SECONDS:-45}"
@@ -36,9 +44,13 @@ trap cleanup EXIT INT TERM
 
 [[ -x "$BIN" ]] || { echo "e2e: $BIN is missing; build it first (make e2e does)" >&2; exit 1; }
 
-if [[ -f models/default.onnx ]]; then
+# The bundled model when this build can load it (a model trained for another
+# observation version is refused), else the fixture.
+if [[ -f models/default.onnx ]] &&
+    echo '{"start":{"x":0},"goal":{"x":0}}' | "$BIN" plan --models models >/dev/null 2>"$tmp/models-check.log"; then
     MODELS="models"
 else
+    [[ -f models/default.onnx ]] && echo "e2e: models/ does not load here ($(tail -1 "$tmp/models-check.log")); using the fixture model" >&2
     MODELS="$tmp/models"
     "${FIXTURE_BIN:-target/debug/examples/fixture_model}" "$MODELS" default 7
 fi
@@ -67,14 +79,20 @@ stop_server() {
     server_pid=""
 }
 
-run_sdk() {
-    echo "== SDK round trip (openapi-python-client) =="
+# The Python SDK generated from openapi/openapi.json into $tmp/sdk (once).
+generate_sdk() {
+    [[ -d "$tmp/sdk" ]] && return 0
     "$VENV/bin/openapi-python-client" generate --path openapi/openapi.json \
         --output-path "$tmp/sdk" --meta setup --config openapi/python-client.yaml 2>&1 | tee "$tmp/generate.log"
     if grep -qi "warning\|error\|unable to" "$tmp/generate.log"; then
         echo "e2e: openapi-python-client complained about openapi/openapi.json (see above)" >&2
         exit 1
     fi
+}
+
+run_sdk() {
+    echo "== SDK round trip (openapi-python-client) =="
+    generate_sdk
     python3 -m venv "$tmp/sdk-venv"
     "$tmp/sdk-venv/bin/pip" install --quiet "$tmp/sdk"
     "$tmp/sdk-venv/bin/python" scripts/sdk_roundtrip.py "$BASE" "$API_KEY"
@@ -89,6 +107,17 @@ API_KEY="e2e-$(od -An -N16 -tx1 /dev/urandom | tr -d ' \n')"
 start_keyed_server() {
     printf '# e2e access key\n%s\n' "$API_KEY" >"$tmp/api-keys"
     start_server --api-keys-file "$tmp/api-keys"
+}
+
+run_jupedsim() {
+    echo "== JuPedSim: $JUPEDSIM_AGENTS pedestrians planned by pedplan, against JuPedSim's routing =="
+    [[ -x "$JVENV/bin/python" ]] || { echo "e2e: $JVENV is missing (make jupedsim-venv)" >&2; exit 1; }
+    generate_sdk
+    "$JVENV/bin/pip" install --quiet --force-reinstall --no-deps "$tmp/sdk"
+    local check="--check"
+    [[ "${JUPEDSIM_CHECK:-1}" == 0 ]] && check=""
+    "$JVENV/bin/python" examples/jupedsim/crowd.py "$BASE" --agents "$JUPEDSIM_AGENTS" \
+        --out "$JUPEDSIM_OUT" $check
 }
 
 run_schemathesis() {
@@ -110,9 +139,9 @@ case "$what" in
         run_sdk
         stop_server
         ;;
-    schemathesis)
+    schemathesis|jupedsim)
         start_server
-        run_schemathesis
+        "run_$what"
         stop_server
         ;;
     soak) run_soak ;;
@@ -122,9 +151,10 @@ case "$what" in
         stop_server
         start_server
         run_schemathesis
+        run_jupedsim
         stop_server
         run_soak
         ;;
-    *) echo "usage: $0 [sdk|schemathesis|soak|all]" >&2; exit 2 ;;
+    *) echo "usage: $0 [sdk|schemathesis|soak|jupedsim|all]" >&2; exit 2 ;;
 esac
 echo "e2e: $what passed"

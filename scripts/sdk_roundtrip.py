@@ -11,6 +11,7 @@ Every call goes through the generated, typed functions and models; a response
 that does not parse into its model fails here.
 """
 
+import math
 import sys
 
 from pedplan_client import AuthenticatedClient, Client
@@ -22,7 +23,8 @@ from pedplan_client.models import (
     EvaluateRequest,
     EvaluateRequestGoal,
     EvaluateRequestStart,
-    Evaluation,
+    EvaluateResponse,
+    FrameDto,
     ModelsResponse,
     ObstacleDto,
     PersonalitiesResponse,
@@ -36,6 +38,7 @@ from pedplan_client.models import (
     Problem,
     WalkingSide,
     WeightsPatch,
+    WorldPointDto,
 )
 
 
@@ -99,17 +102,50 @@ def main(base_url: str, api_key: str | None = None) -> None:
             path=[PointDto(x=p.x, y=p.y) for p in optimum.path],
         ),
     )
-    check(isinstance(e, Evaluation), "evaluate parses as Evaluation")
+    check(isinstance(e, EvaluateResponse), "evaluate parses as EvaluateResponse")
     check(abs(e.reward.total - optimum.reward.total) < 1e-9, "evaluating the optimiser's path gives its reward")
+    check([p.t for p in e.path] == [p.t for p in optimum.path], "evaluate answers the path with the plan's times")
+
+    # Times: t_0 = 0, each step its length over the personality's speed.
+    steps = [math.hypot(b.x - a.x, b.y - a.y) / 1.34 for a, b in zip(optimum.path, optimum.path[1:])]
+    check(optimum.path[0].t == 0 and abs(optimum.path[-1].t - sum(steps)) < 1e-9, "path times at 1.34 m/s")
+    check(optimum.sfm.path[0].t == 0 and optimum.sfm.path[-1].t == optimum.sfm.trajectory[-1].t, "SFM path times: 0 to the walk's end")
+
+    # The world frame: the corridor at 30° with its start line centred at (100, 50).
+    h = math.radians(30.0)
+    f, rt = (math.cos(h), math.sin(h)), (math.sin(h), -math.cos(h))
+    world = lambda x, y: (100.0 + x * rt[0] + (y + 12) * f[0], 50.0 + x * rt[1] + (y + 12) * f[1])
+    frame = FrameDto(origin=WorldPointDto(x=100.0, y=50.0), heading_deg=30.0)
+    ox, oy = world(obstacle.x, obstacle.y)
+    sx, sy = world(-1.0, -12.0)
+    gx, gy = world(-2.0, 10.0)
+    w = plan.sync(client=client, body=PlanRequest(
+        frame=frame, start=PlanRequestStart(x=sx, y=sy), goal=PlanRequestGoal(x=gx, y=gy),
+        obstacle=ObstacleDto(x=ox, y=oy, radius=obstacle.radius, danger=obstacle.danger),
+        personality=PersonalityDto(preset="hurried", speed_mps=2.0), planner=PlannerKind.OPTIMIZER))
+    check(isinstance(w, PlanResponse), "a world-frame plan parses as PlanResponse")
+    check(math.hypot(w.path[0].x - sx, w.path[0].y - sy) < 1e-9 and math.hypot(w.path[-1].x - gx, w.path[-1].y - gy) < 1e-9,
+          "the world-frame path runs from the world start to the world goal")
+    check(abs(w.path[-1].t - w.metrics.length_m / 2.0) < 1e-9, "speed_mps 2.0 sets the times")
+    e2 = evaluate_route.sync(client=client, body=EvaluateRequest(
+        frame=frame, start=EvaluateRequestStart(x=sx, y=sy), goal=EvaluateRequestGoal(x=gx, y=gy),
+        obstacle=ObstacleDto(x=ox, y=oy, radius=obstacle.radius, danger=obstacle.danger),
+        path=[PointDto(x=p.x, y=p.y, t=p.t) for p in w.path]))
+    check(isinstance(e2, EvaluateResponse) and abs(e2.metrics.length_m - w.metrics.length_m) < 1e-6,
+          "a world-frame path posted back with its t evaluates")
 
     p = personalities.sync(client=client)
     check(isinstance(p, PersonalitiesResponse) and {x.name for x in p.presets} >= {"default", "cautious"}, "personalities lists the presets")
+    speeds = {x.name: x.speed_mps for x in p.presets}
+    check(speeds["default"] == 1.34 and speeds["hurried"] > 1.34 > speeds["cautious"], f"presets carry speed_mps {speeds}")
     m = models.sync(client=client)
     check(isinstance(m, ModelsResponse) and len(m.models) >= 1, f"models lists {len(m.models)} model(s)")
 
     bad = plan.sync_detailed(client=client, body=PlanRequest(start=PlanRequestStart(x=-1.0), goal=PlanRequestGoal(x=-2.0), obstacle=ObstacleDto(x=0.0, y=0.0, radius=3.0, danger=0.5)))
     check(bad.status_code == 422 and isinstance(bad.parsed, Problem), "an out-of-range radius is a 422 parsed as Problem")
     check(any(err.pointer == "/obstacle/radius" for err in bad.parsed.errors), "the Problem names /obstacle/radius")
+    bad = plan.sync_detailed(client=client, body=PlanRequest(frame=FrameDto(origin=WorldPointDto(x=0.0, y=0.0), heading_deg=400.0), start=PlanRequestStart(x=-1.0, y=0.0), goal=PlanRequestGoal(x=-2.0, y=1.0)))
+    check(bad.status_code == 422 and any(err.pointer == "/frame/heading_deg" for err in bad.parsed.errors), "a heading of 400° is a 422 naming /frame/heading_deg")
 
     several_obstacles(client, personality)
     print("SDK round trip passed")
@@ -160,7 +196,7 @@ def several_obstacles(client, personality):
     e = evaluate_route.sync(client=client, body=EvaluateRequest(
         start=EvaluateRequestStart(x=-1.0), goal=EvaluateRequestGoal(x=-0.5),
         obstacles=three, personality=personality, path=path))
-    check(isinstance(e, Evaluation), "evaluate with 3 obstacles parses as Evaluation")
+    check(isinstance(e, EvaluateResponse), "evaluate with 3 obstacles parses as EvaluateResponse")
     c = e.metrics.obstacle_clearances_m
     check(len(c) == 3 and c[1] < 0.0 < c[0] and c[2] > 0.0, f"evaluate: only the second obstacle is entered ({c})")
     check(abs(c[1] + 1.0) < 1e-9, "evaluate: a path through the centre has clearance -radius")

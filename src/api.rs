@@ -10,9 +10,10 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::error::ValidationError;
-use crate::path::{NODE_COUNT, Path};
-use crate::personality::{COMPONENT_KEYS, Personality, Preset, WalkingSide, Weights};
-use crate::reward::{Evaluation, Metrics, Reward};
+use crate::frame::{Frame, LINE_TOLERANCE_M};
+use crate::path::{NODE_COUNT, Path, node_y};
+use crate::personality::{COMPONENT_KEYS, Personality, Preset, WalkingSide, Weights, check_speed};
+use crate::reward::{Metrics, Reward};
 use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene};
 
 /// Most queries one `/v1/plan/batch` request may carry by default.
@@ -180,19 +181,21 @@ pub fn with_batch_limit<R>(limit: usize, parse: impl FnOnce() -> R) -> R {
     out
 }
 
-/// A start or goal: `y` may be left out (it is -12 for the start, 10 for the goal).
+/// A start or goal. In the corridor frame `y` may be left out (it is -12 for
+/// the start, 10 for the goal); with a `frame` both coordinates are the world
+/// point's and both are required.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EndPoint {
-    /// Metres across the corridor, in `[-5, 5]`.
-    #[schema(example = -1.0, minimum = -5.0, maximum = 5.0)]
+    /// Metres across the corridor, in `[-5, 5]` (or the world `x` with a frame).
+    #[schema(example = -1.0)]
     pub x: f64,
-    /// Must be -12 for the start and 10 for the goal when given.
+    /// Must be -12 for the start and 10 for the goal when given (or the world `y` with a frame).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub y: Option<f64>,
 }
 
-/// A point of the corridor frame, metres.
+/// A point of a path sent in, metres: corridor frame, or world with a `frame`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PointDto {
@@ -200,21 +203,60 @@ pub struct PointDto {
     pub x: f64,
     #[schema(example = -12.0)]
     pub y: f64,
+    /// Ignored: a plan's path can be posted back as it came (the answer
+    /// computes its own times).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t: Option<f64>,
 }
 
 impl From<Point> for PointDto {
     fn from(p: Point) -> Self {
-        PointDto { x: p.x, y: p.y }
+        PointDto {
+            x: p.x,
+            y: p.y,
+            t: None,
+        }
     }
 }
 
-/// A point of a simulated trajectory with its time stamp.
+/// A point of an answer with its time: in the query's frame (the corridor's,
+/// or the world's with a `frame`), seconds since the start.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct TimedPoint {
     pub x: f64,
     pub y: f64,
     /// Seconds since the start.
     pub t: f64,
+}
+
+/// A world point, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WorldPointDto {
+    #[schema(example = 120.0)]
+    pub x: f64,
+    #[schema(example = 45.0)]
+    pub y: f64,
+}
+
+/// Where the corridor sits in the client's world: the centre of
+/// its start line at `origin`, its walking direction `+y` at `heading_deg`
+/// counter-clockwise from the world's `+x`. With a frame every point of the
+/// query and of the answer is a world point with both coordinates; radii,
+/// danger, rewards and metrics do not change. The corridor's bounds cannot be
+/// stated in this schema for world points: the server maps each point into
+/// the corridor and checks them there (422 naming the point).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FrameDto {
+    /// The world coordinates of the centre of the corridor's start line, metres
+    /// (each of magnitude ≤ 1e7).
+    #[serde(deserialize_with = "object_only::object")]
+    pub origin: WorldPointDto,
+    /// Degrees counter-clockwise from the world's `+x` to the walking
+    /// direction, in `[-360, 360]` (90 with origin (0, -12) is the corridor frame).
+    #[schema(example = 30.0, minimum = -360.0, maximum = 360.0)]
+    pub heading_deg: f64,
 }
 
 /// An obstacle: a disc the walker feels as dangerous (a puddle, a bin, a group
@@ -226,12 +268,13 @@ pub struct TimedPoint {
 #[serde(deny_unknown_fields)]
 pub struct ObstacleDto {
     /// Centre, metres across the corridor (0 is the centre line, positive
-    /// to the walker's right), in `[-5, 5]`.
-    #[schema(example = -1.2, minimum = -5.0, maximum = 5.0)]
+    /// to the walker's right), in `[-5, 5]`; with a frame the world `x` (the
+    /// server checks the mapped centre).
+    #[schema(example = -1.2)]
     pub x: f64,
     /// Centre, metres along the corridor (the start line is -12, the goal
-    /// line 10), in `[-12, 10]`.
-    #[schema(example = 0.0, minimum = -12.0, maximum = 10.0)]
+    /// line 10), in `[-12, 10]`; with a frame the world `y`.
+    #[schema(example = 0.0)]
     pub y: f64,
     /// Radius of the felt effect, metres, in `[0.5, 2]`.
     #[schema(example = 1.0, minimum = 0.5, maximum = 2.0)]
@@ -289,6 +332,12 @@ pub struct PersonalityDto {
     pub bias: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub walking_side: Option<WalkingSide>,
+    /// Walking speed, m/s, in `(0, 3]` (default: the preset's, 1.34 for
+    /// `default`). It turns path lengths into the times `t` of the answer and
+    /// never enters the reward.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(example = 1.34, exclusive_minimum = 0.0, maximum = 3.0)]
+    pub speed_mps: Option<f64>,
 }
 
 /// Which planner produces `path`.
@@ -309,7 +358,10 @@ fn end_point_schema(what: &str, y: f64) -> utoipa::openapi::schema::Object {
     ObjectBuilder::new()
         .schema_type(Type::Object)
         .description(Some(format!(
-            "The {what}: `x` in metres across the corridor; `y` may be left out (it is {y})."
+            "The {what}: in the corridor frame `x` in metres across the corridor, in [-5, 5], and `y` left out or {y}. \
+             With a `frame` both are the world point's coordinates and both are required; the corridor's bounds \
+             cannot be stated here for world points, so the server maps the point into the corridor and checks \
+             it there (it must lie within 0.001 m of the line y = {y})."
         )))
         .property(
             "x",
@@ -318,23 +370,22 @@ fn end_point_schema(what: &str, y: f64) -> utoipa::openapi::schema::Object {
                 .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
                     utoipa::openapi::KnownFormat::Double,
                 )))
-                .minimum(Some(-crate::scene::WALL_X_M))
-                .maximum(Some(crate::scene::WALL_X_M))
+                .description(Some(
+                    "Corridor frame: metres across, in [-5, 5]. With a frame: the world x.",
+                ))
                 .examples([-1.0]),
         )
         .required("x")
         .property(
             "y",
-            // minimum = maximum: the one value (an enum of a number and null
-            // is beyond some SDK generators).
             ObjectBuilder::new()
                 .schema_type(SchemaType::Array(vec![Type::Number, Type::Null]))
                 .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
                     utoipa::openapi::KnownFormat::Double,
                 )))
-                .description(Some(format!("Must be {y} when given.")))
-                .minimum(Some(y))
-                .maximum(Some(y)),
+                .description(Some(format!(
+                    "Corridor frame: must be {y} when given. With a frame: the world y, required."
+                ))),
         )
         .additional_properties(Some(AdditionalProperties::FreeForm(false)))
         .build()
@@ -377,6 +428,14 @@ fn is_true(b: &bool) -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlanRequest {
+    /// Where the corridor sits in the world; with it every point in and out
+    /// is a world point. Left out: the corridor frame.
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub frame: Option<FrameDto>,
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = start_schema)]
     pub start: EndPoint,
@@ -432,6 +491,14 @@ pub struct PlanRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluateRequest {
+    /// Where the corridor sits in the world; with it every point in and out
+    /// is a world point. Left out: the corridor frame.
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub frame: Option<FrameDto>,
     #[serde(deserialize_with = "object_only::object")]
     #[schema(schema_with = start_schema)]
     pub start: EndPoint,
@@ -467,7 +534,9 @@ pub struct EvaluateRequest {
         skip_serializing_if = "Option::is_none"
     )]
     pub personality: Option<PersonalityDto>,
-    /// 12 points: the start, one on each node line y = -10, -8, …, 8, the goal.
+    /// 12 points: the start, one on each node line y = -10, -8, …, 8, the goal
+    /// (with a frame: world points, each within 0.001 m of its line once
+    /// mapped into the corridor). A `t` on a point is ignored.
     #[serde(deserialize_with = "object_only::objects")]
     #[schema(min_items = 12, max_items = 12)]
     pub path: Vec<PointDto>,
@@ -500,8 +569,10 @@ pub struct SfmResultDto {
     /// The simulated trajectory, one point per step of 0.05 s; left out when the query says `"sfm_trajectory": false`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub trajectory: Vec<TimedPoint>,
-    /// The trajectory resampled onto the 12-point form (x where it crosses each node line).
-    pub path: Vec<PointDto>,
+    /// The trajectory resampled onto the 12-point form (x where it crosses
+    /// each node line), with the simulated time of each crossing (0 at the
+    /// start, the time the walk stopped at the goal).
+    pub path: Vec<TimedPoint>,
     pub reward: Reward,
     pub metrics: Metrics,
     /// Whether the walker got within 0.25 m of the goal or to the goal line before 60 s.
@@ -515,8 +586,9 @@ pub struct PlanResponse {
     /// The model used (policy planner, or the optimiser's seed), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelRef>,
-    /// 12 points: start, ten nodes, goal.
-    pub path: Vec<PointDto>,
+    /// 12 points: start, ten nodes, goal, each with the time the walker
+    /// reaches it at its personality's `speed_mps`.
+    pub path: Vec<TimedPoint>,
     pub reward: Reward,
     pub metrics: Metrics,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -530,7 +602,14 @@ pub struct BatchResponse {
 }
 
 /// The answer to `POST /v1/evaluate`.
-pub type EvaluateResponse = Evaluation;
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct EvaluateResponse {
+    /// The evaluated points in the query's frame, with the time the walker
+    /// reaches each at its personality's `speed_mps`.
+    pub path: Vec<TimedPoint>,
+    pub reward: Reward,
+    pub metrics: Metrics,
+}
 
 /// One preset as served at `GET /v1/personalities`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -541,6 +620,9 @@ pub struct PresetDto {
     pub weights: Weights,
     pub bias: f64,
     pub walking_side: WalkingSide,
+    /// Walking speed, m/s: turns path lengths into times.
+    #[schema(example = 1.34)]
+    pub speed_mps: f64,
 }
 
 /// `GET /v1/personalities`.
@@ -562,6 +644,7 @@ impl PersonalitiesResponse {
                         weights: q.weights,
                         bias: q.bias,
                         walking_side: q.walking_side,
+                        speed_mps: p.speed_mps(),
                     }
                 })
                 .collect(),
@@ -577,6 +660,10 @@ impl PersonalitiesResponse {
 pub struct PlanQuery {
     pub scene: Scene,
     pub personality: Personality,
+    /// Walking speed, m/s: the times `t` of the answer's path.
+    pub speed_mps: f64,
+    /// The world frame of the query's points and of its answer, if any.
+    pub frame: Option<Frame>,
     pub planner: PlannerKind,
     pub sfm: bool,
     /// With `sfm`: whether its answer carries the simulated trajectory.
@@ -589,6 +676,8 @@ pub struct PlanQuery {
 pub struct EvaluateQuery {
     pub scene: Scene,
     pub personality: Personality,
+    pub speed_mps: f64,
+    pub frame: Option<Frame>,
     pub path: Path,
 }
 
@@ -605,15 +694,103 @@ fn check_end_y(e: &mut ValidationError, name: &str, p: &EndPoint, want: f64) {
     }
 }
 
+/// The frame of a request, its errors under `/frame`.
+fn parse_frame(dto: Option<&FrameDto>) -> Result<Option<Frame>, ValidationError> {
+    dto.map(|f| Frame::new(f.origin.x, f.origin.y, f.heading_deg).map_err(|e| e.prefixed("/frame")))
+        .transpose()
+}
+
+/// Re-points range errors on mapped corridor coordinates (`…/x`, `…/y`) at the
+/// world point itself: with a frame the client sent no corridor `x` to blame.
+fn reframed(e: ValidationError) -> ValidationError {
+    ValidationError {
+        errors: e
+            .errors
+            .into_iter()
+            .map(|mut fe| {
+                let axis = if fe.pointer.ends_with("/x") {
+                    Some("x (across)")
+                } else if fe.pointer.ends_with("/y") {
+                    Some("y (along)")
+                } else {
+                    None
+                };
+                if let Some(axis) = axis {
+                    fe.pointer.truncate(fe.pointer.len() - 2);
+                    fe.message = format!("mapped into the corridor frame, {axis} {}", fe.message);
+                }
+                fe
+            })
+            .collect(),
+    }
+}
+
+/// A world point mapped into the corridor and put on the line `y = want`, if
+/// it lies within [`LINE_TOLERANCE_M`] of it; farther off is an error at
+/// `pointer` saying how far.
+fn onto_line(
+    e: &mut ValidationError,
+    frame: &Frame,
+    pointer: &str,
+    what: &str,
+    (wx, wy): (f64, f64),
+    want: f64,
+) -> Option<f64> {
+    let (x, y) = frame.to_corridor(wx, wy);
+    let off = y - want;
+    if off.is_finite() && off.abs() <= LINE_TOLERANCE_M {
+        Some(x)
+    } else {
+        let side = if off < 0.0 { "short of" } else { "past" };
+        e.push(
+            pointer,
+            format!(
+                "mapped into the corridor frame this point lies {:.6} m {side} {what} (corridor y = {y}, want {want}); points within {LINE_TOLERANCE_M} m of it are put on it: check the frame and the point",
+                off.abs()
+            ),
+        );
+        None
+    }
+}
+
+/// The corridor `x` of a start or goal: as given without a frame, mapped and
+/// put on its line with one.
+fn end_x(
+    e: &mut ValidationError,
+    frame: Option<&Frame>,
+    name: &str,
+    p: &EndPoint,
+    want: f64,
+) -> Option<f64> {
+    let Some(frame) = frame else {
+        check_end_y(e, name, p, want);
+        return Some(p.x);
+    };
+    let Some(wy) = p.y else {
+        e.push(
+            format!("/{name}/y"),
+            format!("with a frame the {name} is a world point: give both x and y"),
+        );
+        return None;
+    };
+    let line = if name == "start" {
+        "the start line"
+    } else {
+        "the goal line"
+    };
+    onto_line(e, frame, &format!("/{name}"), line, (p.x, wy), want)
+}
+
 fn parse_scene(
+    frame: Option<&Frame>,
     start: &EndPoint,
     goal: &EndPoint,
     obstacle: Option<&ObstacleDto>,
     obstacles: Option<&[ObstacleDto]>,
 ) -> Result<Scene, ValidationError> {
     let mut e = ValidationError::new();
-    check_end_y(&mut e, "start", start, START_Y_M);
-    check_end_y(&mut e, "goal", goal, GOAL_Y_M);
+    let start_x = end_x(&mut e, frame, "start", start, START_Y_M);
+    let goal_x = end_x(&mut e, frame, "goal", goal, GOAL_Y_M);
     if obstacle.is_some() && obstacles.is_some() {
         e.push(
             "/obstacle",
@@ -636,9 +813,14 @@ fn parse_scene(
         );
         return Err(e);
     }
+    let fix = |err: ValidationError| if frame.is_some() { reframed(err) } else { err };
     let mut parsed = Vec::with_capacity(dtos.len());
     for (i, o) in dtos.iter().enumerate() {
-        match Obstacle::new(o.x, o.y, o.radius, o.danger) {
+        let (x, y) = match frame {
+            Some(f) => f.to_corridor(o.x, o.y),
+            None => (o.x, o.y),
+        };
+        match Obstacle::new(x, y, o.radius, o.danger) {
             Ok(o) => parsed.push(o),
             Err(oe) => {
                 let prefix = if indexed {
@@ -646,21 +828,24 @@ fn parse_scene(
                 } else {
                     base.to_string()
                 };
-                e.extend(oe.prefixed(&prefix));
+                e.extend(fix(oe.prefixed(&prefix)));
             }
         }
     }
+    let (Some(start_x), Some(goal_x)) = (start_x, goal_x) else {
+        return Err(e);
+    };
     if parsed.len() < dtos.len() {
         // Bad obstacles: still check the ends' own ranges.
-        if let Err(se) = Scene::new(start.x, goal.x, &[]) {
-            e.extend(se);
+        if let Err(se) = Scene::new(start_x, goal_x, &[]) {
+            e.extend(fix(se));
         }
         return Err(e);
     }
-    match Scene::with_pointers(start.x, goal.x, &parsed, base, indexed) {
+    match Scene::with_pointers(start_x, goal_x, &parsed, base, indexed) {
         Ok(scene) => e.into_result(scene),
         Err(se) => {
-            e.extend(se);
+            e.extend(fix(se));
             Err(e)
         }
     }
@@ -671,19 +856,7 @@ pub fn parse_personality(dto: Option<&PersonalityDto>) -> Result<Personality, Va
     let Some(dto) = dto else {
         return Ok(Personality::default());
     };
-    let preset = match dto.preset.as_deref() {
-        None => Preset::Default,
-        Some(name) => Preset::from_name(name).ok_or_else(|| {
-            let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
-            ValidationError::single(
-                "/personality/preset",
-                format!(
-                    "unknown preset {name:?}; use one of {} (see GET /v1/personalities)",
-                    names.join(", ")
-                ),
-            )
-        })?,
-    };
+    let preset = parse_preset(dto)?;
     let base = preset.personality();
     let mut w = base.weights.as_array();
     if let Some(patch) = &dto.weights {
@@ -709,17 +882,64 @@ pub fn parse_personality(dto: Option<&PersonalityDto>) -> Result<Personality, Va
     )
 }
 
+fn parse_preset(dto: &PersonalityDto) -> Result<Preset, ValidationError> {
+    match dto.preset.as_deref() {
+        None => Ok(Preset::Default),
+        Some(name) => Preset::from_name(name).ok_or_else(|| {
+            let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+            ValidationError::single(
+                "/personality/preset",
+                format!(
+                    "unknown preset {name:?}; use one of {} (see GET /v1/personalities)",
+                    names.join(", ")
+                ),
+            )
+        }),
+    }
+}
+
+/// The personality and the walking speed of a request (the preset's speed
+/// unless `speed_mps` overrides it).
+fn parse_walker(dto: Option<&PersonalityDto>) -> Result<(Personality, f64), ValidationError> {
+    let personality = parse_personality(dto);
+    let speed = match dto {
+        None => Ok(Preset::Default.speed_mps()),
+        Some(d) => match (d.speed_mps, parse_preset(d)) {
+            (Some(v), _) => check_speed(v),
+            (None, Ok(p)) => Ok(p.speed_mps()),
+            // The unknown preset is reported by `parse_personality`.
+            (None, Err(_)) => Ok(Preset::Default.speed_mps()),
+        },
+    };
+    match (personality, speed) {
+        (Ok(p), Ok(v)) => Ok((p, v)),
+        (p, v) => {
+            let mut e = ValidationError::new();
+            if let Err(pe) = p {
+                e.extend(pe);
+            }
+            if let Err(ve) = v {
+                e.extend(ve);
+            }
+            Err(e)
+        }
+    }
+}
+
 impl TryFrom<&PlanRequest> for PlanQuery {
     type Error = ValidationError;
 
     fn try_from(r: &PlanRequest) -> Result<Self, ValidationError> {
+        // Without a valid frame the points mean nothing: report the frame alone.
+        let frame = parse_frame(r.frame.as_ref())?;
         let scene = parse_scene(
+            frame.as_ref(),
             &r.start,
             &r.goal,
             r.obstacle.as_ref(),
             r.obstacles.as_deref(),
         );
-        let personality = parse_personality(r.personality.as_ref());
+        let walker = parse_walker(r.personality.as_ref());
         let mut e = ValidationError::new();
         if let Some(m) = &r.model
             && (m.is_empty() || m.len() > 128)
@@ -729,10 +949,12 @@ impl TryFrom<&PlanRequest> for PlanQuery {
                 "must be a model id of 1 to 128 characters (see GET /v1/models)",
             );
         }
-        match (scene, personality) {
-            (Ok(scene), Ok(personality)) => e.into_result(PlanQuery {
+        match (scene, walker) {
+            (Ok(scene), Ok((personality, speed_mps))) => e.into_result(PlanQuery {
                 scene,
                 personality,
+                speed_mps,
+                frame,
                 planner: r.planner,
                 sfm: r.sfm,
                 sfm_trajectory: r.sfm_trajectory,
@@ -751,44 +973,92 @@ impl TryFrom<&PlanRequest> for PlanQuery {
     }
 }
 
+/// The 12 points of an evaluated path in the corridor frame: as given without
+/// a frame; with one mapped, each put on its line within 0.001 m (the ends
+/// also onto the scene's start and goal), farther off named.
+fn path_in_corridor(
+    e: &mut ValidationError,
+    frame: Option<&Frame>,
+    scene: Option<&Scene>,
+    path: &[PointDto],
+) -> Vec<(f64, f64)> {
+    let Some(frame) = frame else {
+        return path.iter().map(|p| (p.x, p.y)).collect();
+    };
+    path.iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let want = node_y(k.min(NODE_COUNT - 1));
+            let what = match k {
+                0 => "the start line".to_string(),
+                k if k == NODE_COUNT - 1 => "the goal line".to_string(),
+                _ => format!("node line y = {want}"),
+            };
+            let pointer = format!("/path/{k}");
+            let mut x = onto_line(e, frame, &pointer, &what, (p.x, p.y), want).unwrap_or(f64::NAN);
+            if let Some(scene) = scene {
+                let end = match k {
+                    0 => Some(scene.start().x),
+                    k if k == NODE_COUNT - 1 => Some(scene.goal().x),
+                    _ => None,
+                };
+                if let Some(end_x) = end
+                    && (x - end_x).abs() <= LINE_TOLERANCE_M
+                {
+                    x = end_x;
+                }
+            }
+            (x, want)
+        })
+        .collect()
+}
+
 impl TryFrom<&EvaluateRequest> for EvaluateQuery {
     type Error = ValidationError;
 
     fn try_from(r: &EvaluateRequest) -> Result<Self, ValidationError> {
+        let frame = parse_frame(r.frame.as_ref())?;
         let scene = parse_scene(
+            frame.as_ref(),
             &r.start,
             &r.goal,
             r.obstacle.as_ref(),
             r.obstacles.as_deref(),
         );
-        let personality = parse_personality(r.personality.as_ref());
+        let walker = parse_walker(r.personality.as_ref());
         let mut e = ValidationError::new();
-        let path = match &scene {
-            Ok(scene) => {
-                let pts: Vec<(f64, f64)> = r.path.iter().map(|p| (p.x, p.y)).collect();
-                Path::from_points(scene, &pts)
-                    .map_err(|pe| e.extend(pe))
-                    .ok()
-            }
-            Err(_) => {
-                if r.path.len() != NODE_COUNT {
-                    e.push(
-                        "/path",
-                        format!(
-                            "must have exactly {NODE_COUNT} points; got {}",
-                            r.path.len()
-                        ),
-                    );
+        let path = if r.path.len() != NODE_COUNT {
+            e.push(
+                "/path",
+                format!(
+                    "must have exactly {NODE_COUNT} points (start, ten nodes on y = -10, -8, …, 8, goal); got {}",
+                    r.path.len()
+                ),
+            );
+            None
+        } else {
+            let mut pe = ValidationError::new();
+            let pts = path_in_corridor(&mut pe, frame.as_ref(), scene.as_ref().ok(), &r.path);
+            match (&scene, pe.is_empty()) {
+                (Ok(scene), true) => Path::from_points(scene, &pts)
+                    .map_err(|pe| e.extend(if frame.is_some() { reframed(pe) } else { pe }))
+                    .ok(),
+                _ => {
+                    e.extend(pe);
+                    None
                 }
-                None
             }
         };
-        match (scene, personality, path) {
-            (Ok(scene), Ok(personality), Some(path)) if e.is_empty() => Ok(EvaluateQuery {
-                scene,
-                personality,
-                path,
-            }),
+        match (scene, walker, path) {
+            (Ok(scene), Ok((personality, speed_mps)), Some(path)) if e.is_empty() => {
+                Ok(EvaluateQuery {
+                    scene,
+                    personality,
+                    speed_mps,
+                    frame,
+                    path,
+                })
+            }
             (s, p, _) => {
                 let mut all = ValidationError::new();
                 if let Err(se) = s {
@@ -833,7 +1103,26 @@ pub fn parse_batch(r: &BatchRequest, limit: usize) -> Result<Vec<PlanQuery>, Val
     e.into_result(out)
 }
 
-/// Points of a path as the API returns them.
+/// The points of a path as an answer gives them: in `frame`'s world (or the
+/// corridor frame), each with the time the walker reaches it at `speed_mps`
+/// (`t_0 = 0`, `t_{i+1} = t_i + ‖p_i‖ / speed_mps`, lengths in the corridor).
+pub fn timed_path(path: &Path, speed_mps: f64, frame: Option<&Frame>) -> Vec<TimedPoint> {
+    let nodes = path.nodes();
+    let mut t = 0.0;
+    nodes
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if i > 0 {
+                t += (p - nodes[i - 1]).norm() / speed_mps;
+            }
+            let (x, y) = crate::frame::to_world(frame, p.x, p.y);
+            TimedPoint { x, y, t }
+        })
+        .collect()
+}
+
+/// Points of a path as the API returns them, in the corridor frame, without times.
 pub fn path_points(path: &Path) -> Vec<PointDto> {
     path.nodes().iter().map(|&p| p.into()).collect()
 }

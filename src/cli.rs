@@ -13,7 +13,6 @@ use crate::error::{Problem, from_json_slice};
 use crate::plan::{PlanError, PolicyPlanner, plan_one};
 use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR, PlotPath, SFM_COLOR, STRAIGHT_COLOR, draw_scene};
 use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};
-use crate::reward::evaluate;
 use crate::server::problem::ApiError;
 
 /// Pedestrian path planning around a dangerous obstacle.
@@ -162,7 +161,7 @@ fn run_evaluate(args: &InputArgs) -> Result<(), CliError> {
     let req: EvaluateRequest = parse(&read_input(args)?)?;
     let q =
         EvaluateQuery::try_from(&req).map_err(|e| CliError::Problem(Problem::validation(&e)))?;
-    print_json(&evaluate(&q.scene, &q.personality, &q.path), false)
+    print_json(&crate::plan::evaluate_response(&q), false)
 }
 
 /// The policy models of `args`, or why there are none (ONNX Runtime missing,

@@ -6,6 +6,7 @@
 //!
 //! Module map:
 //! - [`scene`] — the corridor frame, the obstacle and the validated scene (docs/model.md §1).
+//! - [`frame`] — the world frame of docs/model.md §10: a simulator's coordinates to and from the corridor's.
 //! - [`path`] — the 12-point path and its 221 index-based samples (docs/model.md §2–§3).
 //! - [`reward`] — the six reward components, their breakdown and the metrics (docs/model.md §4, §11).
 //! - [`personality`] — weights, bias, walking side and the named presets (docs/model.md §6).
@@ -25,6 +26,7 @@ pub mod cli;
 pub mod distribution;
 pub mod error;
 pub mod eval;
+pub mod frame;
 pub mod optimizer;
 pub mod path;
 pub mod personality;

@@ -155,6 +155,25 @@ impl Personality {
     }
 }
 
+/// The walking speed of a personality that names none, m/s (the SFM's `v0`).
+pub const DEFAULT_SPEED_MPS: f64 = 1.34;
+/// The fastest walking speed a personality may have, m/s.
+pub const MAX_SPEED_MPS: f64 = 3.0;
+
+/// Validates a walking speed: in `(0, 3]` m/s. The pointer is the request's.
+pub fn check_speed(speed_mps: f64) -> Result<f64, ValidationError> {
+    if speed_mps.is_finite() && speed_mps > 0.0 && speed_mps <= MAX_SPEED_MPS {
+        Ok(speed_mps)
+    } else {
+        Err(ValidationError::single(
+            "/personality/speed_mps",
+            format!(
+                "must be a walking speed in (0, {MAX_SPEED_MPS}] metres per second; got {speed_mps}"
+            ),
+        ))
+    }
+}
+
 /// The named presets served at `GET /v1/personalities`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -206,6 +225,18 @@ impl Preset {
                 "Takes the short way: 2x shortest_path; half direction_change, parallel and walking_side."
             }
             Preset::KeepRight => "The default weights, keeping right (right-hand-traffic places).",
+        }
+    }
+
+    /// The preset's walking speed, m/s. It turns path lengths into times
+    /// (docs/model.md §10) and never enters the reward: a hurried walker is faster
+    /// than the default 1.34 m/s, a cautious or rule-keeping one slower.
+    pub fn speed_mps(self) -> f64 {
+        match self {
+            Preset::Default | Preset::KeepRight => DEFAULT_SPEED_MPS,
+            Preset::LawAbiding => 1.3,
+            Preset::Cautious => 1.15,
+            Preset::Hurried => 1.6,
         }
     }
 
@@ -262,6 +293,18 @@ mod tests {
         );
         assert_eq!(p.bias, 40.0);
         assert_eq!(p.walking_side, WalkingSide::Left);
+    }
+
+    #[test]
+    fn a_hurried_walker_is_faster_and_a_cautious_one_slower_than_the_default() {
+        assert!(Preset::Hurried.speed_mps() > Preset::Default.speed_mps());
+        assert!(Preset::Cautious.speed_mps() < Preset::Default.speed_mps());
+        for p in Preset::ALL {
+            assert_eq!(check_speed(p.speed_mps()), Ok(p.speed_mps()));
+        }
+        for bad in [0.0, -1.0, 3.01, f64::NAN] {
+            assert!(check_speed(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

@@ -11,9 +11,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use rayon::prelude::*;
 
 use crate::api::{
-    ModelRef, PlanQuery, PlanResponse, PlannerKind, PointDto, SfmResultDto, TimedPoint, path_points,
+    EvaluateQuery, EvaluateResponse, ModelRef, PlanQuery, PlanResponse, PlannerKind, PointDto,
+    SfmResultDto, TimedPoint, path_points, timed_path,
 };
 use crate::error::ValidationError;
+use crate::frame::{Frame, to_world};
 use crate::optimizer::{OptimizerConfig, optimize_until};
 use crate::path::{FREE_NODES, Path};
 use crate::personality::Personality;
@@ -78,14 +80,28 @@ pub enum PlanError {
     Cancelled,
 }
 
-/// The SFM baseline for a scene, scored with the personality.
-pub fn sfm_result(scene: &Scene, personality: &Personality) -> SfmResultDto {
-    sfm_result_with(scene, personality, true)
+/// A corridor point and its time as an answer gives it: in `frame`'s world.
+fn timed(frame: Option<&Frame>, p: &crate::scene::Point, t: f64) -> TimedPoint {
+    let (x, y) = to_world(frame, p.x, p.y);
+    TimedPoint { x, y, t }
+}
+
+/// The SFM baseline for a scene, scored with the personality; its points in
+/// `frame`'s world (or the corridor's), its 12-point path with the simulated
+/// crossing times. The SFM walks at its own `v0`, whatever the personality's
+/// speed.
+pub fn sfm_result(scene: &Scene, personality: &Personality, frame: Option<&Frame>) -> SfmResultDto {
+    sfm_result_with(scene, personality, frame, true)
 }
 
 /// As [`sfm_result`]; without `trajectory` its answer leaves the simulated
 /// trajectory out (`"sfm_trajectory": false`, about 27 kB of JSON less).
-pub fn sfm_result_with(scene: &Scene, personality: &Personality, trajectory: bool) -> SfmResultDto {
+pub fn sfm_result_with(
+    scene: &Scene,
+    personality: &Personality,
+    frame: Option<&Frame>,
+    trajectory: bool,
+) -> SfmResultDto {
     let outcome = simulate(scene, personality.walking_side, &SfmParams::default());
     let eval = evaluate(scene, personality, &outcome.path);
     SfmResultDto {
@@ -93,16 +109,18 @@ pub fn sfm_result_with(scene: &Scene, personality: &Personality, trajectory: boo
             outcome
                 .trajectory
                 .iter()
-                .map(|(p, t)| TimedPoint {
-                    x: p.x,
-                    y: p.y,
-                    t: *t,
-                })
+                .map(|(p, t)| timed(frame, p, *t))
                 .collect()
         } else {
             Vec::new()
         },
-        path: path_points(&outcome.path),
+        path: outcome
+            .path
+            .nodes()
+            .iter()
+            .zip(outcome.path_times_s)
+            .map(|(p, t)| timed(frame, p, t))
+            .collect(),
         reward: eval.reward,
         metrics: eval.metrics,
         reached_goal: outcome.reached_goal,
@@ -116,12 +134,23 @@ fn respond(q: &PlanQuery, u: &[f64; FREE_NODES], model: Option<ModelRef>) -> Pla
     PlanResponse {
         planner: q.planner,
         model,
-        path: path_points(&path),
+        path: timed_path(&path, q.speed_mps, q.frame.as_ref()),
         reward: eval.reward,
         metrics: eval.metrics,
         sfm: q
             .sfm
-            .then(|| sfm_result_with(&q.scene, &q.personality, q.sfm_trajectory)),
+            .then(|| sfm_result_with(&q.scene, &q.personality, q.frame.as_ref(), q.sfm_trajectory)),
+    }
+}
+
+/// The answer to an evaluate query: the path back in the query's frame with
+/// its times, its reward breakdown and metrics.
+pub fn evaluate_response(q: &EvaluateQuery) -> EvaluateResponse {
+    let eval = evaluate(&q.scene, &q.personality, &q.path);
+    EvaluateResponse {
+        path: timed_path(&q.path, q.speed_mps, q.frame.as_ref()),
+        reward: eval.reward,
+        metrics: eval.metrics,
     }
 }
 

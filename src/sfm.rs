@@ -8,7 +8,7 @@
 
 use nalgebra::{Rotation2, Vector2};
 
-use crate::path::{FREE_NODES, Path, node_y};
+use crate::path::{FREE_NODES, NODE_COUNT, Path, node_y};
 use crate::personality::WalkingSide;
 use crate::scene::{GOAL_Y_M, Obstacle, Point, Scene, WALL_X_M};
 
@@ -65,6 +65,10 @@ pub struct SfmOutcome {
     pub trajectory: Vec<(Point, f64)>,
     /// The trajectory resampled onto the 12-point form.
     pub path: Path,
+    /// The simulated time at each point of `path`, seconds: 0 at the start,
+    /// the crossing of each node line (linear between steps; the end of the
+    /// walk for a line never reached), the time the walk stopped at the goal.
+    pub path_times_s: [f64; NODE_COUNT],
     /// Whether it stopped at the goal (not at the time limit).
     pub reached_goal: bool,
 }
@@ -160,31 +164,38 @@ pub fn simulate(scene: &Scene, side: WalkingSide, p: &SfmParams) -> SfmOutcome {
             break;
         }
     }
-    let path = resample(scene, &trajectory);
+    let (path, path_times_s) = resample(scene, &trajectory);
     SfmOutcome {
         trajectory,
         path,
+        path_times_s,
         reached_goal,
     }
 }
 
-/// `x` where the trajectory first crosses each node line (linear between
-/// steps); a line it never reaches takes the last position's `x`.
-fn resample(scene: &Scene, trajectory: &[(Point, f64)]) -> Path {
+/// `x` and time where the trajectory first crosses each node line (linear
+/// between steps); a line it never reaches takes the last position's `x` and
+/// the last time. The goal's time is the time the walk stopped.
+fn resample(scene: &Scene, trajectory: &[(Point, f64)]) -> (Path, [f64; NODE_COUNT]) {
     let mut u = [0.0; FREE_NODES];
-    let last = trajectory.last().map(|t| t.0).unwrap_or(scene.start());
+    let mut times = [0.0; NODE_COUNT];
+    let (last, end_s) = trajectory.last().copied().unwrap_or((scene.start(), 0.0));
     for (k, slot) in u.iter_mut().enumerate() {
         let y = node_y(k + 1);
-        let mut x = last.x;
+        let (mut x, mut t_s) = (last.x, end_s);
         for w in trajectory.windows(2) {
-            let (a, b) = (w[0].0, w[1].0);
+            let ((a, ta), (b, tb)) = (w[0], w[1]);
             if a.y < y && b.y >= y {
-                let t = (y - a.y) / (b.y - a.y);
-                x = a.x + t * (b.x - a.x);
+                let f = (y - a.y) / (b.y - a.y);
+                x = a.x + f * (b.x - a.x);
+                t_s = ta + f * (tb - ta);
                 break;
             }
         }
         *slot = x.clamp(-WALL_X_M, WALL_X_M);
+        times[k + 1] = t_s;
     }
-    Path::from_free_nodes(scene, &u).expect("clamped into the corridor")
+    times[NODE_COUNT - 1] = end_s;
+    let path = Path::from_free_nodes(scene, &u).expect("clamped into the corridor");
+    (path, times)
 }

@@ -132,7 +132,7 @@ proptest! {
     #[test]
     fn the_sfm_reaches_a_finite_end_on_every_valid_scene(v in valid_request()) {
         let Some(q) = query(&v) else { return Ok(()) };
-        let s = sfm_result(&q.scene, &q.personality);
+        let s = sfm_result(&q.scene, &q.personality, None);
         prop_assert!(!s.trajectory.is_empty());
         prop_assert_eq!(s.metrics.obstacle_clearances_m.len(), listed(&v));
         prop_assert!(s.path.iter().all(|p| p.x.is_finite()));

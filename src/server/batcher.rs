@@ -184,6 +184,8 @@ mod tests {
         PlanQuery {
             scene: Scene::new(x, -x, &[]).unwrap(),
             personality,
+            speed_mps: crate::personality::DEFAULT_SPEED_MPS,
+            frame: None,
             planner: PlannerKind::Policy,
             sfm: false,
             sfm_trajectory: true,

@@ -32,11 +32,10 @@ use super::problem::{ApiError, ApiJson, JsonBytes, Problem};
 use super::state::{AppState, ModelsResponse};
 use crate::api::with_batch_limit;
 use crate::api::{
-    BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, PersonalitiesResponse, PlanQuery,
-    PlanRequest, PlanResponse, PlannerKind, parse_batch,
+    BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, EvaluateResponse,
+    PersonalitiesResponse, PlanQuery, PlanRequest, PlanResponse, PlannerKind, parse_batch,
 };
-use crate::plan::{Cancel, prepare};
-use crate::reward::{Evaluation, evaluate};
+use crate::plan::{Cancel, evaluate_response, prepare};
 
 /// `GET /healthz`: the process is up.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -381,7 +380,7 @@ pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
         })
     ),
     responses(
-        (status = 200, description = "Reward breakdown and metrics of the path", body = Evaluation),
+        (status = 200, description = "The path with its times, its reward breakdown and metrics", body = EvaluateResponse),
         (status = 400, description = "The body is not valid JSON", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
@@ -390,9 +389,9 @@ pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
 )]
 pub async fn evaluate_route(
     ApiJson(request): ApiJson<EvaluateRequest>,
-) -> Result<Json<Evaluation>, ApiError> {
+) -> Result<Json<EvaluateResponse>, ApiError> {
     let q = EvaluateQuery::try_from(&request)?;
-    Ok(Json(evaluate(&q.scene, &q.personality, &q.path)))
+    Ok(Json(evaluate_response(&q)))
 }
 
 /// The personality presets with their weights, bias and walking side.
@@ -472,8 +471,9 @@ pub async fn metrics_text() -> impl IntoResponse {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::api::path_points;
+    use crate::api::timed_path;
     use crate::path::Path;
+    use crate::reward::evaluate;
     use crate::scene::Scene;
 
     #[test]
@@ -487,7 +487,7 @@ mod tests {
                 PlanResponse {
                     planner: PlannerKind::Policy,
                     model: None,
-                    path: path_points(&path),
+                    path: timed_path(&path, 1.34, None),
                     reward: eval.reward,
                     metrics: eval.metrics,
                     sfm: None,

@@ -99,8 +99,11 @@ async fn plan_with_the_optimizer_and_sfm_goes_around_a_dangerous_obstacle() {
     assert_eq!(v["planner"], "optimizer");
     let path = v["path"].as_array().unwrap();
     assert_eq!(path.len(), 12);
-    assert_eq!(path[0], json!({"x": -1.0, "y": -12.0}));
-    assert_eq!(path[11], json!({"x": -1.0, "y": 10.0}));
+    assert_eq!(path[0], json!({"x": -1.0, "y": -12.0, "t": 0.0}));
+    assert_eq!(
+        (path[11]["x"].clone(), path[11]["y"].clone()),
+        (json!(-1.0), json!(10.0))
+    );
     assert!(
         v["metrics"]["min_clearance_m"].as_f64().unwrap() > 0.0,
         "{v}"

@@ -11,3 +11,4 @@ mod openapi;
 mod operations;
 mod policy;
 mod viewer;
+mod world_frame;
