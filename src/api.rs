@@ -332,11 +332,11 @@ pub struct PersonalityDto {
     pub bias: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub walking_side: Option<WalkingSide>,
-    /// Walking speed, m/s, in `(0, 3]` (default: the preset's, 1.34 for
+    /// Walking speed, m/s, in `[0.01, 3]` (default: the preset's, 1.34 for
     /// `default`). It turns path lengths into the times `t` of the answer and
     /// never enters the reward.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(example = 1.34, exclusive_minimum = 0.0, maximum = 3.0)]
+    #[schema(example = 1.34, minimum = 0.01, maximum = 3.0)]
     pub speed_mps: Option<f64>,
 }
 

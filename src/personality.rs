@@ -159,16 +159,20 @@ impl Personality {
 pub const DEFAULT_SPEED_MPS: f64 = 1.34;
 /// The fastest walking speed a personality may have, m/s.
 pub const MAX_SPEED_MPS: f64 = 3.0;
+/// The slowest walking speed a personality may have, m/s: 1 cm/s. The
+/// contract's range is `(0, 3]`; a speed just above zero (say `5e-324`) would
+/// make every time along the path infinite, which JSON cannot carry.
+pub const MIN_SPEED_MPS: f64 = 0.01;
 
-/// Validates a walking speed: in `(0, 3]` m/s. The pointer is the request's.
+/// Validates a walking speed: in `[0.01, 3]` m/s. The pointer is the request's.
 pub fn check_speed(speed_mps: f64) -> Result<f64, ValidationError> {
-    if speed_mps.is_finite() && speed_mps > 0.0 && speed_mps <= MAX_SPEED_MPS {
+    if speed_mps.is_finite() && (MIN_SPEED_MPS..=MAX_SPEED_MPS).contains(&speed_mps) {
         Ok(speed_mps)
     } else {
         Err(ValidationError::single(
             "/personality/speed_mps",
             format!(
-                "must be a walking speed in (0, {MAX_SPEED_MPS}] metres per second; got {speed_mps}"
+                "must be a walking speed in [{MIN_SPEED_MPS}, {MAX_SPEED_MPS}] metres per second; got {speed_mps}"
             ),
         ))
     }

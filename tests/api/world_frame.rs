@@ -287,6 +287,15 @@ async fn bad_frames_and_points_are_422s_naming_the_field() {
             with(&|q| q["personality"] = json!({"speed_mps": 3.5})),
             "/personality/speed_mps",
         ),
+        // Just above zero every time would be infinite (found by schemathesis).
+        (
+            with(&|q| q["personality"] = json!({"speed_mps": 5e-324})),
+            "/personality/speed_mps",
+        ),
+        (
+            with(&|q| q["personality"] = json!({"speed_mps": 0.009})),
+            "/personality/speed_mps",
+        ),
     ];
     for (body, pointer) in cases {
         let p = assert_problem(app.post_json("/v1/plan", &body).await, 422).await;
