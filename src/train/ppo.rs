@@ -25,9 +25,9 @@
 //! minus the mean reward of the other actions sampled at the same scene
 //! (`baseline = "group"`, leave-one-out), which is free of critic error.
 //!
-//! The loop reads top to bottom in the phases of cleanrl's
-//! `ppo_continuous_action.py`: anneal → rollout → advantages → flatten (`b_`)
-//! → minibatch update (`mb_`) → log.
+//! The loop is cleanrl's `ppo_continuous_action.py` in named steps:
+//! `annealed_learning_rate` → `collect_rollout` → `advantages` →
+//! `update` (the minibatch steps, `mb_`) → `log_row`.
 
 use std::time::Instant;
 
@@ -480,6 +480,9 @@ fn scalar(t: &Tensor) -> Result<f64> {
 
 /// Trains a policy with `config`; `progress` is called after every update
 /// with the new log row (progress bar, early inspection).
+///
+/// Each iteration is cleanrl's: anneal the learning rate, collect a rollout,
+/// compute the advantages, run the minibatch updates, log.
 pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Trained> {
     let derived = config.derive().map_err(anyhow::Error::msg)?;
     keep_freed_memory();
@@ -521,7 +524,6 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         rng.random(),
     )
     .with_safety(safety);
-    let s = config.offset_scale_m;
     let mut reward_stats = RunningStats {
         count: 0.0,
         mean: 0.0,
@@ -530,322 +532,49 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
     let started = Instant::now();
     let mut global_step = 0;
     let mut log = Vec::with_capacity(derived.num_iterations);
-    let n = config.buffer_size;
 
     for iteration in 1..=derived.num_iterations {
-        // Phase 1: anneal the learning rate.
-        let frac = 1.0 - (iteration - 1) as f64 / derived.num_iterations as f64;
-        let lr = if config.anneal_lr {
-            frac * config.learning_rate
-        } else {
-            config.learning_rate
-        };
+        let lr = annealed_learning_rate(config, iteration, derived.num_iterations);
         optimizer.set_learning_rate(lr);
 
-        // Phase 2: rollout — `num_steps` batched one-step episodes.
         let rollout_started = Instant::now();
-        let std: Vec<f64> = model.log_std()?.iter().map(|l| (*l as f64).exp()).collect();
-        let log_std_sum: f64 = std.iter().map(|s| s.ln()).sum();
-        // `b_obs` holds one row per scene, the other `b_` vectors one entry
-        // per action (`kk` consecutive actions per scene).
-        let kk = config.samples_per_scene;
-        let mut b_obs: Vec<[f32; OBS_DIM]> = Vec::with_capacity(n / kk);
-        let mut b_z: Vec<[f32; FREE_NODES]> = Vec::with_capacity(n);
-        let mut b_logp: Vec<f32> = Vec::with_capacity(n);
-        let mut b_rewards: Vec<f64> = Vec::with_capacity(n);
-        // The safety margin's penalties (empty when it is off): they enter
-        // the advantages, not the logged rewards.
-        let mut b_penalties: Vec<f64> = Vec::with_capacity(n);
-        let (mut with_obstacle, mut collisions) = (0usize, 0usize);
-        for _ in 0..derived.num_steps {
-            let obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
-            let heads = model.heads(&obs)?;
-            let mut actions = Vec::with_capacity(obs.len() * kk);
-            let norm = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
-            for (task, h) in env.tasks().iter().zip(&heads) {
-                let prior = crate::path::straight_free_nodes(&task.scene);
-                let log_w = h.log_weights();
-                for _ in 0..kk {
-                    // Pick the component, then draw from its Gaussian; the
-                    // log-probability is the mixture's.
-                    let pick = if log_w.len() > 1 {
-                        let mut u = rng.random::<f64>();
-                        let mut pick = log_w.len() - 1;
-                        for (j, lw) in log_w.iter().enumerate() {
-                            u -= lw.exp();
-                            if u < 0.0 {
-                                pick = j;
-                                break;
-                            }
-                        }
-                        pick
-                    } else {
-                        0
-                    };
-                    let m = &h.means[pick];
-                    let mut z = [0f32; FREE_NODES];
-                    for k in 0..FREE_NODES {
-                        let eps: f64 = StandardNormal.sample(&mut rng);
-                        z[k] = (m[k] as f64 + std[k] * eps) as f32;
-                    }
-                    let terms: Vec<f64> = h
-                        .means
-                        .iter()
-                        .zip(&log_w)
-                        .map(|(o, lw)| {
-                            let sq: f64 = (0..FREE_NODES)
-                                .map(|k| ((z[k] - o[k]) as f64 / std[k]).powi(2))
-                                .sum();
-                            lw + norm - 0.5 * sq
-                        })
-                        .collect();
-                    let logp = log_sum_exp(&terms);
-                    actions.push(squash(&prior, &to_nodes(&model.basis, &z), s));
-                    b_z.push(z);
-                    b_logp.push(logp as f32);
-                }
-            }
-            with_obstacle += kk
-                * env
-                    .tasks()
-                    .iter()
-                    .filter(|t| !t.scene.obstacles().is_empty())
-                    .count();
-            let out = env.step(&actions);
-            b_penalties.extend(&out.penalties);
-            collisions += out.collided.iter().filter(|c| **c).count();
-            b_obs.extend(obs);
-            b_rewards.extend(out.rewards);
-        }
-        global_step += n;
-
-        // Phase 3: advantages — `R - b` on normalised rewards, `b` the
-        // critic's `V(obs)` or the other actions' mean at the same scene.
-        if config.norm_reward {
-            reward_stats.update(&b_rewards);
-        }
-        let (r_mean, r_std) = if config.norm_reward {
-            (reward_stats.mean, reward_stats.std())
-        } else {
-            (0.0, 1.0)
-        };
-        let b_returns: Vec<f32> = b_rewards
-            .iter()
-            .enumerate()
-            .map(|(i, r)| ((r - b_penalties.get(i).unwrap_or(&0.0) - r_mean) / r_std) as f32)
-            .collect();
-        let b_values = model.values(&b_obs)?;
-        let b_advantages: Vec<f32> = match config.baseline {
-            Baseline::Critic => b_returns
-                .iter()
-                .enumerate()
-                .map(|(i, r)| r - b_values[i / kk])
-                .collect(),
-            Baseline::Group => b_returns
-                .chunks(kk)
-                .flat_map(|g| {
-                    let sum: f32 = g.iter().sum();
-                    let others = (kk - 1) as f32;
-                    g.iter().map(move |r| r - (sum - r) / others)
-                })
-                .collect(),
-        };
-
-        // Phase 4: flatten — the buffer is already flat (`b_` vectors); the
-        // observations and actions become tensors once per update.
-        let b_obs_flat: Vec<f32> = b_obs.iter().flatten().copied().collect();
-        let b_z_flat: Vec<f32> = b_z.iter().flatten().copied().collect();
+        let rollout = collect_rollout(&model, &mut env, &mut rng, config, derived.num_steps)?;
+        global_step += config.buffer_size;
+        let values = model.values(&rollout.obs)?;
+        let (returns, advantages) = advantages(config, &rollout, &mut reward_stats, &values);
         let rollout_s = rollout_started.elapsed().as_secs_f64();
 
-        // Phase 5: minibatch updates.
         let update_started = Instant::now();
-        let scenes = n / kk;
-        let mb_scenes = config.minibatch_size / kk;
-        let mut b_inds: Vec<usize> = (0..scenes).collect();
-        let (mut pg_sum, mut v_sum, mut kl_sum, mut clip_sum, mut count) =
-            (0.0, 0.0, 0.0, 0.0, 0usize);
-        let mut approx_kl = 0.0;
-        let mut entropy = 0.0;
-        'epochs: for _epoch in 0..config.update_epochs {
-            b_inds.shuffle(&mut rng);
-            for mb_inds in b_inds.chunks(mb_scenes) {
-                let rows = mb_inds.len();
-                let mb = rows * kk;
-                let mut mb_obs = Vec::with_capacity(rows * OBS_DIM);
-                let mut mb_z = Vec::with_capacity(mb * FREE_NODES);
-                let mut mb_logp = Vec::with_capacity(mb);
-                let mut mb_adv = Vec::with_capacity(mb);
-                let mut mb_ret = Vec::with_capacity(mb);
-                for &i in mb_inds {
-                    mb_obs.extend_from_slice(&b_obs_flat[i * OBS_DIM..(i + 1) * OBS_DIM]);
-                    let (a, b) = (i * kk, (i + 1) * kk);
-                    mb_z.extend_from_slice(&b_z_flat[a * FREE_NODES..b * FREE_NODES]);
-                    mb_logp.extend_from_slice(&b_logp[a..b]);
-                    mb_adv.extend_from_slice(&b_advantages[a..b]);
-                    mb_ret.extend_from_slice(&b_returns[a..b]);
-                }
-                if config.norm_adv {
-                    let m = mb_adv.iter().sum::<f32>() / mb as f32;
-                    let v = mb_adv.iter().map(|a| (a - m).powi(2)).sum::<f32>() / mb as f32;
-                    let sd = v.sqrt() + 1e-8;
-                    mb_adv.iter_mut().for_each(|a| *a = (*a - m) / sd);
-                }
-                let dev = &model.device;
-                let mb_obs = Tensor::from_vec(mb_obs, (rows, OBS_DIM), dev)?;
-                let mb_z = Tensor::from_vec(mb_z, (rows, kk, FREE_NODES), dev)?;
-                let mb_logp = Tensor::from_vec(mb_logp, (rows, kk), dev)?;
-                let mb_adv = Tensor::from_vec(mb_adv, (rows, kk), dev)?;
-                let mb_ret = Tensor::from_vec(mb_ret, (rows, kk), dev)?;
-
-                let out = model.actor.forward(&mb_obs)?;
-                let log_std = model.log_std.as_tensor();
-                let inv_std = log_std.neg()?.exp()?;
-                let log_std_total = log_std.sum_all()?;
-                // `ln N(z; mean, σ)` for every stored action, `[rows, kk]`.
-                let gaussian = |mean: &Tensor| -> Result<Tensor> {
-                    let diff = mb_z
-                        .broadcast_sub(&mean.unsqueeze(1)?)?
-                        .broadcast_mul(&inv_std)?;
-                    Ok(diff
-                        .sqr()?
-                        .sum(2)?
-                        .affine(-0.5, -0.5 * LN_2PI * FREE_NODES as f64)?
-                        .broadcast_sub(&log_std_total)?)
-                };
-                let k_modes = model.modes;
-                let new_logp = if k_modes > 1 {
-                    // ln Σ_k softmax(g)_k N(z; mean_k, σ), `[rows, kk]`.
-                    let logits = out.narrow(1, k_modes * FREE_NODES, k_modes)?;
-                    let log_w = candle_nn::ops::log_softmax(&logits, 1)?;
-                    let terms: Vec<Tensor> = (0..k_modes)
-                        .map(|k| {
-                            gaussian(&out.narrow(1, k * FREE_NODES, FREE_NODES)?)?
-                                .broadcast_add(&log_w.narrow(1, k, 1)?)
-                                .map_err(anyhow::Error::from)
-                        })
-                        .collect::<Result<_>>()?;
-                    let stacked = Tensor::stack(&terms, 2)?;
-                    let hi = stacked.max_keepdim(2)?.detach();
-                    let sum = stacked.broadcast_sub(&hi)?.exp()?.sum_keepdim(2)?;
-                    (sum.log()? + hi)?.squeeze(2)?
-                } else {
-                    gaussian(&out)?
-                };
-                let logratio = (new_logp - &mb_logp)?;
-                let ratio = logratio.exp()?;
-                let pg1 = (mb_adv.neg()? * &ratio)?;
-                let pg2 = (mb_adv.neg()?
-                    * ratio
-                        .clamp(1.0 - config.clip_coef as f32, 1.0 + config.clip_coef as f32)?)?;
-                let pg_loss = pg1.maximum(&pg2)?.mean_all()?;
-                let value = model.critic.forward(&mb_obs)?;
-                let v_loss = (mb_ret.broadcast_sub(&value)?.sqr()?.mean_all()? * 0.5)?;
-                let ent = (log_std_total.clone() + 0.5 * (1.0 + LN_2PI) * FREE_NODES as f64)?;
-                let loss = ((&pg_loss - (&ent * config.ent_coef)?)? + (&v_loss * config.vf_coef)?)?;
-
-                let mut grads = loss.backward()?;
-                let mut norm2 = 0.0;
-                for v in &vars {
-                    if let Some(g) = grads.get(v) {
-                        norm2 += scalar(&g.sqr()?.sum_all()?)?;
-                    }
-                }
-                let norm = norm2.sqrt();
-                if norm > config.max_grad_norm {
-                    let scale = config.max_grad_norm / (norm + 1e-6);
-                    for v in &vars {
-                        if let Some(g) = grads.remove(v) {
-                            grads.insert(v, (g * scale)?);
-                        }
-                    }
-                }
-                optimizer.step(&grads)?;
-                let floor = config.min_log_std as f32;
-                model
-                    .log_std
-                    .set(&model.log_std.as_tensor().clamp(floor, f32::INFINITY)?)?;
-
-                // Diagnostics under cleanrl's names.
-                let ratios: Vec<f32> = ratio.flatten_all()?.to_vec1()?;
-                let logratios: Vec<f32> = logratio.flatten_all()?.to_vec1()?;
-                approx_kl = ratios
-                    .iter()
-                    .zip(&logratios)
-                    .map(|(r, l)| ((r - 1.0) - l) as f64)
-                    .sum::<f64>()
-                    / mb as f64;
-                let clipped = ratios
-                    .iter()
-                    .filter(|r| (**r - 1.0).abs() as f64 > config.clip_coef)
-                    .count();
-                pg_sum += scalar(&pg_loss)?;
-                v_sum += scalar(&v_loss)?;
-                kl_sum += approx_kl;
-                clip_sum += clipped as f64 / mb as f64;
-                entropy = scalar(&ent)?;
-                count += 1;
-            }
-            if config.target_kl.is_some_and(|t| approx_kl > t) {
-                break 'epochs;
-            }
-        }
-
+        let stats = update(
+            &model,
+            &mut optimizer,
+            &vars,
+            &mut rng,
+            config,
+            &rollout,
+            &returns,
+            &advantages,
+        )?;
         let update_s = update_started.elapsed().as_secs_f64();
 
-        // Phase 6: log.
-        let (y_mean, y_var) = mean_var(b_returns.iter().map(|x| *x as f64));
-        let (_, resid_var) = mean_var(
-            b_returns
-                .iter()
-                .enumerate()
-                .map(|(i, r)| (r - b_values[i / kk]) as f64),
-        );
-        let explained_variance = if y_var == 0.0 {
-            f64::NAN
-        } else {
-            1.0 - resid_var / y_var
-        };
-        let _ = y_mean;
-        let det_obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
-        // The deterministic policy as served: the candidate with the best
-        // exact reward.
-        let det_actions: Vec<[f64; FREE_NODES]> = model
-            .node_means(&det_obs)?
-            .iter()
-            .zip(env.tasks())
-            .map(|(ms, t)| {
-                let prior = crate::path::straight_free_nodes(&t.scene);
-                ms.iter()
-                    .map(|m| squash(&prior, m, s))
-                    .map(|u| (crate::reward::total_reward(&t.scene, &t.personality, &u), u))
-                    .max_by(|a, b| a.0.total_cmp(&b.0))
-                    .expect("at least one component")
-                    .1
-            })
-            .collect();
-        let (det_rewards, _, _) =
-            super::env::score_parallel(env.tasks(), &det_actions, threads, None);
-        let wall = started.elapsed().as_secs_f64();
-        let std_now = model.log_std()?;
-        let row = LogRow {
-            iteration,
-            global_step,
-            mean_reward: b_rewards.iter().sum::<f64>() / n as f64,
-            deterministic_reward: det_rewards.iter().sum::<f64>() / det_rewards.len() as f64,
-            collision_rate: collisions as f64 / with_obstacle.max(1) as f64,
-            learning_rate: lr,
-            pg_loss: pg_sum / count.max(1) as f64,
-            v_loss: v_sum / count.max(1) as f64,
-            entropy,
-            approx_kl: kl_sum / count.max(1) as f64,
-            clipfrac: clip_sum / count.max(1) as f64,
-            explained_variance,
-            action_std: std_now.iter().map(|l| (*l as f64).exp()).sum::<f64>() / FREE_NODES as f64,
-            steps_per_second: global_step as f64 / wall,
-            rollout_s,
-            update_s,
-            wall_time_s: wall,
-        };
+        let row = log_row(
+            &model,
+            &env,
+            threads,
+            config,
+            LogInputs {
+                iteration,
+                global_step,
+                learning_rate: lr,
+                rollout: &rollout,
+                returns: &returns,
+                values: &values,
+                stats: &stats,
+                rollout_s,
+                update_s,
+                wall_time_s: started.elapsed().as_secs_f64(),
+            },
+        )?;
         progress(&row);
         log.push(row);
     }
@@ -854,6 +583,402 @@ pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Tr
         model,
         log,
         wall_time_s,
+    })
+}
+
+/// Phase 1: the learning rate of `iteration`, annealed linearly to 0 when
+/// the config says so.
+fn annealed_learning_rate(config: &PpoConfig, iteration: usize, iterations: usize) -> f64 {
+    if config.anneal_lr {
+        let frac = 1.0 - (iteration - 1) as f64 / iterations as f64;
+        frac * config.learning_rate
+    } else {
+        config.learning_rate
+    }
+}
+
+/// One rollout's storage (cleanrl's `obs`, `actions`, `logprobs`, `rewards`),
+/// already flat: `obs` holds one row per scene, the other vectors one entry
+/// per action (`samples_per_scene` consecutive actions per scene).
+struct Rollout {
+    obs: Vec<[f32; OBS_DIM]>,
+    z: Vec<[f32; FREE_NODES]>,
+    logp: Vec<f32>,
+    rewards: Vec<f64>,
+    /// The safety margin's penalties (empty when it is off): they enter the
+    /// advantages, not the logged rewards.
+    penalties: Vec<f64>,
+    /// Actions taken at a scene with an obstacle, and those that entered one.
+    with_obstacle: usize,
+    collisions: usize,
+}
+
+/// Phase 2: `num_steps` batched one-step episodes. At each scene the policy
+/// draws `samples_per_scene` actions: with several components it picks one
+/// by the gate, then draws from its Gaussian; the log-probability is the
+/// mixture's.
+fn collect_rollout(
+    model: &ActorCritic,
+    env: &mut BatchEnv,
+    rng: &mut ChaCha8Rng,
+    config: &PpoConfig,
+    num_steps: usize,
+) -> Result<Rollout> {
+    let n = config.buffer_size;
+    let kk = config.samples_per_scene;
+    let s = config.offset_scale_m;
+    let std: Vec<f64> = model.log_std()?.iter().map(|l| (*l as f64).exp()).collect();
+    let log_std_sum: f64 = std.iter().map(|s| s.ln()).sum();
+    let norm = -0.5 * LN_2PI * FREE_NODES as f64 - log_std_sum;
+    let mut r = Rollout {
+        obs: Vec::with_capacity(n / kk),
+        z: Vec::with_capacity(n),
+        logp: Vec::with_capacity(n),
+        rewards: Vec::with_capacity(n),
+        penalties: Vec::with_capacity(n),
+        with_obstacle: 0,
+        collisions: 0,
+    };
+    for _ in 0..num_steps {
+        let obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
+        let heads = model.heads(&obs)?;
+        let mut actions = Vec::with_capacity(obs.len() * kk);
+        for (task, h) in env.tasks().iter().zip(&heads) {
+            let prior = crate::path::straight_free_nodes(&task.scene);
+            let log_w = h.log_weights();
+            for _ in 0..kk {
+                let pick = if log_w.len() > 1 {
+                    let mut u = rng.random::<f64>();
+                    let mut pick = log_w.len() - 1;
+                    for (j, lw) in log_w.iter().enumerate() {
+                        u -= lw.exp();
+                        if u < 0.0 {
+                            pick = j;
+                            break;
+                        }
+                    }
+                    pick
+                } else {
+                    0
+                };
+                let m = &h.means[pick];
+                let mut z = [0f32; FREE_NODES];
+                for k in 0..FREE_NODES {
+                    let eps: f64 = StandardNormal.sample(rng);
+                    z[k] = (m[k] as f64 + std[k] * eps) as f32;
+                }
+                let terms: Vec<f64> = h
+                    .means
+                    .iter()
+                    .zip(&log_w)
+                    .map(|(o, lw)| {
+                        let sq: f64 = (0..FREE_NODES)
+                            .map(|k| ((z[k] - o[k]) as f64 / std[k]).powi(2))
+                            .sum();
+                        lw + norm - 0.5 * sq
+                    })
+                    .collect();
+                let logp = log_sum_exp(&terms);
+                actions.push(squash(&prior, &to_nodes(&model.basis, &z), s));
+                r.z.push(z);
+                r.logp.push(logp as f32);
+            }
+        }
+        r.with_obstacle += kk
+            * env
+                .tasks()
+                .iter()
+                .filter(|t| !t.scene.obstacles().is_empty())
+                .count();
+        let out = env.step(&actions);
+        r.penalties.extend(&out.penalties);
+        r.collisions += out.collided.iter().filter(|c| **c).count();
+        r.obs.extend(obs);
+        r.rewards.extend(out.rewards);
+    }
+    Ok(r)
+}
+
+/// Phase 3: the normalised returns and the advantages `R - b`, `b` the
+/// critic's `V(obs)` (`values`, one per scene) or the other actions' mean
+/// at the same scene.
+fn advantages(
+    config: &PpoConfig,
+    rollout: &Rollout,
+    reward_stats: &mut RunningStats,
+    values: &[f32],
+) -> (Vec<f32>, Vec<f32>) {
+    let kk = config.samples_per_scene;
+    if config.norm_reward {
+        reward_stats.update(&rollout.rewards);
+    }
+    let (r_mean, r_std) = if config.norm_reward {
+        (reward_stats.mean, reward_stats.std())
+    } else {
+        (0.0, 1.0)
+    };
+    let returns: Vec<f32> = rollout
+        .rewards
+        .iter()
+        .enumerate()
+        .map(|(i, r)| ((r - rollout.penalties.get(i).unwrap_or(&0.0) - r_mean) / r_std) as f32)
+        .collect();
+    let advantages: Vec<f32> = match config.baseline {
+        Baseline::Critic => returns
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r - values[i / kk])
+            .collect(),
+        Baseline::Group => returns
+            .chunks(kk)
+            .flat_map(|g| {
+                let sum: f32 = g.iter().sum();
+                let others = (kk - 1) as f32;
+                g.iter().map(move |r| r - (sum - r) / others)
+            })
+            .collect(),
+    };
+    (returns, advantages)
+}
+
+/// What the minibatch updates report (means over the minibatches).
+struct UpdateStats {
+    pg_loss: f64,
+    v_loss: f64,
+    approx_kl: f64,
+    clipfrac: f64,
+    entropy: f64,
+}
+
+/// Phase 4: `update_epochs` passes of clipped-PPO minibatch steps over the
+/// rollout, minibatches of whole scenes (all actions of a scene together),
+/// gradients clipped by global norm; stops early past `target_kl`.
+#[allow(clippy::too_many_arguments)]
+fn update(
+    model: &ActorCritic,
+    optimizer: &mut AdamW,
+    vars: &[Var],
+    rng: &mut ChaCha8Rng,
+    config: &PpoConfig,
+    rollout: &Rollout,
+    returns: &[f32],
+    advantages: &[f32],
+) -> Result<UpdateStats> {
+    let kk = config.samples_per_scene;
+    let b_obs_flat: Vec<f32> = rollout.obs.iter().flatten().copied().collect();
+    let b_z_flat: Vec<f32> = rollout.z.iter().flatten().copied().collect();
+    let scenes = config.buffer_size / kk;
+    let mb_scenes = config.minibatch_size / kk;
+    let mut b_inds: Vec<usize> = (0..scenes).collect();
+    let (mut pg_sum, mut v_sum, mut kl_sum, mut clip_sum, mut count) = (0.0, 0.0, 0.0, 0.0, 0usize);
+    let mut approx_kl = 0.0;
+    let mut entropy = 0.0;
+    'epochs: for _epoch in 0..config.update_epochs {
+        b_inds.shuffle(rng);
+        for mb_inds in b_inds.chunks(mb_scenes) {
+            let rows = mb_inds.len();
+            let mb = rows * kk;
+            let mut mb_obs = Vec::with_capacity(rows * OBS_DIM);
+            let mut mb_z = Vec::with_capacity(mb * FREE_NODES);
+            let mut mb_logp = Vec::with_capacity(mb);
+            let mut mb_adv = Vec::with_capacity(mb);
+            let mut mb_ret = Vec::with_capacity(mb);
+            for &i in mb_inds {
+                mb_obs.extend_from_slice(&b_obs_flat[i * OBS_DIM..(i + 1) * OBS_DIM]);
+                let (a, b) = (i * kk, (i + 1) * kk);
+                mb_z.extend_from_slice(&b_z_flat[a * FREE_NODES..b * FREE_NODES]);
+                mb_logp.extend_from_slice(&rollout.logp[a..b]);
+                mb_adv.extend_from_slice(&advantages[a..b]);
+                mb_ret.extend_from_slice(&returns[a..b]);
+            }
+            if config.norm_adv {
+                let m = mb_adv.iter().sum::<f32>() / mb as f32;
+                let v = mb_adv.iter().map(|a| (a - m).powi(2)).sum::<f32>() / mb as f32;
+                let sd = v.sqrt() + 1e-8;
+                mb_adv.iter_mut().for_each(|a| *a = (*a - m) / sd);
+            }
+            let dev = &model.device;
+            let mb_obs = Tensor::from_vec(mb_obs, (rows, OBS_DIM), dev)?;
+            let mb_z = Tensor::from_vec(mb_z, (rows, kk, FREE_NODES), dev)?;
+            let mb_logp = Tensor::from_vec(mb_logp, (rows, kk), dev)?;
+            let mb_adv = Tensor::from_vec(mb_adv, (rows, kk), dev)?;
+            let mb_ret = Tensor::from_vec(mb_ret, (rows, kk), dev)?;
+
+            let out = model.actor.forward(&mb_obs)?;
+            let log_std = model.log_std.as_tensor();
+            let inv_std = log_std.neg()?.exp()?;
+            let log_std_total = log_std.sum_all()?;
+            // `ln N(z; mean, σ)` for every stored action, `[rows, kk]`.
+            let gaussian = |mean: &Tensor| -> Result<Tensor> {
+                let diff = mb_z
+                    .broadcast_sub(&mean.unsqueeze(1)?)?
+                    .broadcast_mul(&inv_std)?;
+                Ok(diff
+                    .sqr()?
+                    .sum(2)?
+                    .affine(-0.5, -0.5 * LN_2PI * FREE_NODES as f64)?
+                    .broadcast_sub(&log_std_total)?)
+            };
+            let k_modes = model.modes;
+            let new_logp = if k_modes > 1 {
+                // ln Σ_k softmax(g)_k N(z; mean_k, σ), `[rows, kk]`.
+                let logits = out.narrow(1, k_modes * FREE_NODES, k_modes)?;
+                let log_w = candle_nn::ops::log_softmax(&logits, 1)?;
+                let terms: Vec<Tensor> = (0..k_modes)
+                    .map(|k| {
+                        gaussian(&out.narrow(1, k * FREE_NODES, FREE_NODES)?)?
+                            .broadcast_add(&log_w.narrow(1, k, 1)?)
+                            .map_err(anyhow::Error::from)
+                    })
+                    .collect::<Result<_>>()?;
+                let stacked = Tensor::stack(&terms, 2)?;
+                let hi = stacked.max_keepdim(2)?.detach();
+                let sum = stacked.broadcast_sub(&hi)?.exp()?.sum_keepdim(2)?;
+                (sum.log()? + hi)?.squeeze(2)?
+            } else {
+                gaussian(&out)?
+            };
+            let logratio = (new_logp - &mb_logp)?;
+            let ratio = logratio.exp()?;
+            let pg1 = (mb_adv.neg()? * &ratio)?;
+            let pg2 = (mb_adv.neg()?
+                * ratio.clamp(1.0 - config.clip_coef as f32, 1.0 + config.clip_coef as f32)?)?;
+            let pg_loss = pg1.maximum(&pg2)?.mean_all()?;
+            let value = model.critic.forward(&mb_obs)?;
+            let v_loss = (mb_ret.broadcast_sub(&value)?.sqr()?.mean_all()? * 0.5)?;
+            let ent = (log_std_total.clone() + 0.5 * (1.0 + LN_2PI) * FREE_NODES as f64)?;
+            let loss = ((&pg_loss - (&ent * config.ent_coef)?)? + (&v_loss * config.vf_coef)?)?;
+
+            let mut grads = loss.backward()?;
+            let mut norm2 = 0.0;
+            for v in vars {
+                if let Some(g) = grads.get(v) {
+                    norm2 += scalar(&g.sqr()?.sum_all()?)?;
+                }
+            }
+            let norm = norm2.sqrt();
+            if norm > config.max_grad_norm {
+                let scale = config.max_grad_norm / (norm + 1e-6);
+                for v in vars {
+                    if let Some(g) = grads.remove(v) {
+                        grads.insert(v, (g * scale)?);
+                    }
+                }
+            }
+            optimizer.step(&grads)?;
+            let floor = config.min_log_std as f32;
+            model
+                .log_std
+                .set(&model.log_std.as_tensor().clamp(floor, f32::INFINITY)?)?;
+
+            // Diagnostics under cleanrl's names.
+            let ratios: Vec<f32> = ratio.flatten_all()?.to_vec1()?;
+            let logratios: Vec<f32> = logratio.flatten_all()?.to_vec1()?;
+            approx_kl = ratios
+                .iter()
+                .zip(&logratios)
+                .map(|(r, l)| ((r - 1.0) - l) as f64)
+                .sum::<f64>()
+                / mb as f64;
+            let clipped = ratios
+                .iter()
+                .filter(|r| (**r - 1.0).abs() as f64 > config.clip_coef)
+                .count();
+            pg_sum += scalar(&pg_loss)?;
+            v_sum += scalar(&v_loss)?;
+            kl_sum += approx_kl;
+            clip_sum += clipped as f64 / mb as f64;
+            entropy = scalar(&ent)?;
+            count += 1;
+        }
+        if config.target_kl.is_some_and(|t| approx_kl > t) {
+            break 'epochs;
+        }
+    }
+    let c = count.max(1) as f64;
+    Ok(UpdateStats {
+        pg_loss: pg_sum / c,
+        v_loss: v_sum / c,
+        approx_kl: kl_sum / c,
+        clipfrac: clip_sum / c,
+        entropy,
+    })
+}
+
+/// What `log_row` reads besides the model and the environments.
+struct LogInputs<'a> {
+    iteration: usize,
+    global_step: usize,
+    learning_rate: f64,
+    rollout: &'a Rollout,
+    returns: &'a [f32],
+    values: &'a [f32],
+    stats: &'a UpdateStats,
+    rollout_s: f64,
+    update_s: f64,
+    wall_time_s: f64,
+}
+
+/// Phase 5: the log row of an iteration: the rollout's mean reward, the
+/// deterministic policy's reward on the environments' current tasks (as
+/// served: the candidate with the best exact reward), the update's
+/// diagnostics under cleanrl's names, and the timings.
+fn log_row(
+    model: &ActorCritic,
+    env: &BatchEnv,
+    threads: usize,
+    config: &PpoConfig,
+    x: LogInputs<'_>,
+) -> Result<LogRow> {
+    let kk = config.samples_per_scene;
+    let s = config.offset_scale_m;
+    let (_, y_var) = mean_var(x.returns.iter().map(|r| *r as f64));
+    let (_, resid_var) = mean_var(
+        x.returns
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (r - x.values[i / kk]) as f64),
+    );
+    let explained_variance = if y_var == 0.0 {
+        f64::NAN
+    } else {
+        1.0 - resid_var / y_var
+    };
+    let det_obs: Vec<[f32; OBS_DIM]> = env.tasks().iter().map(|t| t.obs).collect();
+    let det_actions: Vec<[f64; FREE_NODES]> = model
+        .node_means(&det_obs)?
+        .iter()
+        .zip(env.tasks())
+        .map(|(ms, t)| {
+            let prior = crate::path::straight_free_nodes(&t.scene);
+            ms.iter()
+                .map(|m| squash(&prior, m, s))
+                .map(|u| (crate::reward::total_reward(&t.scene, &t.personality, &u), u))
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .expect("at least one component")
+                .1
+        })
+        .collect();
+    let (det_rewards, _, _) = super::env::score_parallel(env.tasks(), &det_actions, threads, None);
+    let std_now = model.log_std()?;
+    Ok(LogRow {
+        iteration: x.iteration,
+        global_step: x.global_step,
+        mean_reward: x.rollout.rewards.iter().sum::<f64>() / config.buffer_size as f64,
+        deterministic_reward: det_rewards.iter().sum::<f64>() / det_rewards.len() as f64,
+        collision_rate: x.rollout.collisions as f64 / x.rollout.with_obstacle.max(1) as f64,
+        learning_rate: x.learning_rate,
+        pg_loss: x.stats.pg_loss,
+        v_loss: x.stats.v_loss,
+        entropy: x.stats.entropy,
+        approx_kl: x.stats.approx_kl,
+        clipfrac: x.stats.clipfrac,
+        explained_variance,
+        action_std: std_now.iter().map(|l| (*l as f64).exp()).sum::<f64>() / FREE_NODES as f64,
+        steps_per_second: x.global_step as f64 / x.wall_time_s,
+        rollout_s: x.rollout_s,
+        update_s: x.update_s,
+        wall_time_s: x.wall_time_s,
     })
 }
 
