@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use ort::session::Session;
 use ort::session::builder::GraphOptimizationLevel;
 use ort::value::{TensorElementType, TensorRef, ValueType};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -590,6 +591,9 @@ impl PolicyRuntime {
     }
 }
 
+/// Queries per rayon task when a batch's candidates are scored in parallel.
+const CANDIDATE_QUERIES_PER_TASK: usize = 32;
+
 /// The candidate (of the `K` in `rows`, each 10 wide) with the best exact
 /// reward; the first of equals. One candidate is answered as it is.
 pub fn best_candidate(
@@ -678,12 +682,22 @@ impl PolicyPlanner for PolicyRuntime {
         }
         let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
         let k = entry.loaded.card.action.candidates;
-        let paths = encoded
-            .iter()
-            .zip(out.chunks_exact(k * FREE_NODES))
-            .zip(queries)
-            .map(|((e, rows), (scene, personality))| best_candidate(e, rows, scene, personality))
-            .collect();
+        let pick = |i: usize| {
+            let (scene, personality) = &queries[i];
+            let rows = &out[i * k * FREE_NODES..(i + 1) * k * FREE_NODES];
+            best_candidate(&encoded[i], rows, scene, personality)
+        };
+        // Scoring the candidates is most of a large batch's work: on rayon's
+        // global pool (the policy's; the optimiser has its own), in order.
+        let paths = if k > 1 && queries.len() >= 2 * CANDIDATE_QUERIES_PER_TASK {
+            (0..queries.len())
+                .into_par_iter()
+                .with_min_len(CANDIDATE_QUERIES_PER_TASK)
+                .map(pick)
+                .collect()
+        } else {
+            (0..queries.len()).map(pick).collect()
+        };
         Ok((entry.model_ref.clone(), paths))
     }
 }
