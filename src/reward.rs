@@ -10,10 +10,11 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::path::{
-    FREE_NODES, N, NODE_COUNT, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, sample_of,
+    FREE_NODES, N, NODE_COUNT, NODE_SPACING_M, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT,
+    SEGMENT_COUNT, sample_of,
 };
 use crate::personality::{Personality, WalkingSide};
-use crate::scene::{MAX_OBSTACLES, Obstacle, Point, Scene};
+use crate::scene::{MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene};
 
 /// Direction changes above this many degrees are penalised (R2).
 pub const DIRECTION_CHANGE_DEG: f64 = 30.0;
@@ -239,6 +240,44 @@ fn weighted_total(raw: &RawRewards, p: &Personality) -> f64 {
         + w.obstacle * raw.obstacle
 }
 
+/// The total reward of the path with free nodes `u`, computed faster for
+/// ranking candidate paths: equal to [`total_reward`] up to the rounding of
+/// a differently ordered sum (about 1e-15 relative), not bit for bit.
+///
+/// Every sample whose `y` lies farther than `r` (plus 1 mm) from an
+/// obstacle's centre is outside its disc, so it adds `0.01·d²`: those are
+/// counted, and only the samples within the obstacle's rows are computed
+/// (about a fifth of them for the largest radius). Samples are 0.1 m apart
+/// in `y`, `y_j = -12 + 0.1·j`, whatever the path.
+pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NODES]) -> f64 {
+    let path = Path::from_free_nodes_unchecked(scene, u);
+    let nodes = path.nodes();
+    let raw = raw_rewards(nodes, &[], personality.bias, personality.walking_side);
+    let step = NODE_SPACING_M / SAMPLES_PER_SEGMENT as f64;
+    let mut r6 = 0.0;
+    for o in scene.obstacles() {
+        let reach = o.radius_m + 1e-3;
+        let lo = ((o.center.y - reach - START_Y_M) / step).floor().max(0.0) as usize;
+        let hi = (((o.center.y + reach - START_Y_M) / step).ceil().max(0.0) as usize).min(N);
+        let (mut inside, mut counted) = (0.0, 0usize);
+        if lo <= hi {
+            for j in lo..=hi {
+                inside += obstacle_term(&sample_of(nodes, j), o).0;
+            }
+            counted = hi - lo + 1;
+        }
+        r6 += inside
+            + (SAMPLE_COUNT - counted) as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
+    }
+    let w = &personality.weights;
+    w.shortest_path * raw.shortest_path
+        + w.direction_change * raw.direction_change
+        + w.parallel * raw.parallel
+        + w.walking_side * raw.walking_side
+        + w.boundary * raw.boundary
+        + w.obstacle * r6
+}
+
 /// The total reward of the path with free nodes `u` in `scene`: the optimiser's
 /// and trainer's objective. Equal to `evaluate(..).reward.total`.
 pub fn total_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NODES]) -> f64 {
@@ -330,6 +369,39 @@ mod tests {
         let scene = Scene::new(start, goal, obs.as_slice()).unwrap();
         let path = Path::from_free_nodes(&scene, &u).unwrap();
         evaluate(&scene, p, &path)
+    }
+
+    #[test]
+    fn the_ranking_reward_is_the_total_reward_to_rounding() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for case in 0..2000 {
+            let obstacles: Vec<Obstacle> = (0..case % 6)
+                .map(|_| Obstacle {
+                    center: Point::new(rng.random_range(-5.0..5.0), rng.random_range(-12.0..10.0)),
+                    radius_m: rng.random_range(0.5..2.0),
+                    danger: rng.random_range(0.0..1.0),
+                })
+                .collect();
+            let Ok(scene) = Scene::new(
+                rng.random_range(-5.0..5.0),
+                rng.random_range(-5.0..5.0),
+                &obstacles,
+            ) else {
+                continue;
+            };
+            let u: [f64; 10] = std::array::from_fn(|_| rng.random_range(-5.0..5.0));
+            let p = default().with_side(if case % 2 == 0 {
+                WalkingSide::Left
+            } else {
+                WalkingSide::Right
+            });
+            let (exact, fast) = (total_reward(&scene, &p, &u), ranking_reward(&scene, &p, &u));
+            assert!(
+                (exact - fast).abs() <= 1e-12 * exact.abs().max(1.0),
+                "case {case}: {exact} vs {fast}"
+            );
+        }
     }
 
     #[test]

@@ -29,7 +29,7 @@ use crate::error::ValidationError;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
-use crate::reward::total_reward;
+use crate::reward::{ranking_reward, total_reward};
 use crate::scene::Scene;
 
 /// The ONNX Runtime version `make ort` fetches.
@@ -596,24 +596,53 @@ const CANDIDATE_QUERIES_PER_TASK: usize = 32;
 
 /// The candidate (of the `K` in `rows`, each 10 wide) with the best exact
 /// reward; the first of equals. One candidate is answered as it is.
+///
+/// The candidates are ranked by [`ranking_reward`] (the exact reward up to
+/// about 1e-15 relative, several times faster with obstacles); when another
+/// candidate comes within 1e-9 of the best, all are scored again with
+/// [`total_reward`] and the exact best is kept, so the answer is always the
+/// one the exact reward picks.
 pub fn best_candidate(
     e: &Encoded,
     rows: &[f32],
     scene: &Scene,
     personality: &Personality,
 ) -> [f64; FREE_NODES] {
-    let mut best = decode(e, &rows[..FREE_NODES]);
-    if rows.len() > FREE_NODES {
-        let mut best_r = total_reward(scene, personality, &best);
-        for row in rows.chunks_exact(FREE_NODES).skip(1) {
-            let u = decode(e, row);
-            let r = total_reward(scene, personality, &u);
+    let first = decode(e, &rows[..FREE_NODES]);
+    if rows.len() <= FREE_NODES {
+        return first;
+    }
+    let candidates: Vec<[f64; FREE_NODES]> = std::iter::once(first)
+        .chain(
+            rows.chunks_exact(FREE_NODES)
+                .skip(1)
+                .map(|row| decode(e, row)),
+        )
+        .collect();
+    let fast: Vec<f64> = candidates
+        .iter()
+        .map(|u| ranking_reward(scene, personality, u))
+        .collect();
+    let k = candidates.len();
+    let mut best = 0;
+    for i in 1..k {
+        if fast[i] > fast[best] {
+            best = i;
+        }
+    }
+    let tol = 1e-9 * fast[best].abs().max(1.0);
+    let close = (0..k).any(|i| i != best && fast[best] - fast[i] <= tol);
+    if close {
+        let mut best_r = total_reward(scene, personality, &candidates[0]);
+        best = 0;
+        for (i, u) in candidates.iter().enumerate().skip(1) {
+            let r = total_reward(scene, personality, u);
             if r > best_r {
-                (best, best_r) = (u, r);
+                (best, best_r) = (i, r);
             }
         }
     }
-    best
+    candidates[best]
 }
 
 /// Refuses a query with more obstacles that can change the reward than the
