@@ -252,7 +252,7 @@ fn weighted_total(raw: &RawRewards, p: &Personality) -> f64 {
 pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NODES]) -> f64 {
     let path = Path::from_free_nodes_unchecked(scene, u);
     let nodes = path.nodes();
-    let raw = raw_rewards(nodes, &[], personality.bias, personality.walking_side);
+    let mut raw = raw_rewards(nodes, &[], personality.bias, personality.walking_side);
     let step = NODE_SPACING_M / SAMPLES_PER_SEGMENT as f64;
     let mut r6 = 0.0;
     for o in scene.obstacles() {
@@ -269,13 +269,8 @@ pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_N
         r6 += inside
             + (SAMPLE_COUNT - counted) as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
     }
-    let w = &personality.weights;
-    w.shortest_path * raw.shortest_path
-        + w.direction_change * raw.direction_change
-        + w.parallel * raw.parallel
-        + w.walking_side * raw.walking_side
-        + w.boundary * raw.boundary
-        + w.obstacle * r6
+    raw.obstacle = r6;
+    weighted_total(&raw, personality)
 }
 
 /// The total reward of the path with free nodes `u` in `scene`: the optimiser's
