@@ -338,10 +338,10 @@ async fn half_sent_requests_are_closed_after_the_header_timeout_and_healthz_stay
     );
     assert_eq!(
         closed, 400,
-        "connections closed within 6 s of opening (header timeout 3 s)"
+        "connections closed within 9 s of opening (header timeout 5 s)"
     );
     assert!(
-        opened.elapsed() >= Duration::from_millis(2900),
+        opened.elapsed() >= Duration::from_millis(4900),
         "not closed before the timeout"
     );
     app.stop().await;
