@@ -36,7 +36,9 @@ use crate::path::{
     FREE_NODES, NODE_COUNT, NODE_SPACING_M, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, node_y,
 };
 use crate::personality::{Personality, WalkingSide};
-use crate::reward::{BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, total_reward};
+use crate::reward::{
+    BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, count_samples_where, total_reward,
+};
 use crate::scene::{Scene, WALL_X_M};
 
 /// Settings of the optimiser. [`OptimizerConfig::default`] answers one query
@@ -385,28 +387,19 @@ fn cem(
     best.0
 }
 
-/// How many of a segment's samples `a + dx·t`, `t = 0, 1/20, …, 19/20`,
-/// satisfy `pred`, for a `pred` that holds on a half-line of `x` (so on a
-/// prefix or a suffix of the samples).
+/// `x.floor()` for the row arithmetic of [`Chain::one_obstacle`] (|x| far
+/// below 2⁶³), without the libm call that x86-64's baseline makes of it.
 #[inline]
-fn count_where(a: f64, dx: f64, pred: impl Fn(f64) -> bool) -> usize {
-    let n = SAMPLES_PER_SEGMENT;
-    let x = |t: usize| a + dx * (t as f64 / n as f64);
-    let (first, last) = (pred(x(0)), pred(x(n - 1)));
-    if first == last {
-        return if first { n } else { 0 };
-    }
-    // The predicate flips once between 0 and n-1: find the first flipped index.
-    let (mut lo, mut hi) = (0, n - 1);
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if pred(x(mid)) == first {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    if first { hi } else { n - hi }
+fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// `x.ceil()`, as [`floor`].
+#[inline]
+fn ceil(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t < x { t + 1.0 } else { t }
 }
 
 /// One obstacle that can change the reward, as the chain uses it.
@@ -547,11 +540,11 @@ impl Chain {
         // x is monotone in its index, so each Heaviside count is found by
         // bisection on the exact sample formula of docs/model.md §3.
         let wrong = match self.side {
-            WalkingSide::Left => count_where(a, dx, |x| x >= 0.0),
-            WalkingSide::Right => count_where(a, dx, |x| -x >= 0.0),
+            WalkingSide::Left => count_samples_where(a, dx, |x| x >= 0.0),
+            WalkingSide::Right => count_samples_where(a, dx, |x| -x >= 0.0),
         };
-        let boundary =
-            count_where(a, dx, |x| x >= BOUNDARY_X_M) + count_where(a, dx, |x| x <= -BOUNDARY_X_M);
+        let boundary = count_samples_where(a, dx, |x| x >= BOUNDARY_X_M)
+            + count_samples_where(a, dx, |x| x <= -BOUNDARY_X_M);
         v - (self.w[3] * wrong as f64 + self.w[4] * boundary as f64)
     }
 
@@ -562,12 +555,6 @@ impl Chain {
         let first = (((oy - r - y0) / NODE_SPACING_M * n).floor() - 1.0).max(0.0);
         let last = (((oy + r - y0) / NODE_SPACING_M * n).ceil() + 1.0).min(n - 1.0);
         (first <= last).then_some((first as usize, last as usize))
-    }
-
-    /// Whether no obstacle can reach segment `i` (its R6 terms are then the
-    /// constant [`Chain::far_constant`], whatever the nodes).
-    fn segment_far(&self, i: usize) -> bool {
-        self.near[i].is_empty()
     }
 
     /// The R6 terms of segment `i`'s samples, weighted, summed over the
@@ -596,12 +583,21 @@ impl Chain {
         let n = SAMPLES_PER_SEGMENT;
         let outside = OUTSIDE_OBSTACLE_REWARD * o.d2;
         let all_outside = n as f64 * outside;
-        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let (first, last) = match o.rows[i] {
-            Some(rows) if lo <= o.x + o.r + 1e-9 && hi >= o.x - o.r - 1e-9 => rows,
-            _ => return all_outside,
+        let Some((first, last)) = o.rows[i] else {
+            return all_outside;
         };
+        // The samples of rows `first..=last` lie between these x (the
+        // segment is straight): none can enter if they all miss the
+        // obstacle's x-range.
         let (dx, y0) = (b - a, node_y(i));
+        let (xf, xl) = (
+            a + dx * (first as f64 / n as f64),
+            a + dx * (last as f64 / n as f64),
+        );
+        let (lo, hi) = if xf < xl { (xf, xl) } else { (xl, xf) };
+        if lo > o.x + o.r + 1e-9 || hi < o.x - o.r - 1e-9 {
+            return all_outside;
+        }
         let (p, q) = (a - o.x, y0 - o.y);
         let qa = dx * dx + NODE_SPACING_M * NODE_SPACING_M;
         let qb = 2.0 * (p * dx + NODE_SPACING_M * q);
@@ -611,9 +607,10 @@ impl Chain {
             return all_outside;
         }
         let s = disc.sqrt();
-        let (t1, t2) = ((-qb - s) / (2.0 * qa), (-qb + s) / (2.0 * qa));
-        let from = (t1 * n as f64).floor() - 1.0;
-        let to = (t2 * n as f64).ceil() + 1.0;
+        // Roots in rows: t·n = (-qb ± s)·n / (2·qa).
+        let scale = n as f64 * 0.5 / qa;
+        let from = floor((-qb - s) * scale) - 1.0;
+        let to = ceil((-qb + s) * scale) + 1.0;
         let from = if from > first as f64 {
             from as usize
         } else {
@@ -638,8 +635,8 @@ impl Chain {
         let disc_in = disc - 8.0 * qa * MARGIN_M2;
         if disc_in > 0.0 {
             let s_in = disc_in.sqrt();
-            let u1 = ((-qb - s_in) / (2.0 * qa) * n as f64).ceil() + 1.0;
-            let u2 = ((-qb + s_in) / (2.0 * qa) * n as f64).floor() - 1.0;
+            let u1 = ceil((-qb - s_in) * scale) + 1.0;
+            let u2 = floor((-qb + s_in) * scale) - 1.0;
             let (u1, u2) = (u1.max(from as f64), u2.min(to as f64));
             if u1 <= u2 {
                 (inner_from, inner_to) = (u1 as usize, u2 as usize);
@@ -654,7 +651,7 @@ impl Chain {
                 obstacle += sum / o.r2 * o.d2;
             }
         }
-        for t in (from..=to).filter(|t| *t < inner_from || *t > inner_to) {
+        for t in (from..inner_from.min(to + 1)).chain(inner_to.max(from) + 1..=to) {
             let t = t as f64 / n as f64;
             let (ex, ey) = (a + dx * t - o.x, y0 + NODE_SPACING_M * t - o.y);
             let delta = ex * ex + ey * ey - o.r2;
@@ -665,6 +662,44 @@ impl Chain {
             }
         }
         obstacle
+    }
+
+    /// [`Chain::one_obstacle`] for the grids of phase 1, which only pick
+    /// the starts of the exact polish: every row strictly between the roots
+    /// of `δ(τ) = 0` counts as inside, summed in closed form, without
+    /// [`Chain::one_obstacle`]'s exact treatment of the rows next to the
+    /// obstacle's edge. It differs from the exact terms only where a sample
+    /// lies within rounding (about 1e-15) of an obstacle's edge.
+    #[inline]
+    fn one_obstacle_grid(i: usize, a: f64, b: f64, o: &ChainObstacle) -> f64 {
+        let n = SAMPLES_PER_SEGMENT as f64;
+        let outside = OUTSIDE_OBSTACLE_REWARD * o.d2;
+        let all_outside = n * outside;
+        let Some((first, last)) = o.rows[i] else {
+            return all_outside;
+        };
+        let (dx, y0) = (b - a, node_y(i));
+        let (p, q) = (a - o.x, y0 - o.y);
+        let qa = dx * dx + NODE_SPACING_M * NODE_SPACING_M;
+        let qb = 2.0 * (p * dx + NODE_SPACING_M * q);
+        let c0 = p * p + q * q - o.r2;
+        let disc = qb * qb - 4.0 * qa * c0;
+        if disc <= 0.0 {
+            return all_outside;
+        }
+        let s = disc.sqrt();
+        let scale = n * 0.5 / qa;
+        let i1 = ceil((-qb - s) * scale).max(first as f64);
+        let i2 = floor((-qb + s) * scale).min(last as f64);
+        if i1 > i2 {
+            return all_outside;
+        }
+        let count = i2 - i1 + 1.0;
+        let s1 = (i1 + i2) * count / 2.0;
+        let sq = |k: f64| k * (k + 1.0) * (2.0 * k + 1.0) / 6.0;
+        let s2 = sq(i2) - sq(i1 - 1.0);
+        let sum = qa * s2 / (n * n) + qb * s1 / n + c0 * count;
+        (n - count) * outside + sum / o.r2 * o.d2
     }
 
     /// `-κ2` if the turn at the middle node exceeds 30°, else 0 (R2).
@@ -715,8 +750,8 @@ struct Dp {
     back: Vec<u16>,
     /// Per second-segment grid offset, the interval of unbent first offsets.
     unbent: Vec<(i64, i64)>,
-    /// The sparse table of one grid stage, `[level][a]`.
-    table: Vec<(f64, u16)>,
+    /// The sliding window of one grid stage (indices of `a`).
+    window: Vec<usize>,
 }
 
 impl Dp {
@@ -740,6 +775,12 @@ impl Dp {
             }
             self.unbent.push((lo, hi));
         }
+        // What the sliding window of `grid_stage` relies on.
+        debug_assert!(
+            self.unbent
+                .windows(2)
+                .all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1)
+        );
         self.solve_inner(chain, &cands, Some(step))
     }
 
@@ -749,38 +790,27 @@ impl Dp {
     }
 
     /// One middle stage on a uniform grid: for each `(b, c)` the best `a` is
-    /// the better of the best unbent `a` (a range maximum over the interval
-    /// of [`Dp::unbent`]) and the best `a` overall less `κ2`.
+    /// the better of the best unbent `a` (a maximum over the interval of
+    /// [`Dp::unbent`]) and the best `a` overall less `κ2`. The interval's
+    /// ends never decrease as `c` falls (a turn's unbent range follows the
+    /// second segment's direction), so a sliding-window maximum finds every
+    /// `(b, c)`'s in `O(G)` per `b`. Ties go to the smallest `a`.
     fn grid_stage(&mut self, chain: &Chain, k: usize, g: usize, _step: f64) {
         let gg = g * g;
-        let levels = (usize::BITS - g.leading_zeros()) as usize;
-        self.table.resize(levels * g, (f64::NEG_INFINITY, 0));
         let penalty = -chain.w[1];
+        self.window.resize(g, 0);
         for ib in 0..g {
-            // Sparse table over a of value[a][ib].
+            let value = |ia: usize| self.value[ia * g + ib];
+            let mut overall = (f64::NEG_INFINITY, 0u16);
             for ia in 0..g {
-                self.table[ia] = (self.value[ia * g + ib], ia as u16);
-            }
-            for lv in 1..levels {
-                let half = 1 << (lv - 1);
-                for ia in 0..g {
-                    let left = self.table[(lv - 1) * g + ia];
-                    let right = if ia + half < g {
-                        self.table[(lv - 1) * g + ia + half]
-                    } else {
-                        left
-                    };
-                    self.table[lv * g + ia] = if right.0 > left.0 { right } else { left };
+                if value(ia) > overall.0 {
+                    overall = (value(ia), ia as u16);
                 }
             }
-            let query = |table: &[(f64, u16)], lo: usize, hi: usize| {
-                let lv = (usize::BITS - 1 - (hi - lo + 1).leading_zeros()) as usize;
-                let a = table[lv * g + lo];
-                let b = table[lv * g + hi + 1 - (1 << lv)];
-                if b.0 > a.0 { b } else { a }
-            };
-            let overall = query(&self.table, 0, g - 1);
-            for ic in 0..g {
+            // The window's candidates, values strictly falling from front to back.
+            let (mut head, mut tail) = (0usize, 0usize);
+            let mut pushed = 0usize;
+            for ic in (0..g).rev() {
                 let m = ic as i64 - ib as i64;
                 let (lo, hi) = self.unbent[(m + g as i64 - 1) as usize];
                 // a = b - n for n in [lo, hi], inside the grid.
@@ -788,13 +818,86 @@ impl Dp {
                 let a_hi = (ib as i64 - lo).min(g as i64 - 1);
                 let mut best = (overall.0 + penalty, overall.1);
                 if a_lo <= a_hi {
-                    let straight = query(&self.table, a_lo as usize, a_hi as usize);
-                    if straight.0 >= best.0 {
-                        best = straight;
+                    let (a_lo, a_hi) = (a_lo as usize, a_hi as usize);
+                    while pushed <= a_hi {
+                        let v = value(pushed);
+                        while tail > head && value(self.window[tail - 1]) < v {
+                            tail -= 1;
+                        }
+                        self.window[tail] = pushed;
+                        tail += 1;
+                        pushed += 1;
+                    }
+                    while self.window[head] < a_lo {
+                        head += 1;
+                    }
+                    let ia = self.window[head];
+                    if value(ia) >= best.0 {
+                        best = (value(ia), ia as u16);
                     }
                 }
                 self.next[ib * g + ic] = best.0 + self.seg[k * gg + ib * g + ic];
                 self.back[k * gg + ib * g + ic] = best.1;
+            }
+        }
+    }
+
+    /// The segment table of middle stage `i` on one uniform grid `grid` of
+    /// spacing `step`: the shared R1–R5 terms plus every obstacle's R6
+    /// terms, each obstacle visiting only the pairs `(a, b)` whose samples
+    /// in its rows can reach its x-range (the others add its constant).
+    fn grid_segment(&mut self, chain: &Chain, i: usize, g: usize, step: f64, grid: &[f64]) {
+        let n = SAMPLES_PER_SEGMENT as f64;
+        let gg = g * g;
+        let w6 = chain.w[5];
+        let near = &chain.near[i];
+        let outside: f64 = chain.far_constant[i]
+            + w6 * near
+                .iter()
+                .map(|&k| n * OUTSIDE_OBSTACLE_REWARD * chain.obstacles[k].d2)
+                .sum::<f64>();
+        let table = &mut self.seg[i * gg..(i + 1) * gg];
+        for (t, b) in table.iter_mut().zip(&self.base[..gg]) {
+            *t = b + outside;
+        }
+        let index = |x: f64| (x + WALL_X_M) / step;
+        for &k in near {
+            let o = &chain.obstacles[k];
+            let all_outside = n * OUTSIDE_OBSTACLE_REWARD * o.d2;
+            let Some((first, last)) = o.rows[i] else {
+                continue;
+            };
+            let (xl, xr) = (o.x - o.r - 1e-6, o.x + o.r + 1e-6);
+            let taus = [first as f64 / n, last as f64 / n];
+            for (ia, &a) in grid.iter().enumerate() {
+                // The b whose samples at the rows' ends, a + (b − a)·τ,
+                // reach past xl at either end and below xr at either end.
+                let (mut b_lo, mut b_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for tau in taus {
+                    if tau > 0.0 {
+                        b_lo = b_lo.min(a + (xl - a) / tau);
+                        b_hi = b_hi.max(a + (xr - a) / tau);
+                    } else {
+                        if a >= xl {
+                            b_lo = f64::NEG_INFINITY;
+                        }
+                        if a <= xr {
+                            b_hi = f64::INFINITY;
+                        }
+                    }
+                }
+                let lo = (floor(index(b_lo).max(-2.0)) - 1.0).max(0.0) as usize;
+                let hi = ceil(index(b_hi).min(g as f64 + 1.0)) + 1.0;
+                if hi < 0.0 {
+                    continue;
+                }
+                let hi = (hi as usize).min(g - 1);
+                for ib in lo..=hi {
+                    let v = Chain::one_obstacle_grid(i, a, grid[ib], o);
+                    if v != all_outside {
+                        table[ia * g + ib] += w6 * (v - all_outside);
+                    }
+                }
             }
         }
     }
@@ -834,19 +937,8 @@ impl Dp {
         }
         for i in 0..SEGMENT_COUNT {
             let (la, lb) = (layer(i), layer(i + 1));
-            if shared && (1..SEGMENT_COUNT - 1).contains(&i) {
-                let far = chain.segment_far(i);
-                let constant = chain.far_constant[i];
-                for (ia, &a) in la.iter().enumerate() {
-                    for (ib, &b) in lb.iter().enumerate() {
-                        let r6 = if far {
-                            constant
-                        } else {
-                            chain.segment_obstacle(i, a, b)
-                        };
-                        self.seg[i * gg + ia * g + ib] = self.base[ia * g + ib] + r6;
-                    }
-                }
+            if let Some(step) = uniform.filter(|_| shared && (1..SEGMENT_COUNT - 1).contains(&i)) {
+                self.grid_segment(chain, i, g, step, la);
                 continue;
             }
             for (ia, &a) in la.iter().enumerate() {
@@ -943,6 +1035,58 @@ mod tests {
                     assert!((a - b).abs() < 1e-12, "{a} vs {b}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_grid_tables_equal_the_segment_terms() {
+        // Every grid pair of every stage, with several obstacles (some
+        // overlapping, on the walls, covering part of a segment). The grid
+        // terms may differ from the exact ones only where a sample lies on
+        // an obstacle's edge (δ = 0 adds 0, the grid may count it outside,
+        // and a δ within rounding of 0 may fall on either side): by about
+        // one such sample's 0.01·d² each, in few pairs.
+        let scene = Scene::new(
+            -1.0,
+            2.0,
+            &[
+                Obstacle::new(-1.2, -6.3, 1.0, 0.8).unwrap(),
+                Obstacle::new(-3.0, 0.0, 1.2, 0.6).unwrap(),
+                Obstacle::new(0.5, 0.5, 1.5, 1.0).unwrap(),
+                Obstacle::new(5.0, 5.1, 0.5, 0.3).unwrap(),
+                Obstacle::new(-4.4, 7.9, 2.0, 1.0).unwrap(),
+            ],
+        )
+        .unwrap();
+        let p = Preset::Default.personality();
+        let chain = Chain::new(&scene, &p);
+        let edge = p.weights.obstacle * OUTSIDE_OBSTACLE_REWARD;
+        for step in [0.06, 0.171, 0.5] {
+            let grid = grid_points(step);
+            let g = grid.len();
+            let mut dp = Dp::default();
+            dp.solve_grid(&chain, &grid, grid[1] - grid[0]);
+            let mut on_edge = 0;
+            for i in 1..SEGMENT_COUNT - 1 {
+                for (ia, &a) in grid.iter().enumerate() {
+                    for (ib, &b) in grid.iter().enumerate() {
+                        let table = dp.seg[i * g * g + ia * g + ib];
+                        let direct = chain.segment(i, a, b);
+                        let gap = table - direct;
+                        if gap.abs() > 1e-12 {
+                            on_edge += 1;
+                            assert!(
+                                gap.abs() <= 2.0 * edge + 1e-12,
+                                "segment {i} from {a} to {b}: {table} vs {direct}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(
+                on_edge * 100 <= g * g * (SEGMENT_COUNT - 2),
+                "{on_edge} pairs differ"
+            );
         }
     }
 

@@ -145,6 +145,18 @@ fn obstacle_term(s: &Point, o: &Obstacle) -> (f64, f64) {
     (g, dist2)
 }
 
+/// The samples (indices `j`) whose `y` lies within `r` plus 1 mm of the
+/// obstacle's centre: every other sample is outside its disc. Samples are
+/// 0.1 m apart in `y`, `y_j = -12 + 0.1·j`, whatever the path (the 1 mm
+/// covers the rounding of the sample formula).
+fn obstacle_rows(o: &Obstacle) -> std::ops::Range<usize> {
+    let step = NODE_SPACING_M / SAMPLES_PER_SEGMENT as f64;
+    let reach = o.radius_m + 1e-3;
+    let lo = ((o.center.y - reach - START_Y_M) / step).floor().max(0.0) as usize;
+    let hi = (((o.center.y + reach - START_Y_M) / step).ceil().max(0.0) as usize).min(N);
+    lo..(hi + 1).max(lo)
+}
+
 /// `R1..R6` of the 12-point polyline `nodes`, exactly as docs/model.md §4 defines them;
 /// R6 is `Σ_o Σ_j g_j(o)`, summed obstacle by obstacle in the given order.
 pub fn raw_rewards(
@@ -187,35 +199,47 @@ pub fn raw_rewards(
     let (mut r3, mut wrong, mut boundary) = (0.0, 0u32, 0u32);
     let mut prev_x = nodes[0].x;
     let mut xs = [0.0; SAMPLE_COUNT];
+    let mut ys = [0.0; SAMPLE_COUNT];
     for i in 0..SEGMENT_COUNT {
-        let (a, dx) = (nodes[i].x, nodes[i + 1].x - nodes[i].x);
+        let (a, p) = (nodes[i], nodes[i + 1] - nodes[i]);
         for (k, t) in T.iter().enumerate() {
-            xs[i * SAMPLES_PER_SEGMENT + k] = a + dx * t;
+            xs[i * SAMPLES_PER_SEGMENT + k] = a.x + p.x * t;
+            ys[i * SAMPLES_PER_SEGMENT + k] = a.y + p.y * t;
         }
     }
-    xs[N] = sample_of(nodes, N).x;
+    let last = sample_of(nodes, N);
+    (xs[N], ys[N]) = (last.x, last.y);
     for &x in &xs {
         r3 -= (x - prev_x).abs();
         prev_x = x;
         wrong += u32::from(sign * x >= 0.0);
         boundary += u32::from(x.abs() - BOUNDARY_X_M >= 0.0);
     }
+    // R6: only the samples in an obstacle's rows can be inside it; every
+    // other one adds 0.01·d² (counted, not computed). The smallest distance
+    // is found among the rows unless none comes within r + 1 mm, the
+    // nearest any other sample can be.
     let mut r6 = 0.0;
     let mut min_dist2 = [f64::INFINITY; MAX_OBSTACLES];
-    let last = sample_of(nodes, N);
     for (o, min_d2) in obstacles.iter().zip(min_dist2.iter_mut()) {
+        let rows = obstacle_rows(o);
         let (mut sum, mut m) = (0.0, f64::INFINITY);
-        for i in 0..SEGMENT_COUNT {
-            let (a, p) = (nodes[i], nodes[i + 1] - nodes[i]);
-            for t in T {
-                let (g, dist2) = obstacle_term(&(a + p * t), o);
-                sum += g;
-                m = m.min(dist2);
+        for j in rows.clone() {
+            let (g, dist2) = obstacle_term(&Point::new(xs[j], ys[j]), o);
+            sum += g;
+            m = m.min(dist2);
+        }
+        let outside = OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
+        sum += (SAMPLE_COUNT - rows.len()) as f64 * outside;
+        let reach = o.radius_m + 1e-3;
+        if m > reach * reach {
+            let (ox, oy) = (o.center.x, o.center.y);
+            for j in (0..rows.start).chain(rows.end..SAMPLE_COUNT) {
+                let (dx, dy) = (xs[j] - ox, ys[j] - oy);
+                m = m.min(dx * dx + dy * dy);
             }
         }
-        let (g, dist2) = obstacle_term(&last, o);
-        sum += g;
-        *min_d2 = m.min(dist2);
+        *min_d2 = m;
         r6 += sum;
     }
     let (r4, r5) = (-f64::from(wrong), -f64::from(boundary));
@@ -244,33 +268,110 @@ fn weighted_total(raw: &RawRewards, p: &Personality) -> f64 {
 /// ranking candidate paths: equal to [`total_reward`] up to the rounding of
 /// a differently ordered sum (about 1e-15 relative), not bit for bit.
 ///
-/// Every sample whose `y` lies farther than `r` (plus 1 mm) from an
-/// obstacle's centre is outside its disc, so it adds `0.01·d²`: those are
-/// counted, and only the samples within the obstacle's rows are computed
-/// (about a fifth of them for the largest radius). Samples are 0.1 m apart
-/// in `y`, `y_j = -12 + 0.1·j`, whatever the path.
+/// Segment by segment instead of sample by sample: R1 as in [`raw_rewards`];
+/// R2 by comparing `|cross|` with `tan 30°·dot` (the exact angle where the
+/// two come within 1e-9 of each other); R3 as `-Σ|Δx|` of the segments (the
+/// samples of one segment are monotone in x, so their steps add up to it);
+/// the Heaviside counts of R4 and R5 found by bisection on the exact sample
+/// formula ([`count_samples_where`]). For R6, every sample whose `y` lies
+/// farther than `r` (plus 1 mm) from an obstacle's centre is outside its
+/// disc, so it adds `0.01·d²`: those are counted, and only the samples within
+/// the obstacle's rows are computed (about a fifth of them for the largest
+/// radius). Samples are 0.1 m apart in `y`, `y_j = -12 + 0.1·j`, whatever
+/// the path.
 pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_NODES]) -> f64 {
     let path = Path::from_free_nodes_unchecked(scene, u);
     let nodes = path.nodes();
-    let mut raw = raw_rewards(nodes, &[], personality.bias, personality.walking_side);
-    let step = NODE_SPACING_M / SAMPLES_PER_SEGMENT as f64;
+    let seg: [(f64, f64); SEGMENT_COUNT] = std::array::from_fn(|i| {
+        let p = nodes[i + 1] - nodes[i];
+        (p.x, p.y)
+    });
+    let mut r1 = 0.0;
+    let mut r3 = 0.0;
+    let (mut wrong, mut boundary) = (0usize, 0usize);
+    let left = personality.walking_side == WalkingSide::Left;
+    for (i, p) in seg.iter().enumerate() {
+        r1 -= p.0 * p.0 + p.1 * p.1;
+        r3 -= p.0.abs();
+        let a = nodes[i].x;
+        wrong += if left {
+            count_samples_where(a, p.0, |x| x >= 0.0)
+        } else {
+            count_samples_where(a, p.0, |x| -x >= 0.0)
+        };
+        boundary += count_samples_where(a, p.0, |x| x >= BOUNDARY_X_M)
+            + count_samples_where(a, p.0, |x| x <= -BOUNDARY_X_M);
+    }
+    let g = sample_of(nodes, N).x;
+    wrong += usize::from(if left { g >= 0.0 } else { -g >= 0.0 });
+    boundary += usize::from(g.abs() - BOUNDARY_X_M >= 0.0);
+    let mut r2 = 0.0;
+    for i in 0..SEGMENT_COUNT - 1 {
+        if bent(seg[i], seg[i + 1]) {
+            r2 -= 1.0;
+        }
+    }
     let mut r6 = 0.0;
     for o in scene.obstacles() {
-        let reach = o.radius_m + 1e-3;
-        let lo = ((o.center.y - reach - START_Y_M) / step).floor().max(0.0) as usize;
-        let hi = (((o.center.y + reach - START_Y_M) / step).ceil().max(0.0) as usize).min(N);
-        let (mut inside, mut counted) = (0.0, 0usize);
-        if lo <= hi {
-            for j in lo..=hi {
-                inside += obstacle_term(&sample_of(nodes, j), o).0;
-            }
-            counted = hi - lo + 1;
+        let rows = obstacle_rows(o);
+        let mut inside = 0.0;
+        for j in rows.clone() {
+            inside += obstacle_term(&sample_of(nodes, j), o).0;
         }
         r6 += inside
-            + (SAMPLE_COUNT - counted) as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
+            + (SAMPLE_COUNT - rows.len()) as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
     }
-    raw.obstacle = r6;
+    let raw = RawRewards {
+        shortest_path: r1 + personality.bias,
+        direction_change: r2,
+        parallel: r3,
+        walking_side: -(wrong as f64),
+        boundary: -(boundary as f64),
+        obstacle: r6,
+        min_center_dist2_m2: [f64::INFINITY; MAX_OBSTACLES],
+    };
     weighted_total(&raw, personality)
+}
+
+/// Whether R2 counts the turn between segments `a` and `b`
+/// (`angle_deg(a, b) ≥ 30`), without the arc tangent unless the turn is
+/// within about 1e-9 of 30°.
+#[inline]
+fn bent(a: (f64, f64), b: (f64, f64)) -> bool {
+    const TAN_30: f64 = 0.577_350_269_189_625_8;
+    let cross = (a.0 * b.1 - a.1 * b.0).abs();
+    let dot = a.0 * b.0 + a.1 * b.1;
+    let limit = TAN_30 * dot;
+    if dot > 0.0 && (cross - limit).abs() > 1e-9 * (cross + limit) {
+        cross > limit
+    } else {
+        heaviside(angle_deg(a, b) - DIRECTION_CHANGE_DEG) == 1.0
+    }
+}
+
+/// How many of a segment's samples `a + dx·t`, `t = 0, 1/20, …, 19/20`
+/// (computed as [`raw_rewards`] and the sample formula of docs/model.md §3
+/// compute them), satisfy `pred`, for a `pred` that holds on a half-line of
+/// `x` (so on a prefix or a suffix of the samples, which are monotone).
+#[inline]
+pub(crate) fn count_samples_where(a: f64, dx: f64, pred: impl Fn(f64) -> bool) -> usize {
+    let n = SAMPLES_PER_SEGMENT;
+    let x = |t: usize| a + dx * (t as f64 / n as f64);
+    let (first, last) = (pred(x(0)), pred(x(n - 1)));
+    if first == last {
+        return if first { n } else { 0 };
+    }
+    // The predicate flips once between 0 and n-1: find the first flipped index.
+    let (mut lo, mut hi) = (0, n - 1);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if pred(x(mid)) == first {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    if first { hi } else { n - hi }
 }
 
 /// The total reward of the path with free nodes `u` in `scene`: the optimiser's
@@ -385,7 +486,22 @@ mod tests {
             ) else {
                 continue;
             };
-            let u: [f64; 10] = std::array::from_fn(|_| rng.random_range(-5.0..5.0));
+            // Nodes on the centre line, the boundary lines and the walls
+            // (where the Heaviside counts flip), and paths with turns of
+            // exactly 30° (where R2 flips), besides random ones.
+            let mut u: [f64; 10] = std::array::from_fn(|_| {
+                if rng.random_bool(0.3) {
+                    [0.0, 4.5, -4.5, 5.0, -5.0, 1e-17, -1e-17][rng.random_range(0..7)]
+                } else {
+                    rng.random_range(-5.0..5.0)
+                }
+            });
+            if case % 5 == 0 {
+                // Segment k+1 turned by 30° from segment k (Δy = 2 each).
+                let k = rng.random_range(1..8);
+                let phi = (u[k] - u[k - 1]).atan2(2.0) + 30f64.to_radians();
+                u[k + 1] = (u[k] + 2.0 * phi.tan()).clamp(-5.0, 5.0);
+            }
             let p = default().with_side(if case % 2 == 0 {
                 WalkingSide::Left
             } else {

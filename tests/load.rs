@@ -192,7 +192,24 @@ async fn sfm_trajectory_false_drops_only_the_trajectory() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_timed_out_batch_stops_planning_within_100_ms_of_its_503() {
     let _serial = serial().await;
-    let app = spawn_app_with(|a| a.request_timeout = Duration::from_millis(300)).await;
+    // A timeout that lets a few of the batch's queries finish on this
+    // machine (300 ms, or ten queries' time where one takes longer), so that
+    // the batch has started and not finished at its 503.
+    let one = {
+        use pedplan::optimizer::{OptimizerConfig, optimize};
+        let scene = pedplan::scene::Scene::new(
+            -2.0,
+            1.0,
+            &[pedplan::scene::Obstacle::new(0.0, 0.0, 1.5, 0.9).unwrap()],
+        )
+        .unwrap();
+        let p = pedplan::personality::Preset::Default.personality();
+        let t = Instant::now();
+        optimize(&scene, &p, &[], &OptimizerConfig::default());
+        t.elapsed()
+    };
+    let timeout = Duration::from_millis(300).max(10 * one);
+    let app = spawn_app_with(|a| a.request_timeout = timeout).await;
     let start = planned(&app.client, &app.address, "optimizer").await;
     let p = assert_problem(
         app.post_json("/v1/plan/batch", &optimizer_batch(256)).await,
@@ -202,7 +219,10 @@ async fn a_timed_out_batch_stops_planning_within_100_ms_of_its_503() {
     assert_eq!(p["type"], "/problems/timeout");
     let answered = Instant::now();
     let at_503 = planned(&app.client, &app.address, "optimizer").await;
-    assert!(at_503 > start, "the batch had started planning");
+    assert!(
+        at_503 > start,
+        "the batch had started planning (timeout {timeout:?}, one query {one:?})"
+    );
     assert!(at_503 - start < 256, "the batch had not finished");
     let wait = Duration::from_millis(100).saturating_sub(answered.elapsed());
     tokio::time::sleep(wait).await;
