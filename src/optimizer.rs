@@ -756,7 +756,7 @@ struct Dp {
 
 impl Dp {
     /// The best path with every node on one uniform grid of spacing `step`
-    /// (e.g. [`grid_points`]), in `O(11·G² log G)`.
+    /// (e.g. [`grid_points`]), in `O(11·G²)`.
     fn solve_grid(&mut self, chain: &Chain, grid: &[f64], step: f64) -> ([f64; FREE_NODES], f64) {
         let cands: [Vec<f64>; FREE_NODES] = std::array::from_fn(|_| grid.to_vec());
         let g = grid.len();
