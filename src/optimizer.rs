@@ -37,7 +37,8 @@ use crate::path::{
 };
 use crate::personality::{Personality, WalkingSide};
 use crate::reward::{
-    BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, count_samples_where, total_reward,
+    BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, segment_heaviside_counts,
+    total_reward,
 };
 use crate::scene::{Scene, WALL_X_M};
 
@@ -402,6 +403,18 @@ fn ceil(x: f64) -> f64 {
     if t < x { t + 1.0 } else { t }
 }
 
+/// `Σ δ(t/20)` over the rows `t = i1..=i2` of a segment, with
+/// `δ(τ) = qa·τ² + qb·τ + c0`: a polynomial in the run's ends.
+#[inline]
+fn delta_sum(i1: f64, i2: f64, qa: f64, qb: f64, c0: f64) -> f64 {
+    let n = SAMPLES_PER_SEGMENT as f64;
+    let count = i2 - i1 + 1.0;
+    let s1 = (i1 + i2) * count / 2.0;
+    let sq = |k: f64| k * (k + 1.0) * (2.0 * k + 1.0) / 6.0;
+    let s2 = sq(i2) - sq(i1 - 1.0);
+    qa * s2 / (n * n) + qb * s1 / n + c0 * count
+}
+
 /// One obstacle that can change the reward, as the chain uses it.
 #[derive(Debug, Clone, Copy)]
 struct ChainObstacle {
@@ -539,12 +552,7 @@ impl Chain {
         // The sample terms, counted without visiting every sample: a sample's
         // x is monotone in its index, so each Heaviside count is found by
         // bisection on the exact sample formula of docs/model.md §3.
-        let wrong = match self.side {
-            WalkingSide::Left => count_samples_where(a, dx, |x| x >= 0.0),
-            WalkingSide::Right => count_samples_where(a, dx, |x| -x >= 0.0),
-        };
-        let boundary = count_samples_where(a, dx, |x| x >= BOUNDARY_X_M)
-            + count_samples_where(a, dx, |x| x <= -BOUNDARY_X_M);
+        let (wrong, boundary) = segment_heaviside_counts(a, dx, self.side);
         v - (self.w[3] * wrong as f64 + self.w[4] * boundary as f64)
     }
 
@@ -640,14 +648,8 @@ impl Chain {
             let (u1, u2) = (u1.max(from as f64), u2.min(to as f64));
             if u1 <= u2 {
                 (inner_from, inner_to) = (u1 as usize, u2 as usize);
-                let (i1, i2) = (inner_from as f64, inner_to as f64);
-                let count = i2 - i1 + 1.0;
-                let s1 = (i1 + i2) * count / 2.0;
-                let sq = |k: f64| k * (k + 1.0) * (2.0 * k + 1.0) / 6.0;
-                let s2 = sq(i2) - sq(i1 - 1.0);
-                let nf = n as f64;
                 let c0 = p * p + q * q - o.r2;
-                let sum = qa * s2 / (nf * nf) + qb * s1 / nf + c0 * count;
+                let sum = delta_sum(inner_from as f64, inner_to as f64, qa, qb, c0);
                 obstacle += sum / o.r2 * o.d2;
             }
         }
@@ -694,12 +696,8 @@ impl Chain {
         if i1 > i2 {
             return all_outside;
         }
-        let count = i2 - i1 + 1.0;
-        let s1 = (i1 + i2) * count / 2.0;
-        let sq = |k: f64| k * (k + 1.0) * (2.0 * k + 1.0) / 6.0;
-        let s2 = sq(i2) - sq(i1 - 1.0);
-        let sum = qa * s2 / (n * n) + qb * s1 / n + c0 * count;
-        (n - count) * outside + sum / o.r2 * o.d2
+        let sum = delta_sum(i1, i2, qa, qb, c0);
+        (n - (i2 - i1 + 1.0)) * outside + sum / o.r2 * o.d2
     }
 
     /// `-κ2` if the turn at the middle node exceeds 30°, else 0 (R2).

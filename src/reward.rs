@@ -289,21 +289,18 @@ pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_N
     let mut r1 = 0.0;
     let mut r3 = 0.0;
     let (mut wrong, mut boundary) = (0usize, 0usize);
-    let left = personality.walking_side == WalkingSide::Left;
     for (i, p) in seg.iter().enumerate() {
         r1 -= p.0 * p.0 + p.1 * p.1;
         r3 -= p.0.abs();
-        let a = nodes[i].x;
-        wrong += if left {
-            count_samples_where(a, p.0, |x| x >= 0.0)
-        } else {
-            count_samples_where(a, p.0, |x| -x >= 0.0)
-        };
-        boundary += count_samples_where(a, p.0, |x| x >= BOUNDARY_X_M)
-            + count_samples_where(a, p.0, |x| x <= -BOUNDARY_X_M);
+        let (w, b) = segment_heaviside_counts(nodes[i].x, p.0, personality.walking_side);
+        wrong += w;
+        boundary += b;
     }
     let g = sample_of(nodes, N).x;
-    wrong += usize::from(if left { g >= 0.0 } else { -g >= 0.0 });
+    wrong += usize::from(match personality.walking_side {
+        WalkingSide::Left => g >= 0.0,
+        WalkingSide::Right => -g >= 0.0,
+    });
     boundary += usize::from(g.abs() - BOUNDARY_X_M >= 0.0);
     let mut r2 = 0.0;
     for i in 0..SEGMENT_COUNT - 1 {
@@ -349,12 +346,26 @@ fn bent(a: (f64, f64), b: (f64, f64)) -> bool {
     }
 }
 
+/// The Heaviside counts of R4 (wrong side for `side`) and R5 (at or past
+/// a boundary line) among the 20 samples of the segment from `x = a` by
+/// `dx`, by bisection on the exact sample formula.
+#[inline]
+pub(crate) fn segment_heaviside_counts(a: f64, dx: f64, side: WalkingSide) -> (usize, usize) {
+    let wrong = match side {
+        WalkingSide::Left => count_samples_where(a, dx, |x| x >= 0.0),
+        WalkingSide::Right => count_samples_where(a, dx, |x| -x >= 0.0),
+    };
+    let boundary = count_samples_where(a, dx, |x| x >= BOUNDARY_X_M)
+        + count_samples_where(a, dx, |x| x <= -BOUNDARY_X_M);
+    (wrong, boundary)
+}
+
 /// How many of a segment's samples `a + dx·t`, `t = 0, 1/20, …, 19/20`
 /// (computed as [`raw_rewards`] and the sample formula of docs/model.md §3
 /// compute them), satisfy `pred`, for a `pred` that holds on a half-line of
 /// `x` (so on a prefix or a suffix of the samples, which are monotone).
 #[inline]
-pub(crate) fn count_samples_where(a: f64, dx: f64, pred: impl Fn(f64) -> bool) -> usize {
+fn count_samples_where(a: f64, dx: f64, pred: impl Fn(f64) -> bool) -> usize {
     let n = SAMPLES_PER_SEGMENT;
     let x = |t: usize| a + dx * (t as f64 / n as f64);
     let (first, last) = (pred(x(0)), pred(x(n - 1)));
