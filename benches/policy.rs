@@ -1,7 +1,7 @@
 //! Policy inference in-process: one plan (observation → ONNX Runtime → the
 //! best of the candidate paths by exact reward → reward breakdown) and a batch
-//! of 1 000, on a random graph of the bundled model's shape (hidden layers
-//! 128-128, four candidate paths), each scene with four obstacles. Results
+//! of 1 000, on the bundled model as it is served (four candidate paths and
+//! their repairs), each scene with four obstacles. Results
 //! and command: docs/benchmarks.md, section "Policy inference".
 //!
 //! Run with `make bench` or `cargo bench --bench policy` (needs `make ort`).
@@ -17,9 +17,8 @@ use pedplan::path::Path;
 use pedplan::personality::{Personality, WalkingSide};
 use pedplan::plan::{PolicyPlanner, plan_batch, plan_one};
 use pedplan::policy::observation::{OBS_DIM, encode};
-use pedplan::policy::onnx::write_model;
 use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
-use pedplan::policy::testing::{fixture_card, random_candidate_graph};
+use pedplan::policy::testing::random_candidate_graph;
 
 /// Candidate paths of the bundled model.
 const CANDIDATES: usize = 4;
@@ -68,10 +67,9 @@ fn queries(n: usize) -> Vec<PlanQuery> {
 }
 
 fn bench_policy(c: &mut Criterion) {
-    let dir = tempfile::tempdir().unwrap();
-    let graph = random_candidate_graph(2024, OBS_DIM, &[128, 128], 5.0, CANDIDATES);
-    write_model(dir.path(), "default", &graph, &fixture_card()).unwrap();
-    let mut config = RuntimeConfig::new(dir.path());
+    // The bundled model, as served: its four candidates and their repairs.
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let mut config = RuntimeConfig::new(&models);
     config.sessions = 1;
     let rt = PolicyRuntime::load(&config).unwrap_or_else(|e| panic!("{e}"));
 
@@ -98,6 +96,8 @@ fn bench_policy(c: &mut Criterion) {
             evaluate(&one.scene, &one.personality, &path)
         })
     });
+    // The Rust reference forward on a random graph of the same shape.
+    let graph = random_candidate_graph(2024, OBS_DIM, &[128, 128], 5.0, CANDIDATES);
     g.bench_function("forward_rust_1", |b| {
         b.iter(|| graph.forward(black_box(&obs_one)))
     });

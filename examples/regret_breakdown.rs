@@ -2,6 +2,7 @@
 //! regret and collisions by scene kind and personality.
 //!
 //! `cargo run --release --example regret_breakdown -- models/default.onnx [queries]`
+//! (`PROBE_SEED=<n>` draws the held-out queries with another seed).
 use pedplan::eval::{HELD_OUT_SEED, held_out_set, optimum_paths};
 use pedplan::path::{Path, straight_free_nodes};
 use pedplan::plan::PolicyPlanner;
@@ -12,7 +13,10 @@ fn main() -> anyhow::Result<()> {
     let model = std::path::PathBuf::from(args.get(1).map_or("models/default.onnx", |s| s));
     let n: usize = args.get(2).map_or(Ok(1000), |s| s.parse())?;
     let (runtime, id, card) = pedplan::eval::load_model(&model, None)?;
-    let queries = held_out_set(n, HELD_OUT_SEED, &card.weight_ranges);
+    let seed = std::env::var("PROBE_SEED")
+        .ok()
+        .map_or(HELD_OUT_SEED, |s| s.parse().unwrap());
+    let queries = held_out_set(n, seed, &card.weight_ranges);
     let pol = runtime.plan(Some(&id), &queries)?.1;
     let opt = optimum_paths(&queries, &pol);
     // group -> (count, sum regret, sum best gain, collisions, dangerous)

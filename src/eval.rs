@@ -565,9 +565,11 @@ pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
 }
 
 /// A batch planner running a `PolicyGraph` in plain Rust (the trainer's
-/// export, before ONNX): encode, forward, decode, mirroring included.
+/// export, before ONNX): encode, forward, decode, mirroring included, and
+/// the repairs when `repair` (as the server does for a card that asks).
 pub fn graph_planner(
     graph: &crate::policy::graph::PolicyGraph,
+    repair: bool,
 ) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + '_ {
     move |queries| {
         queries
@@ -580,6 +582,7 @@ pub fn graph_planner(
                     &graph.forward(&e.obs),
                     s,
                     p,
+                    repair,
                 ))
             })
             .collect()
@@ -753,6 +756,9 @@ pub fn report_markdown(
          radius in [0.5, 2], danger in [0, 1], drawn independently, so they may overlap). Half the\n\
          personalities are the presets (keep-right included), half are drawn uniformly from the model\n\
          card's weight ranges, either walking side.\n\n\
+         The policy is planned as the server plans it, through ONNX Runtime: the best of its\n\
+         candidate paths by exact reward, and of their repairs where its card asks for them\n\
+         (docs/model.md §7.1).\n\n\
          The optimiser (dynamic programming on grids, box-search polish and CEM restarts, seeded with\n\
          the policy's path, so regret ≥ 0) is the reference. Regret is `R_best − R`, `R_best` the better\n\
          of the optimiser's and the policy's; the captured share is `Σ(R − R_straight) / Σ(R_best − R_straight)`.\n\

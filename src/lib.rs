@@ -33,6 +33,7 @@ pub mod personality;
 pub mod plan;
 pub mod plot;
 pub mod policy;
+pub mod repair;
 pub mod reward;
 pub mod scene;
 pub mod server;

@@ -157,6 +157,53 @@ fn obstacle_rows(o: &Obstacle) -> std::ops::Range<usize> {
     lo..(hi + 1).max(lo)
 }
 
+/// Whether the segment from `a` to `b` stays more than `r + 1 µm` from the
+/// centre of `o`, so that every sample on it (the samples lie on it up to
+/// rounding, about 1e-15 m) is strictly outside the disc.
+#[inline]
+pub(crate) fn segment_clear_of(a: &Point, b: &Point, o: &Obstacle) -> bool {
+    let (px, py) = (b.x - a.x, b.y - a.y);
+    let (cx, cy) = (o.center.x - a.x, o.center.y - a.y);
+    let t = ((cx * px + cy * py) / (px * px + py * py)).clamp(0.0, 1.0);
+    let (dx, dy) = (px * t - cx, py * t - cy);
+    let reach = o.radius_m + 1e-6;
+    dx * dx + dy * dy > reach * reach
+}
+
+/// The smallest `‖s_j − o‖²` over all samples (`xs`, `ys`, computed as in
+/// [`raw_rewards`]). Along a segment the squared distance is a convex
+/// quadratic in the sample index whose curvature is at least
+/// `Δy²/20² = 0.01 m²`, far above the rounding of its values, so its
+/// smallest sample is one of the two around the quadratic's minimum: those
+/// (and one more on each side) are computed instead of all 221, giving
+/// the same minimum bit for bit.
+fn nearest_sample_dist2(
+    nodes: &[Point; NODE_COUNT],
+    xs: &[f64; SAMPLE_COUNT],
+    ys: &[f64; SAMPLE_COUNT],
+    o: &Obstacle,
+) -> f64 {
+    let (ox, oy) = (o.center.x, o.center.y);
+    let d2 = |j: usize| {
+        let (dx, dy) = (xs[j] - ox, ys[j] - oy);
+        dx * dx + dy * dy
+    };
+    let mut m = d2(N);
+    for i in 0..SEGMENT_COUNT {
+        let (a, b) = (nodes[i], nodes[i + 1]);
+        let (px, py) = (b.x - a.x, b.y - a.y);
+        let t = -((a.x - ox) * px + (a.y - oy) * py) / (px * px + py * py);
+        let k = (t * SAMPLES_PER_SEGMENT as f64).floor();
+        let last = (SAMPLES_PER_SEGMENT - 1) as f64;
+        let lo = (k - 1.0).clamp(0.0, last) as usize;
+        let hi = (k + 2.0).clamp(0.0, last) as usize;
+        for kk in lo..=hi {
+            m = m.min(d2(i * SAMPLES_PER_SEGMENT + kk));
+        }
+    }
+    m
+}
+
 /// `R1..R6` of the 12-point polyline `nodes`, exactly as docs/model.md §4 defines them;
 /// R6 is `Σ_o Σ_j g_j(o)`, summed obstacle by obstacle in the given order.
 pub fn raw_rewards(
@@ -233,11 +280,7 @@ pub fn raw_rewards(
         sum += (SAMPLE_COUNT - rows.len()) as f64 * outside;
         let reach = o.radius_m + 1e-3;
         if m > reach * reach {
-            let (ox, oy) = (o.center.x, o.center.y);
-            for j in (0..rows.start).chain(rows.end..SAMPLE_COUNT) {
-                let (dx, dy) = (xs[j] - ox, ys[j] - oy);
-                m = m.min(dx * dx + dy * dy);
-            }
+            m = m.min(nearest_sample_dist2(nodes, &xs, &ys, o));
         }
         *min_d2 = m;
         r6 += sum;
@@ -311,12 +354,34 @@ pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_N
     let mut r6 = 0.0;
     for o in scene.obstacles() {
         let rows = obstacle_rows(o);
+        // Samples known to be outside the disc (all but the rows, and the
+        // rows of a segment whose x-range stays more than r + 1 µm away).
+        let mut outside = SAMPLE_COUNT - rows.len();
         let mut inside = 0.0;
-        for j in rows.clone() {
-            inside += obstacle_term(&sample_of(nodes, j), o).0;
+        let (lo_x, hi_x) = (
+            o.center.x - o.radius_m - 1e-6,
+            o.center.x + o.radius_m + 1e-6,
+        );
+        let mut j = rows.start;
+        while j < rows.end {
+            let i = (j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1);
+            let seg_end = ((i + 1) * SAMPLES_PER_SEGMENT).min(rows.end);
+            let seg_end = if i == SEGMENT_COUNT - 1 {
+                rows.end
+            } else {
+                seg_end
+            };
+            let (a, b) = (nodes[i].x, nodes[i + 1].x);
+            if a.min(b) > hi_x || a.max(b) < lo_x || segment_clear_of(&nodes[i], &nodes[i + 1], o) {
+                outside += seg_end - j;
+            } else {
+                for jj in j..seg_end {
+                    inside += obstacle_term(&sample_of(nodes, jj), o).0;
+                }
+            }
+            j = seg_end;
         }
-        r6 += inside
-            + (SAMPLE_COUNT - rows.len()) as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
+        r6 += inside + outside as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
     }
     let raw = RawRewards {
         shortest_path: r1 + personality.bias,
@@ -476,6 +541,33 @@ mod tests {
         let scene = Scene::new(start, goal, obs.as_slice()).unwrap();
         let path = Path::from_free_nodes(&scene, &u).unwrap();
         evaluate(&scene, p, &path)
+    }
+
+    #[test]
+    fn the_nearest_sample_is_found_among_few_as_among_all() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..20_000 {
+            let nodes: [Point; NODE_COUNT] = std::array::from_fn(|k| {
+                Point::new(rng.random_range(-5.0..5.0), crate::path::node_y(k))
+            });
+            let o = Obstacle {
+                center: Point::new(rng.random_range(-7.0..7.0), rng.random_range(-14.0..12.0)),
+                radius_m: rng.random_range(0.5..2.0),
+                danger: 1.0,
+            };
+            let samples: Vec<Point> = (0..SAMPLE_COUNT).map(|j| sample_of(&nodes, j)).collect();
+            let xs: [f64; SAMPLE_COUNT] = std::array::from_fn(|j| samples[j].x);
+            let ys: [f64; SAMPLE_COUNT] = std::array::from_fn(|j| samples[j].y);
+            let all = samples
+                .iter()
+                .map(|s| {
+                    let (dx, dy) = (s.x - o.center.x, s.y - o.center.y);
+                    dx * dx + dy * dy
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(nearest_sample_dist2(&nodes, &xs, &ys, &o), all);
+        }
     }
 
     #[test]

@@ -153,3 +153,35 @@ proptest! {
         prop_assert_eq!(e.metrics.length_m, ea.metrics.length_m);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn the_repairs_never_lower_the_policys_reward_and_mirror_exactly(
+        scene in scene_strategy(),
+        rows in prop::collection::vec(-5.0f32..=5.0, 4 * FREE_NODES),
+        p in personality_strategy(),
+    ) {
+        // The policy planner's choice among four candidate paths (`rows`,
+        // as a graph's output in the keep-left frame), with and without the
+        // repairs of docs/model.md §7.1.
+        use pedplan::policy::observation::encode;
+        use pedplan::policy::runtime::best_candidate;
+        prop_assume!(p.weights.shortest_path > 0.0);
+        let e = encode(&scene, &p).unwrap();
+        let plain = best_candidate(&e, &rows, &scene, &p, false);
+        let repaired = best_candidate(&e, &rows, &scene, &p, true);
+        prop_assert!(total_reward(&scene, &p, &repaired) >= total_reward(&scene, &p, &plain));
+        // The same query walking on the other side, mirrored: the mirrored
+        // answer, bit for bit.
+        let other = match p.walking_side {
+            WalkingSide::Left => WalkingSide::Right,
+            WalkingSide::Right => WalkingSide::Left,
+        };
+        let q = p.with_side(other);
+        let em = encode(&scene.mirrored(), &q).unwrap();
+        let mirrored = best_candidate(&em, &rows, &scene.mirrored(), &q, true);
+        prop_assert_eq!(mirrored, repaired.map(|x| -x));
+    }
+}

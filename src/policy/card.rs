@@ -77,6 +77,13 @@ pub struct ActionSpec {
     /// exact reward (the first of equals).
     #[serde(default = "one")]
     pub candidates: usize,
+    /// Whether the server also scores repairs of the best candidate: the
+    /// path pushed sideways until it is 1 cm outside every obstacle it
+    /// enters, and its nodes snapped just onto the walking side of the
+    /// centre line and just inside the boundary lines. The best path by
+    /// exact reward is answered, the candidate itself when no repair beats it.
+    #[serde(default)]
+    pub repair: bool,
     /// What the numbers mean.
     pub description: String,
 }
@@ -91,6 +98,7 @@ impl Default for ActionSpec {
             name: super::onnx::OUTPUT_NAME.into(),
             dim: FREE_NODES,
             candidates: 1,
+            repair: false,
             description: "deterministic action: x (metres, corridor frame, keep-left) of the free \
                           nodes P_1..P_10 at y = -10, -8, ..., 8, clipped to [-5, 5]; keep-right \
                           queries are mirrored x -> -x before and after"

@@ -595,11 +595,13 @@ impl PolicyRuntime {
 const CANDIDATE_QUERIES_PER_TASK: usize = 32;
 
 /// The candidate (of the `K` in `rows`, each 10 wide) with the best exact
-/// reward; the first of equals. One candidate is answered as it is.
+/// reward; the first of equals. With `repair`, the repairs of the best of
+/// them ([`crate::repair::repairs`]) are scored too, after the candidates.
+/// One candidate without repair is answered as it is.
 ///
-/// The candidates are ranked by [`ranking_reward`] (the exact reward up to
+/// The paths are ranked by [`ranking_reward`] (the exact reward up to
 /// about 1e-15 relative, several times faster with obstacles); when another
-/// candidate comes within 1e-9 of the best, all are scored again with
+/// path comes within 1e-9 of the best, all are scored again with
 /// [`total_reward`] and the exact best is kept, so the answer is always the
 /// one the exact reward picks.
 pub fn best_candidate(
@@ -607,42 +609,59 @@ pub fn best_candidate(
     rows: &[f32],
     scene: &Scene,
     personality: &Personality,
+    repair: bool,
 ) -> [f64; FREE_NODES] {
     let first = decode(e, &rows[..FREE_NODES]);
-    if rows.len() <= FREE_NODES {
+    if rows.len() <= FREE_NODES && !repair {
         return first;
     }
-    let candidates: Vec<[f64; FREE_NODES]> = std::iter::once(first)
+    let mut paths: Vec<[f64; FREE_NODES]> = std::iter::once(first)
         .chain(
             rows.chunks_exact(FREE_NODES)
                 .skip(1)
                 .map(|row| decode(e, row)),
         )
         .collect();
-    let fast: Vec<f64> = candidates
+    let mut fast: Vec<f64> = paths
         .iter()
         .map(|u| ranking_reward(scene, personality, u))
         .collect();
-    let k = candidates.len();
+    if repair {
+        let best = first_best(&fast);
+        for u in crate::repair::repairs(scene, personality, &paths[best]) {
+            fast.push(ranking_reward(scene, personality, &u));
+            paths.push(u);
+        }
+    }
+    let best = first_best(&fast);
+    let tol = 1e-9 * fast[best].abs().max(1.0);
+    let close: Vec<usize> = (0..paths.len())
+        .filter(|&i| fast[best] - fast[i] <= tol)
+        .collect();
+    if close.len() == 1 {
+        return paths[best];
+    }
+    // Only paths within the ranking's rounding of the best can be the
+    // exact best: those are scored exactly, the first of equals kept.
+    let mut pick = (close[0], total_reward(scene, personality, &paths[close[0]]));
+    for &i in &close[1..] {
+        let r = total_reward(scene, personality, &paths[i]);
+        if r > pick.1 {
+            pick = (i, r);
+        }
+    }
+    paths[pick.0]
+}
+
+/// The index of the largest value, the first of equals.
+fn first_best(values: &[f64]) -> usize {
     let mut best = 0;
-    for i in 1..k {
-        if fast[i] > fast[best] {
+    for (i, v) in values.iter().enumerate().skip(1) {
+        if *v > values[best] {
             best = i;
         }
     }
-    let tol = 1e-9 * fast[best].abs().max(1.0);
-    let close = (0..k).any(|i| i != best && fast[best] - fast[i] <= tol);
-    if close {
-        let mut best_r = total_reward(scene, personality, &candidates[0]);
-        best = 0;
-        for (i, u) in candidates.iter().enumerate().skip(1) {
-            let r = total_reward(scene, personality, u);
-            if r > best_r {
-                (best, best_r) = (i, r);
-            }
-        }
-    }
-    candidates[best]
+    best
 }
 
 /// Refuses a query with more obstacles that can change the reward than the
@@ -672,6 +691,52 @@ fn model_ref(m: &LoadedModel) -> ModelRef {
     }
 }
 
+/// Queries per chunk of a large batch in [`PolicyPlanner::plan`].
+const PLAN_CHUNK_QUERIES: usize = 128;
+
+impl PolicyRuntime {
+    /// Encodes, infers and scores `queries` with one ONNX run; the scoring
+    /// in parallel when `parallel` and the batch is large enough.
+    fn plan_chunk(
+        &self,
+        entry: &ModelEntry,
+        queries: &[(Scene, Personality)],
+        parallel: bool,
+    ) -> Result<Vec<[f64; FREE_NODES]>, PolicyError> {
+        let mut encoded = Vec::with_capacity(queries.len());
+        let mut obs = Vec::with_capacity(queries.len() * OBS_DIM);
+        for (scene, personality) in queries {
+            let e = encode(scene, personality).ok_or_else(|| {
+                PolicyError::OutOfRange(ValidationError::single(
+                    "/personality/weights/shortest_path",
+                    "the policy needs shortest_path > 0; use \"planner\": \"optimizer\" for this personality",
+                ))
+            })?;
+            obs.extend_from_slice(&e.obs);
+            encoded.push(e);
+        }
+        let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
+        let k = entry.loaded.card.action.candidates;
+        let repair = entry.loaded.card.action.repair;
+        let pick = |i: usize| {
+            let (scene, personality) = &queries[i];
+            let rows = &out[i * k * FREE_NODES..(i + 1) * k * FREE_NODES];
+            best_candidate(&encoded[i], rows, scene, personality, repair)
+        };
+        Ok(
+            if parallel && (k > 1 || repair) && queries.len() >= 2 * CANDIDATE_QUERIES_PER_TASK {
+                (0..queries.len())
+                    .into_par_iter()
+                    .with_min_len(CANDIDATE_QUERIES_PER_TASK)
+                    .map(pick)
+                    .collect()
+            } else {
+                (0..queries.len()).map(pick).collect()
+            },
+        )
+    }
+}
+
 impl PolicyPlanner for PolicyRuntime {
     fn check(
         &self,
@@ -697,35 +762,18 @@ impl PolicyPlanner for PolicyRuntime {
         queries: &[(Scene, Personality)],
     ) -> Result<(ModelRef, Vec<[f64; FREE_NODES]>), PolicyError> {
         let entry = self.entry(model)?;
-        let mut encoded = Vec::with_capacity(queries.len());
-        let mut obs = Vec::with_capacity(queries.len() * OBS_DIM);
-        for (scene, personality) in queries {
-            let e = encode(scene, personality).ok_or_else(|| {
-                PolicyError::OutOfRange(ValidationError::single(
-                    "/personality/weights/shortest_path",
-                    "the policy needs shortest_path > 0; use \"planner\": \"optimizer\" for this personality",
-                ))
-            })?;
-            obs.extend_from_slice(&e.obs);
-            encoded.push(e);
-        }
-        let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
-        let k = entry.loaded.card.action.candidates;
-        let pick = |i: usize| {
-            let (scene, personality) = &queries[i];
-            let rows = &out[i * k * FREE_NODES..(i + 1) * k * FREE_NODES];
-            best_candidate(&encoded[i], rows, scene, personality)
-        };
-        // Scoring the candidates is most of a large batch's work: on rayon's
-        // global pool (the policy's; the optimiser has its own), in order.
-        let paths = if k > 1 && queries.len() >= 2 * CANDIDATE_QUERIES_PER_TASK {
-            (0..queries.len())
-                .into_par_iter()
-                .with_min_len(CANDIDATE_QUERIES_PER_TASK)
-                .map(pick)
-                .collect()
+        // A large batch goes in chunks over rayon's global pool (the
+        // policy's; the optimiser has its own), each inferred and scored
+        // on its own, so one core's inference overlaps the other's scoring.
+        // A smaller one is inferred at once and scored in parallel.
+        let paths = if queries.len() >= 2 * PLAN_CHUNK_QUERIES {
+            let chunks: Vec<Vec<[f64; FREE_NODES]>> = queries
+                .par_chunks(PLAN_CHUNK_QUERIES)
+                .map(|chunk| self.plan_chunk(entry, chunk, false))
+                .collect::<Result<_, _>>()?;
+            chunks.concat()
         } else {
-            (0..queries.len()).map(pick).collect()
+            self.plan_chunk(entry, queries, true)?
         };
         Ok((entry.model_ref.clone(), paths))
     }

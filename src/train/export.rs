@@ -36,6 +36,9 @@ pub fn export(
     );
     card.max_obstacles = config.max_obstacles;
     card.action.candidates = graph.candidate_count();
+    // The trainer's models are served with the repairs of docs/model.md §7.1:
+    // its safety margin teaches a berth, the repairs the last centimetres.
+    card.action.repair = true;
     card.final_mean_reward = trained.log.last().map(|r| r.deterministic_reward);
     let stride = trained.log.len().div_ceil(CARD_CURVE_POINTS).max(1);
     card.reward_curve = RewardCurve {

@@ -267,7 +267,7 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
     );
     if job.eval_queries > 0 {
         let graph = trained.model.to_graph()?;
-        let planner = crate::eval::graph_planner(&graph);
+        let planner = crate::eval::graph_planner(&graph, card.action.repair);
         let queries = crate::eval::held_out_set(
             job.eval_queries,
             crate::eval::HELD_OUT_SEED,
