@@ -11,6 +11,7 @@
 #
 #   scripts/bench_http.sh            # results in target/bench-http/results.md
 #   DURATION=10 LONG=60 PORT=18181 scripts/bench_http.sh
+#   SERVER_CPUS=0 WRK_CPUS=1 scripts/bench_http.sh   # each pinned to its own core (taskset)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,10 +23,17 @@ THREADS=${THREADS:-2}
 OUT=target/bench-http
 BIN=target/release/pedplan
 ADDR=127.0.0.1:$PORT
+# Optional CPU pinning (taskset -c lists): the server and wrk on cores of
+# their own, so that the load generator does not steal the server's core.
+SERVER_CPUS=${SERVER_CPUS:-}
+WRK_CPUS=${WRK_CPUS:-}
+SERVER_PIN=(); [[ -n "$SERVER_CPUS" ]] && SERVER_PIN=(taskset -c "$SERVER_CPUS")
+WRK_PIN=(); [[ -n "$WRK_CPUS" ]] && WRK_PIN=(taskset -c "$WRK_CPUS")
+wrk() { "${WRK_PIN[@]}" command wrk "$@"; }
 mkdir -p "$OUT"
 export ORT_DYLIB_PATH=${ORT_DYLIB_PATH:-$PWD/.ort/libonnxruntime.so.1.31.1}
 
-command -v wrk >/dev/null || { echo "wrk not found: apt-get install -y wrk" >&2; exit 1; }
+type -P wrk >/dev/null || { echo "wrk not found: apt-get install -y wrk" >&2; exit 1; }
 cargo build --release --bin pedplan --example fixture_model
 
 if [[ -f models/default.onnx ]]; then
@@ -62,7 +70,7 @@ lua_post "$PLAN_BODY" "$OUT/plan.lua"
 lua_post "$OUT/batch.json" "$OUT/batch.lua"
 
 start_server() {
-    "$BIN" serve --addr "$ADDR" --models "$MODELS" 2>"$OUT/server.log" &
+    "${SERVER_PIN[@]}" "$BIN" serve --addr "$ADDR" --models "$MODELS" 2>"$OUT/server.log" &
     SERVER=$!
     for _ in $(seq 100); do
         curl -sf "http://$ADDR/readyz" >/dev/null && break
@@ -127,9 +135,9 @@ done
 wait $WRK
 check_2xx "$OUT/memory_wrk.txt"
 
-python3 - "$OUT" "$CONNS" "$DURATION" "$LONG" "$BATCH_MEAN_MS" "$BATCH_PLAN_MS" "$BATCH_N" "$RSS_IDLE" "$MODEL_NOTE" <<'PY'
+python3 - "$OUT" "$CONNS" "$DURATION" "$LONG" "$BATCH_MEAN_MS" "$BATCH_PLAN_MS" "$BATCH_N" "$RSS_IDLE" "$MODEL_NOTE" "$SERVER_CPUS" "$WRK_CPUS" <<'PY'
 import re, sys
-out, conns, dur, long_, bmean, bplan, bn, rss_idle, note = sys.argv[1:]
+out, conns, dur, long_, bmean, bplan, bn, rss_idle, note, *pins = sys.argv[1:]
 def wrk(name):
     t = open(f"{out}/{name}.txt").read()
     rps = float(re.search(r"Requests/sec:\s+([\d.]+)", t).group(1))
@@ -144,7 +152,7 @@ base = rss[0][1]
 dev = max(abs(r - base) / base for _, r in rss) * 100
 mem_rps = float(re.search(r"Requests/sec:\s+([\d.]+)", open(f"{out}/memory_wrk.txt").read()).group(1))
 lines = [
-    f"Model: {note}.",
+    f"Model: {note}." + (f" Pinned: server on CPUs {pins[0]}, wrk on CPUs {pins[1]} (taskset)." if any(pins) else ""),
     "",
     "| measurement | result | target |",
     "|---|---|---|",
