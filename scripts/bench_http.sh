@@ -29,11 +29,12 @@ SERVER_CPUS=${SERVER_CPUS:-}
 WRK_CPUS=${WRK_CPUS:-}
 SERVER_PIN=(); [[ -n "$SERVER_CPUS" ]] && SERVER_PIN=(taskset -c "$SERVER_CPUS")
 WRK_PIN=(); [[ -n "$WRK_CPUS" ]] && WRK_PIN=(taskset -c "$WRK_CPUS")
-wrk() { "${WRK_PIN[@]}" command wrk "$@"; }
+WRK_BIN=$(type -P wrk || true)
+wrk() { "${WRK_PIN[@]}" "$WRK_BIN" "$@"; }
 mkdir -p "$OUT"
 export ORT_DYLIB_PATH=${ORT_DYLIB_PATH:-$PWD/.ort/libonnxruntime.so.1.31.1}
 
-type -P wrk >/dev/null || { echo "wrk not found: apt-get install -y wrk" >&2; exit 1; }
+[[ -n "$WRK_BIN" ]] || { echo "wrk not found: apt-get install -y wrk" >&2; exit 1; }
 cargo build --release --bin pedplan --example fixture_model
 
 if [[ -f models/default.onnx ]]; then

@@ -736,22 +736,34 @@ pub fn draw_figure4(
     Ok(out)
 }
 
+/// What a report is about: the model, the command that wrote it and the
+/// held-out set's seed.
+pub struct ReportSource<'a> {
+    pub model_label: &'a str,
+    pub command: &'a str,
+    pub seed: u64,
+}
+
 /// The Markdown of `docs/evaluation.md`.
 pub fn report_markdown(
-    model_label: &str,
-    command: &str,
+    source: &ReportSource,
     h: &HeldOut,
     checks: &[Behaviour],
     figures: &[(&str, String, String)],
     multi: &[(&str, [String; 3])],
     fig_rel_dir: &str,
 ) -> String {
+    let ReportSource {
+        model_label,
+        command,
+        seed,
+    } = source;
     let mut s = format!(
         "# Evaluation of the policy {model_label}\n\n\
          Written by `{command}` (docs/model.md §8, paper §7 and Figure 4). Re-run it to reproduce\n\
          every number and image on this page.\n\n\
          ## Held-out set\n\n\
-         {} queries drawn with seed `{HELD_OUT_SEED:#x}` (start and goal x uniform in [-5, 5]; the\n\
+         {} queries drawn with seed `{seed:#x}` (start and goal x uniform in [-5, 5]; the\n\
          obstacle count uniform in 0–{HELD_OUT_MAX_OBSTACLES}, each obstacle with centre x in [-5, 5], y in [-10, 8],\n\
          radius in [0.5, 2], danger in [0, 1], drawn independently, so they may overlap). Half the\n\
          personalities are the presets (keep-right included), half are drawn uniformly from the model\n\
@@ -844,6 +856,10 @@ pub struct EvalArgs {
     /// Held-out queries (at least 1 000 for the report).
     #[arg(long, default_value_t = 1000)]
     pub queries: usize,
+    /// Seed of the held-out set: another seed draws another set from the
+    /// same distribution (docs/evaluation.md uses the default).
+    #[arg(long, default_value_t = HELD_OUT_SEED)]
+    pub seed: u64,
     /// The report to write.
     #[arg(long, default_value = "docs/evaluation.md")]
     pub out: std::path::PathBuf,
@@ -901,7 +917,7 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
     let planner = |queries: &[(Scene, Personality)]| -> anyhow::Result<Vec<[f64; FREE_NODES]>> {
         Ok(runtime.plan(Some(&id), queries)?.1)
     };
-    let queries = held_out_set(args.queries, HELD_OUT_SEED, &card.weight_ranges);
+    let queries = held_out_set(args.queries, args.seed, &card.weight_ranges);
     let held_out = compare(&queries, &planner)?;
     let checks = behaviours(&planner)?;
     print!("{}", summary_text(&held_out, &checks));
@@ -912,15 +928,23 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
         .unwrap_or(std::path::Path::new("."));
     let figures = draw_figure4(&report_dir.join(&args.figures), &planner)?;
     let multi = draw_multi_panels(&report_dir.join(&args.figures), &planner)?;
+    let seed = if args.seed == HELD_OUT_SEED {
+        String::new()
+    } else {
+        format!(" --seed {}", args.seed)
+    };
     let command = format!(
-        "pedplan eval --model {} --queries {} --out {}",
+        "pedplan eval --model {} --queries {}{seed} --out {}",
         args.model.display(),
         args.queries,
         args.out.display()
     );
     let md = report_markdown(
-        &format!("`{id}` (sha256 `{}`)", card.onnx_sha256),
-        &command,
+        &ReportSource {
+            model_label: &format!("`{id}` (sha256 `{}`)", card.onnx_sha256),
+            command: &command,
+            seed: args.seed,
+        },
         &held_out,
         &checks,
         &figures,
