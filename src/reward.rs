@@ -223,7 +223,9 @@ pub fn raw_rewards(
     r1 += bias;
     let mut r2 = 0.0;
     for i in 0..SEGMENT_COUNT - 1 {
-        r2 -= heaviside(angle_deg(seg[i], seg[i + 1]) - DIRECTION_CHANGE_DEG);
+        // `bent` is this Heaviside term exactly, without the arc tangent
+        // away from 30°.
+        r2 -= f64::from(u8::from(bent(seg[i], seg[i + 1])));
     }
     // Samples j = 0..N in order, segment by segment: the same points as
     // `sample_of` (s_j = P_i + t·p_i, t = (j mod 20)/20, from a table of the
@@ -541,6 +543,36 @@ mod tests {
         let scene = Scene::new(start, goal, obs.as_slice()).unwrap();
         let path = Path::from_free_nodes(&scene, &u).unwrap();
         evaluate(&scene, p, &path)
+    }
+
+    #[test]
+    fn bent_is_the_direction_change_heaviside_exactly() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let tan30 = 30f64.to_radians().tan();
+        for case in 0..200_000 {
+            let a = (rng.random_range(-10.0..10.0), 2.0);
+            // Every fourth pair turns by 30° up to a few ulps.
+            let b = if case % 4 == 0 {
+                let (ax, ay) = a;
+                let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let t = tan30 * (1.0 + rng.random_range(-4.0..4.0) * f64::EPSILON);
+                // Rotate a by ±atan(t), then rescale to Δy = 2.
+                let (c, s) = (1.0 / (1.0 + t * t).sqrt(), sign * t / (1.0 + t * t).sqrt());
+                let (bx, by) = (ax * c - ay * s, ax * s + ay * c);
+                if by <= 0.0 {
+                    continue;
+                }
+                (bx * 2.0 / by, 2.0)
+            } else {
+                (rng.random_range(-10.0..10.0), 2.0)
+            };
+            assert_eq!(
+                bent(a, b),
+                heaviside(angle_deg(a, b) - DIRECTION_CHANGE_DEG) == 1.0,
+                "{a:?} {b:?}"
+            );
+        }
     }
 
     #[test]

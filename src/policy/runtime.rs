@@ -600,10 +600,10 @@ const CANDIDATE_QUERIES_PER_TASK: usize = 32;
 /// One candidate without repair is answered as it is.
 ///
 /// The paths are ranked by [`ranking_reward`] (the exact reward up to
-/// about 1e-15 relative, several times faster with obstacles); when another
-/// path comes within 1e-9 of the best, all are scored again with
-/// [`total_reward`] and the exact best is kept, so the answer is always the
-/// one the exact reward picks.
+/// about 1e-15 relative, several times faster with obstacles); when other
+/// paths come within 1e-9 of the best, those and the best are scored again
+/// with [`total_reward`] and the exact best is kept, so the answer is always
+/// the one the exact reward picks.
 pub fn best_candidate(
     e: &Encoded,
     rows: &[f32],
