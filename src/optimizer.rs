@@ -452,7 +452,7 @@ struct Chain {
 
 /// The obstacles of `scene` that can change the reward of `p`: danger > 0
 /// and obstacle weight > 0 (any other adds exactly 0 to every path's reward).
-fn counting_obstacles<'a>(
+pub(crate) fn counting_obstacles<'a>(
     scene: &'a Scene,
     p: &Personality,
 ) -> impl Iterator<Item = &'a crate::scene::Obstacle> + 'a {

@@ -68,15 +68,6 @@ pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f6
     out
 }
 
-/// The obstacles that can change the reward (danger > 0, obstacle weight > 0).
-fn counting<'a>(scene: &'a Scene, p: &Personality) -> impl Iterator<Item = &'a Obstacle> + 'a {
-    let counts = p.weights.as_array()[5] > 0.0;
-    scene
-        .obstacles()
-        .iter()
-        .filter(move |o| counts && o.danger > 0.0)
-}
-
 /// Calls `f(j, sample)` for the samples (docs/model.md §3) that lie strictly
 /// inside `o`; only the samples of the segments that come within its radius
 /// are computed.
@@ -130,7 +121,7 @@ pub fn push_out(
         danger: 0.0,
     }; MAX_OBSTACLES];
     let mut n = 0;
-    for o in counting(scene, p) {
+    for o in crate::optimizer::counting_obstacles(scene, p) {
         list[n] = *o;
         n += 1;
     }
