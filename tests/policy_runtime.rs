@@ -22,7 +22,8 @@ use pedplan::policy::runtime::{
     PolicyRuntime, RuntimeConfig, RuntimeError, init_ort, resolve_ort_library,
 };
 use pedplan::policy::testing::{
-    fixture_card, random_graph, random_mixture_graph, random_observations, write_random_model,
+    fixture_card, random_candidate_graph, random_graph, random_mixture_graph, random_observations,
+    write_random_model,
 };
 use pedplan::scene::{Obstacle, Scene};
 
@@ -98,6 +99,29 @@ fn onnx_runtime_reproduces_the_plain_rust_forward_pass_within_1e_5() {
 }
 
 #[test]
+fn every_candidate_path_of_onnx_runtime_matches_the_plain_rust_forward_pass() {
+    let dir = tempfile::tempdir().unwrap();
+    let graph = random_candidate_graph(13, OBS_DIM, &[64, 64], 5.0, 4);
+    write_model(dir.path(), "four", &graph, &fixture_card()).unwrap();
+    let rt = PolicyRuntime::load(&config(dir.path())).unwrap();
+    let n = 500;
+    let obs = random_observations(14, n, OBS_DIM);
+    let out = rt.infer(Some("four"), &obs, n).unwrap();
+    assert_eq!(out.len(), n * 4 * 10);
+    let mut worst = 0f32;
+    for (row, got) in obs.chunks_exact(OBS_DIM).zip(out.chunks_exact(40)) {
+        let want = graph.forward(row);
+        assert_eq!(want.len(), 40);
+        for (g, w) in got.iter().zip(&want) {
+            worst = worst.max((g - w).abs());
+        }
+    }
+    assert!(worst <= 1e-5, "largest difference {worst}");
+    // The candidates differ: each has its own mean.
+    assert!(out[..10] != out[10..20] && out[10..20] != out[30..40]);
+}
+
+#[test]
 fn a_two_mode_policy_picks_the_same_component_in_onnx_runtime_and_in_rust() {
     let dir = tempfile::tempdir().unwrap();
     let graph = random_mixture_graph(21, OBS_DIM, &[32, 32], 5.0);
@@ -169,29 +193,39 @@ fn the_exported_model_passes_the_onnx_checker() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("checked.onnx");
-    std::fs::write(
-        &path,
-        graph_to_onnx(&random_graph(5, OBS_DIM, &[16, 16], 5.0)),
-    )
-    .unwrap();
     let script = "import sys, onnx\n\
                   m = onnx.load(sys.argv[1])\n\
                   onnx.checker.check_model(m, full_check=True)\n\
                   i = onnx.shape_inference.infer_shapes(m, strict_mode=True)\n\
                   d = i.graph.output[0].type.tensor_type.shape.dim\n\
                   print([x.dim_param or x.dim_value for x in d])\n";
-    let out = Command::new(&python)
-        .args(["-c", script])
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "onnx.checker refused the model:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), "['batch', 10]");
+    // One path, and the bundled model's layout: four candidates stacked.
+    for (name, graph, shape) in [
+        (
+            "one",
+            random_graph(5, OBS_DIM, &[16, 16], 5.0),
+            "['batch', 10]",
+        ),
+        (
+            "four",
+            random_candidate_graph(6, OBS_DIM, &[16, 16], 5.0, 4),
+            "['batch', 4, 10]",
+        ),
+    ] {
+        let path = dir.path().join(format!("{name}.onnx"));
+        std::fs::write(&path, graph_to_onnx(&graph)).unwrap();
+        let out = Command::new(&python)
+            .args(["-c", script])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "onnx.checker refused the model {name}:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), shape);
+    }
 }
 
 #[test]

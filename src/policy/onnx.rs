@@ -20,6 +20,16 @@
 //!
 //! A two-component mixture policy replaces `m` by
 //! `Where(Greater(Gemm(h_L, w_g, b_g), 0), Gemm(h_L, W_out, b_out), Gemm(h_L, W_b, b_b))`.
+//!
+//! A policy with `K` candidate paths computes all of them with the same
+//! nodes: `W_out` is every candidate's mean stacked (`heads.weight`,
+//! `K·10 × H`), `A`, `c` and `s` are repeated `K` times, and a last
+//! `Reshape` gives `float32[batch, K, 10]`. One node per step rather than
+//! one per candidate: ONNX Runtime's cost for a small batch is mostly per
+//! node, and the numbers are the same bit for bit.
+//!
+//! [`graph_from_onnx`] reads a graph back from a file this exporter wrote
+//! (or one written before the candidates were stacked).
 
 use std::fs;
 use std::io::Write;
@@ -29,7 +39,7 @@ use prost::Message;
 use sha2::{Digest, Sha256};
 
 use super::card::ModelCard;
-use super::graph::{Dense, PolicyGraph};
+use super::graph::{AlternativeMode, Dense, PolicyGraph};
 use super::observation::OBS_VERSION;
 use crate::path::FREE_NODES;
 use crate::scene::WALL_X_M;
@@ -367,6 +377,22 @@ fn node(op: &str, name: &str, inputs: &[&str], output: &str) -> NodeProto {
     }
 }
 
+/// Initializer prefix of the stacked candidate means (`heads.weight`,
+/// `heads.bias`) of a graph with several candidates.
+const HEADS: &str = "heads";
+
+/// The output layer and the candidate means as one layer: their rows stacked,
+/// the output layer's first.
+fn stacked_heads(out: &Dense, candidates: &[Dense]) -> Dense {
+    let all = || std::iter::once(out).chain(candidates);
+    Dense {
+        in_dim: out.in_dim,
+        out_dim: all().map(|d| d.out_dim).sum(),
+        weight: all().flat_map(|d| d.weight.iter().copied()).collect(),
+        bias: all().flat_map(|d| d.bias.iter().copied()).collect(),
+    }
+}
+
 /// Appends `output = Gemm(input, W, b, transB=1)`, with `W` and `b` as the
 /// initializers `prefix.weight` and `prefix.bias`.
 fn push_gemm(
@@ -392,12 +418,6 @@ fn int_attr(name: &str, i: i64) -> AttributeProto {
         r#type: ATTR_INT,
         ..Default::default()
     }
-}
-
-fn concat_node(name: &str, inputs: &[&str], output: &str) -> NodeProto {
-    let mut n = node("Concat", name, inputs, output);
-    n.attribute.push(int_attr("axis", 1));
-    n
 }
 
 /// `float32[batch, k, width]`.
@@ -467,24 +487,12 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
     let out_prefix = format!("layer{}", hidden.len());
     match &g.alternative {
         None if !g.candidate_means.is_empty() => {
-            // K candidates: every mean side by side, [N, K·10], squashed and
-            // shifted as one; reshaped to [N, K, 10] at the end.
-            push_gemm(&mut nodes, &mut inits, &out_prefix, &h, out, "mean.0");
-            let mut names = vec!["mean.0".to_string()];
-            for (j, d) in g.candidate_means.iter().enumerate() {
-                let name = format!("mean.{}", j + 1);
-                push_gemm(
-                    &mut nodes,
-                    &mut inits,
-                    &format!("candidate{}", j + 1),
-                    &h,
-                    d,
-                    &name,
-                );
-                names.push(name);
-            }
-            let refs: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
-            nodes.push(concat_node("mean.concat", &refs, "mean"));
+            // K candidates: one Gemm of every mean's rows stacked, [N, K·10]
+            // (one node instead of K and a Concat: ONNX Runtime's cost per
+            // run is mostly per node), squashed and shifted as one; reshaped
+            // to [N, K, 10] at the end.
+            let heads = stacked_heads(out, &g.candidate_means);
+            push_gemm(&mut nodes, &mut inits, HEADS, &h, &heads, "mean");
         }
         None => push_gemm(&mut nodes, &mut inits, &out_prefix, &h, out, "mean"),
         Some(alt) => {
@@ -515,35 +523,48 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
     }
     let candidates = g.candidate_count();
     h = "mean".to_string();
-    let prior_out = if candidates > 1 { "prior.one" } else { "prior" };
+    // The prior path, once per candidate: its matrix's columns and its offset
+    // repeated K times, so that one Gemm gives [N, K·10].
+    let repeat = |v: &[f32]| -> Vec<f32> {
+        v.chunks(FREE_NODES)
+            .flat_map(|row| std::iter::repeat_n(row, candidates).flatten().copied())
+            .collect()
+    };
     inits.push(tensor(
         "prior.matrix",
-        &[g.obs_dim, FREE_NODES],
-        &g.prior_matrix,
+        &[g.obs_dim, candidates * FREE_NODES],
+        &repeat(&g.prior_matrix),
     ));
-    inits.push(tensor("prior.offset", &[FREE_NODES], &g.prior_offset));
-    inits.push(tensor("offset.scale", &[FREE_NODES], &g.offset_scale));
+    inits.push(tensor(
+        "prior.offset",
+        &[candidates * FREE_NODES],
+        &repeat(&g.prior_offset),
+    ));
+    inits.push(tensor(
+        "offset.scale",
+        &[candidates * FREE_NODES],
+        &repeat(&g.offset_scale),
+    ));
     inits.push(tensor("clip.min", &[], &[-WALL_X_M as f32]));
     inits.push(tensor("clip.max", &[], &[WALL_X_M as f32]));
     nodes.push(node(
         "Gemm",
         "prior.gemm",
         &[INPUT_NAME, "prior.matrix", "prior.offset"],
-        prior_out,
+        "prior",
     ));
-    let (scale, clipped) = if candidates > 1 {
-        let copies = vec!["prior.one"; candidates];
-        nodes.push(concat_node("prior.concat", &copies, "prior"));
-        let all: Vec<f32> = (0..candidates)
-            .flat_map(|_| g.offset_scale.iter().copied())
-            .collect();
-        inits.push(tensor("offset.scale.all", &[candidates * FREE_NODES], &all));
-        ("offset.scale.all", "action.flat")
+    let clipped = if candidates > 1 {
+        "action.flat"
     } else {
-        ("offset.scale", OUTPUT_NAME)
+        OUTPUT_NAME
     };
     nodes.push(node("Tanh", "squash", &[&h], "squashed"));
-    nodes.push(node("Mul", "offset.mul", &["squashed", scale], "offset"));
+    nodes.push(node(
+        "Mul",
+        "offset.mul",
+        &["squashed", "offset.scale"],
+        "offset",
+    ));
     nodes.push(node("Add", "action.add", &["prior", "offset"], "unclipped"));
     nodes.push(node(
         "Clip",
@@ -613,6 +634,136 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
             value: OBS_VERSION.into(),
         }],
     }
+}
+
+/// The graph of a model file this exporter wrote: the inverse of
+/// [`graph_to_onnx`] (`graph_to_onnx(&graph_from_onnx(b)?) == b` for its
+/// files). Also reads files written before the candidate means were stacked
+/// (one `candidate<j>` Gemm each and `Concat`s), so that such a model can be
+/// written again with [`write_model`]. An error names what is missing.
+pub fn graph_from_onnx(bytes: &[u8]) -> Result<PolicyGraph, String> {
+    let model = ModelProto::decode(bytes).map_err(|e| format!("not an ONNX model: {e}"))?;
+    let graph = model.graph.ok_or("the model has no graph")?;
+    let inits: std::collections::HashMap<&str, &TensorProto> = graph
+        .initializer
+        .iter()
+        .map(|t| (t.name.as_str(), t))
+        .collect();
+    let floats = |name: &str| -> Result<(Vec<usize>, Vec<f32>), String> {
+        let t = inits
+            .get(name)
+            .ok_or_else(|| format!("no initializer {name:?}: not a pedplan policy"))?;
+        if t.data_type != FLOAT {
+            return Err(format!("initializer {name:?} is not float32"));
+        }
+        let data: Vec<f32> = if t.raw_data.is_empty() {
+            t.float_data.clone()
+        } else {
+            t.raw_data
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect()
+        };
+        let dims: Vec<usize> = t.dims.iter().map(|&d| d.max(0) as usize).collect();
+        if dims.iter().product::<usize>() != data.len() {
+            return Err(format!(
+                "initializer {name:?} does not hold its dims {dims:?}"
+            ));
+        }
+        Ok((dims, data))
+    };
+    let dense = |prefix: &str| -> Result<Dense, String> {
+        let (wd, weight) = floats(&format!("{prefix}.weight"))?;
+        let (_, bias) = floats(&format!("{prefix}.bias"))?;
+        match wd[..] {
+            [out_dim, in_dim] if bias.len() == out_dim => Ok(Dense {
+                in_dim,
+                out_dim,
+                weight,
+                bias,
+            }),
+            _ => Err(format!(
+                "{prefix}: weight {wd:?} and bias {} do not fit",
+                bias.len()
+            )),
+        }
+    };
+    let mut layers = Vec::new();
+    while inits.contains_key(format!("layer{}.weight", layers.len()).as_str()) {
+        layers.push(dense(&format!("layer{}", layers.len()))?);
+    }
+    let mut candidate_means = Vec::new();
+    if inits.contains_key("heads.weight") {
+        let heads = dense(HEADS)?;
+        if heads.out_dim == 0 || !heads.out_dim.is_multiple_of(FREE_NODES) {
+            return Err(format!(
+                "heads: {} outputs, not a multiple of {FREE_NODES}",
+                heads.out_dim
+            ));
+        }
+        let width = FREE_NODES * heads.in_dim;
+        let mut split = heads
+            .weight
+            .chunks(width)
+            .zip(heads.bias.chunks(FREE_NODES))
+            .map(|(w, b)| Dense {
+                in_dim: heads.in_dim,
+                out_dim: FREE_NODES,
+                weight: w.to_vec(),
+                bias: b.to_vec(),
+            });
+        layers.push(split.next().expect("at least one head"));
+        candidate_means.extend(split);
+    } else {
+        while inits.contains_key(format!("candidate{}.weight", candidate_means.len() + 1).as_str())
+        {
+            candidate_means.push(dense(&format!("candidate{}", candidate_means.len() + 1))?);
+        }
+    }
+    let alternative = if inits.contains_key("alternative.weight") {
+        Some(AlternativeMode {
+            mean: dense("alternative")?,
+            gate: dense("gate")?,
+        })
+    } else {
+        None
+    };
+    let k = 1 + candidate_means.len();
+    let (pd, prior) = floats("prior.matrix")?;
+    let obs_dim = *pd.first().ok_or("prior.matrix has no dims")?;
+    // One copy of what the graph repeats per candidate (all copies must agree).
+    let once = |name: &str, v: Vec<f32>| -> Result<Vec<f32>, String> {
+        let width = k * FREE_NODES;
+        if v.is_empty() || !v.len().is_multiple_of(width) {
+            return Err(format!("{name}: {} numbers for {k} candidates", v.len()));
+        }
+        let mut out = Vec::with_capacity(v.len() / k);
+        for row in v.chunks(width) {
+            let first = &row[..FREE_NODES];
+            if row.chunks(FREE_NODES).any(|c| c != first) {
+                return Err(format!("{name}: the candidates' copies differ"));
+            }
+            out.extend_from_slice(first);
+        }
+        Ok(out)
+    };
+    // Files before the stacking held one copy and repeated it with Concat.
+    let stacked = pd.get(1) == Some(&(k * FREE_NODES));
+    let one_copy = |name: &str, v: Vec<f32>| if stacked { once(name, v) } else { Ok(v) };
+    let prior_matrix = one_copy("prior.matrix", prior)?;
+    let prior_offset = one_copy("prior.offset", floats("prior.offset")?.1)?;
+    let offset_scale = one_copy("offset.scale", floats("offset.scale")?.1)?;
+    let g = PolicyGraph {
+        obs_dim,
+        layers,
+        prior_matrix,
+        prior_offset,
+        offset_scale,
+        alternative,
+        candidate_means,
+    };
+    check_graph(&g)?;
+    Ok(g)
 }
 
 /// The ONNX file's bytes for a graph (docs/model.md §9: `obs: float32[N, D]` →
@@ -703,6 +854,114 @@ mod tests {
         assert_eq!(graph.node.last().unwrap().op_type, "Clip");
         // 3 layers → 3 Gemm + 2 Relu, then prior Gemm, Tanh, Mul, Add, Clip.
         assert_eq!(graph.node.len(), 10);
+    }
+
+    #[test]
+    fn the_candidates_share_one_gemm_and_one_prior() {
+        use crate::policy::testing::random_candidate_graph;
+        let m = graph_to_model_proto(&random_candidate_graph(4, 16, &[8, 8], 5.0, 4));
+        let ops: Vec<String> = m
+            .graph
+            .unwrap()
+            .node
+            .iter()
+            .map(|n| n.op_type.clone())
+            .collect();
+        // 2 hidden Gemm + Relu, the stacked means, the prior, then the squash,
+        // shift, clip and reshape to [N, 4, 10]: no Concat.
+        assert_eq!(
+            ops,
+            [
+                "Gemm", "Relu", "Gemm", "Relu", "Gemm", "Gemm", "Tanh", "Mul", "Add", "Clip",
+                "Reshape"
+            ]
+        );
+    }
+
+    #[test]
+    fn every_kind_of_graph_reads_back_from_its_file_as_it_was() {
+        use crate::policy::testing::{random_candidate_graph, random_mixture_graph};
+        for g in [
+            random_graph(5, 16, &[8, 8], 5.0),
+            random_graph(6, 43, &[12], 1.5),
+            random_candidate_graph(7, 43, &[16, 16], 5.0, 4),
+            random_candidate_graph(8, 16, &[8], 2.0, 2),
+            random_mixture_graph(9, 16, &[8, 8], 5.0),
+        ] {
+            let bytes = graph_to_onnx(&g);
+            let back = graph_from_onnx(&bytes).unwrap();
+            assert_eq!(back, g);
+            assert_eq!(graph_to_onnx(&back), bytes);
+        }
+    }
+
+    #[test]
+    fn a_file_with_one_gemm_per_candidate_reads_as_the_same_graph() {
+        use crate::policy::testing::random_candidate_graph;
+        // The layout written before the candidates were stacked: the output
+        // layer as `layer<L>`, each further mean as `candidate<j>`, and one
+        // copy of the prior and of the scale.
+        let g = random_candidate_graph(10, 16, &[8, 8], 5.0, 3);
+        let mut m = graph_to_model_proto(&g);
+        let graph = m.graph.as_mut().unwrap();
+        graph.initializer.retain(|t| {
+            !t.name.starts_with("heads.")
+                && !t.name.starts_with("prior.")
+                && t.name != "offset.scale"
+        });
+        let last = g.layers.len() - 1;
+        for (prefix, d) in std::iter::once((format!("layer{last}"), g.layers.last().unwrap()))
+            .chain(
+                g.candidate_means
+                    .iter()
+                    .enumerate()
+                    .map(|(j, d)| (format!("candidate{}", j + 1), d)),
+            )
+        {
+            graph.initializer.push(tensor(
+                &format!("{prefix}.weight"),
+                &[d.out_dim, d.in_dim],
+                &d.weight,
+            ));
+            graph
+                .initializer
+                .push(tensor(&format!("{prefix}.bias"), &[d.out_dim], &d.bias));
+        }
+        graph
+            .initializer
+            .push(tensor("prior.matrix", &[16, FREE_NODES], &g.prior_matrix));
+        graph
+            .initializer
+            .push(tensor("prior.offset", &[FREE_NODES], &g.prior_offset));
+        graph
+            .initializer
+            .push(tensor("offset.scale", &[FREE_NODES], &g.offset_scale));
+        assert_eq!(graph_from_onnx(&m.encode_to_vec()).unwrap(), g);
+    }
+
+    #[test]
+    fn the_bundled_model_is_what_the_exporter_writes_for_its_weights() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default.onnx");
+        let bytes = fs::read(&path).unwrap();
+        let g = graph_from_onnx(&bytes).unwrap();
+        assert_eq!(g.candidate_count(), 4);
+        assert!(
+            graph_to_onnx(&g) == bytes,
+            "models/default.onnx is not the exporter's output: re-export it (examples/reexport.rs)"
+        );
+    }
+
+    #[test]
+    fn what_is_not_a_pedplan_policy_is_refused_with_the_reason() {
+        assert!(graph_from_onnx(b"not protobuf at all").is_err());
+        let mut m = graph_to_model_proto(&random_graph(11, 16, &[8], 5.0));
+        m.graph
+            .as_mut()
+            .unwrap()
+            .initializer
+            .retain(|t| t.name != "prior.matrix");
+        let e = graph_from_onnx(&m.encode_to_vec()).unwrap_err();
+        assert!(e.contains("prior.matrix"), "{e}");
     }
 
     #[test]
