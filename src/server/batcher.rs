@@ -108,23 +108,23 @@ fn take_batch(first: Job, queue: &mpsc::Receiver<Job>, batch: &mut Vec<Job>) {
 
 fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
     crate::server::metrics::record_policy_batch(batch.len());
-    let queries: Vec<PlanQuery> = batch.iter().map(|j| j.query.clone()).collect();
+    let (queries, replies): (Vec<PlanQuery>, Vec<Reply>) =
+        batch.drain(..).map(|j| (j.query, j.reply)).unzip();
     match plan_batch(&queries, Some(planner), false) {
         Ok(results) => {
-            for (job, result) in batch.drain(..).zip(results) {
-                let _ = job.reply.send(Ok(result));
+            for (reply, result) in replies.into_iter().zip(results) {
+                let _ = reply.send(Ok(result));
             }
         }
         // A lone query's error is its own answer (`plan_one` is `plan_batch` of one).
-        Err(e) if batch.len() == 1 => {
-            for job in batch.drain(..) {
-                let _ = job.reply.send(Err(e.clone()));
+        Err(e) if queries.len() == 1 => {
+            for reply in replies {
+                let _ = reply.send(Err(e.clone()));
             }
         }
         Err(_) => {
-            for job in batch.drain(..) {
-                let result = plan_one(&job.query, Some(planner));
-                let _ = job.reply.send(result);
+            for (query, reply) in queries.iter().zip(replies) {
+                let _ = reply.send(plan_one(query, Some(planner)));
             }
         }
     }

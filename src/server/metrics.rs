@@ -27,8 +27,10 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use axum::extract::{MatchedPath, Request};
+use axum::http::Method;
 use axum::middleware::Next;
 use axum::response::Response;
+use metrics::{Label, SharedString};
 use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
 
 /// Latency buckets, seconds: 50 µs to 30 s.
@@ -142,14 +144,37 @@ pub fn spawn_upkeep(handle: PrometheusHandle) -> tokio::task::JoinHandle<()> {
 /// The matched route of a request, carried on its response so that [`track`],
 /// which runs outside the router, can label by route.
 #[derive(Debug, Clone)]
-struct RouteLabel(String);
+struct RouteLabel(SharedString);
+
+/// The routes' templates as static strings, so that labelling a request by
+/// its route allocates nothing; a template not listed here (a route added
+/// later) is still labelled, with an owned copy.
+const ROUTES: &[&str] = &[
+    "/",
+    "/v1/plan",
+    "/v1/plan/batch",
+    "/v1/evaluate",
+    "/v1/personalities",
+    "/v1/models",
+    "/healthz",
+    "/readyz",
+    "/metrics",
+    "/openapi.json",
+];
+
+fn route_label(template: &str) -> SharedString {
+    match ROUTES.iter().find(|r| **r == template) {
+        Some(r) => SharedString::const_str(r),
+        None => SharedString::from_owned(template.to_string()),
+    }
+}
 
 /// Route-level middleware: copies the matched route onto the response.
 pub async fn tag_route(req: Request, next: Next) -> Response {
     let route = req
         .extensions()
         .get::<MatchedPath>()
-        .map(|m| m.as_str().to_string());
+        .map(|m| route_label(m.as_str()));
     let mut response = next.run(req).await;
     if let Some(route) = route {
         response.extensions_mut().insert(RouteLabel(route));
@@ -157,22 +182,66 @@ pub async fn tag_route(req: Request, next: Next) -> Response {
     response
 }
 
+/// A standard method's name as a static string (others, owned).
+fn method_label(method: &Method) -> SharedString {
+    const STANDARD: &[Method] = &[
+        Method::GET,
+        Method::POST,
+        Method::PUT,
+        Method::DELETE,
+        Method::HEAD,
+        Method::OPTIONS,
+        Method::PATCH,
+        Method::TRACE,
+        Method::CONNECT,
+    ];
+    const NAMES: &[&str] = &[
+        "GET", "POST", "PUT", "DELETE", "HEAD", "OPTIONS", "PATCH", "TRACE", "CONNECT",
+    ];
+    match STANDARD.iter().position(|m| m == method) {
+        Some(i) => SharedString::const_str(NAMES[i]),
+        None => SharedString::from_owned(method.as_str().to_string()),
+    }
+}
+
+/// The status code as a label: the codes pedplan answers as static strings.
+fn status_label(code: u16) -> SharedString {
+    const CODES: &[(u16, &str)] = &[
+        (200, "200"),
+        (204, "204"),
+        (400, "400"),
+        (401, "401"),
+        (404, "404"),
+        (405, "405"),
+        (408, "408"),
+        (413, "413"),
+        (415, "415"),
+        (422, "422"),
+        (500, "500"),
+        (503, "503"),
+    ];
+    match CODES.iter().find(|(c, _)| *c == code) {
+        Some((_, s)) => SharedString::const_str(s),
+        None => SharedString::from_owned(code.to_string()),
+    }
+}
+
 /// Outer middleware: counts and times every request by method, route and status.
 pub async fn track(req: Request, next: Next) -> Response {
     let started = Instant::now();
-    let method = req.method().as_str().to_string();
+    let method = method_label(req.method());
     let response = next.run(req).await;
     let route = response
         .extensions()
         .get::<RouteLabel>()
-        .map_or_else(|| UNMATCHED.to_string(), |r| r.0.clone());
-    let labels = [
-        ("method", method),
-        ("route", route),
-        ("status", response.status().as_u16().to_string()),
+        .map_or_else(|| SharedString::const_str(UNMATCHED), |r| r.0.clone());
+    let labels = vec![
+        Label::new("method", method),
+        Label::new("route", route),
+        Label::new("status", status_label(response.status().as_u16())),
     ];
-    metrics::counter!("http_requests_total", &labels).increment(1);
-    metrics::histogram!("http_request_duration_seconds", &labels)
+    metrics::counter!("http_requests_total", labels.clone()).increment(1);
+    metrics::histogram!("http_request_duration_seconds", labels)
         .record(started.elapsed().as_secs_f64());
     response
 }
@@ -200,4 +269,21 @@ pub fn record_policy_batch(queries: usize) {
 /// Records how many models the server loaded.
 pub fn set_models_loaded(n: usize) {
     metrics::gauge!("pedplan_models_loaded").set(n as f64);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_name_every_method_route_and_status_as_sent() {
+        assert_eq!(&*method_label(&Method::POST), "POST");
+        let odd = Method::from_bytes(b"PROPFIND").unwrap();
+        assert_eq!(&*method_label(&odd), "PROPFIND");
+        assert_eq!(&*route_label("/v1/plan/batch"), "/v1/plan/batch");
+        assert_eq!(&*route_label("/docs/{*rest}"), "/docs/{*rest}");
+        for code in [200, 422, 503, 418, 299] {
+            assert_eq!(&*status_label(code), code.to_string());
+        }
+    }
 }

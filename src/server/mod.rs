@@ -213,7 +213,7 @@ pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Rout
         .route_layer(middleware::from_fn(metrics::tag_route))
         .method_not_allowed_fallback(problem::method_not_allowed)
         .fallback(problem::not_found)
-        .with_state(state);
+        .with_state(Arc::new(state));
 
     let layers = ServiceBuilder::new()
         .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))

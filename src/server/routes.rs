@@ -16,6 +16,7 @@
 //! permits travel with the work, so they are given back when the work has
 //! stopped, not when the handler gave up.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use axum::Json;
@@ -113,7 +114,7 @@ fn planner_label(q: &PlanQuery) -> &'static str {
     )
 )]
 pub async fn plan(
-    State(state): State<AppState>,
+    State(state): State<Arc<AppState>>,
     ApiJson(request): ApiJson<PlanRequest>,
 ) -> Result<Response, ApiError> {
     let query = PlanQuery::try_from(&request)?;
@@ -122,13 +123,11 @@ pub async fn plan(
     let planner = state.planner();
     let label = planner_label(&query);
     let started = Instant::now();
-    let cancel = Cancel::new();
-    let _cancel_on_drop = cancel.on_drop();
     let response = if let (PlannerKind::Policy, false, Some(batcher)) =
         (query.planner, query.sfm, state.batcher.as_ref())
     {
         // Lone policy plans share ONNX Runtime calls (see `batcher`); a job
-        // whose handler is gone is skipped.
+        // whose handler is gone (its reply's receiver dropped) is skipped.
         let answer = batcher.plan(query).await;
         drop(admitted);
         answer.map_err(|e| match e {
@@ -140,6 +139,8 @@ pub async fn plan(
             }
         })??
     } else {
+        let cancel = Cancel::new();
+        let _cancel_on_drop = cancel.on_drop();
         blocking(move || {
             let _admitted = admitted;
             let prepared = prepare(std::slice::from_ref(&query), planner.as_deref(), false)?;
@@ -198,7 +199,7 @@ fn json_response<T: Serialize>(value: &T, capacity: usize) -> Response {
     )
 )]
 pub async fn plan_batch_route(
-    State(state): State<AppState>,
+    State(state): State<Arc<AppState>>,
     body: JsonBytes,
 ) -> Result<Response, ApiError> {
     let cancel = Cancel::new();
@@ -412,7 +413,7 @@ pub async fn personalities() -> Json<PersonalitiesResponse> {
     tag = "reference",
     responses((status = 200, description = "The loaded models and the default one", body = ModelsResponse))
 )]
-pub async fn models(State(state): State<AppState>) -> Json<ModelsResponse> {
+pub async fn models(State(state): State<Arc<AppState>>) -> Json<ModelsResponse> {
     Json(ModelsResponse::clone(&state.policy.listing))
 }
 
@@ -439,7 +440,7 @@ pub async fn healthz() -> Json<Health> {
         (status = 503, description = "No policy model is loaded", body = Problem, content_type = "application/problem+json"),
     )
 )]
-pub async fn readyz(State(state): State<AppState>) -> Result<Json<Readiness>, ApiError> {
+pub async fn readyz(State(state): State<Arc<AppState>>) -> Result<Json<Readiness>, ApiError> {
     if !state.policy.is_ready() {
         return Err(ApiError::NoModel);
     }

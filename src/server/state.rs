@@ -60,8 +60,9 @@ impl PolicyModels {
     }
 }
 
-/// Shared by every handler (cheap to clone).
-#[derive(Clone)]
+/// Shared by every handler. The router holds it behind one `Arc`
+/// (`State<Arc<AppState>>`): axum clones the state for every request, and one
+/// reference count is cheaper to bump and drop than one per field.
 pub struct AppState {
     pub policy: PolicyModels,
     /// Micro-batches lone policy plans (present when a model is loaded).
