@@ -2,7 +2,10 @@
 # HTTP service benchmarks (docs/benchmarks.md, section "HTTP service"), on
 # loopback against a release build, with wrk (Debian: apt-get install -y wrk):
 #   1. GET /healthz and POST /v1/plan (policy, default personality, no SFM),
-#      64 connections, keep-alive, same server, same run;
+#      64 connections, keep-alive, same server, in ROUNDS alternating rounds
+#      (healthz, plan, healthz, plan, ...): the results are the rounds'
+#      medians, with every round's figures beside them, so that a host whose
+#      speed drifts during the run weighs on both sides of the ratio alike;
 #   2. POST /v1/plan/batch with 1 000 policy queries, one connection:
 #      server-side time from the server's own http_request_duration_seconds;
 #   3. resident memory (VmRSS) every 5 s over a 60 s POST /v1/plan load run
@@ -10,13 +13,14 @@
 # Uses models/default.onnx when present, else a random-weights fixture model.
 #
 #   scripts/bench_http.sh            # results in target/bench-http/results.md
-#   DURATION=10 LONG=60 PORT=18181 scripts/bench_http.sh
+#   DURATION=10 LONG=60 ROUNDS=3 PORT=18181 scripts/bench_http.sh
 #   SERVER_CPUS=0 WRK_CPUS=1 scripts/bench_http.sh   # each pinned to its own core (taskset)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PORT=${PORT:-18181}
 DURATION=${DURATION:-10}   # seconds per throughput run
+ROUNDS=${ROUNDS:-3}        # alternating healthz/plan rounds
 LONG=${LONG:-60}           # seconds of the memory run
 CONNS=${CONNS:-64}
 THREADS=${THREADS:-2}
@@ -91,13 +95,14 @@ check_2xx() { if grep -q "Non-2xx" "$1"; then echo "non-2xx answers in $1" >&2; 
 echo "== warm-up"
 wrk -t"$THREADS" -c"$CONNS" -d3s -s "$OUT/plan.lua" "http://$ADDR/v1/plan" >/dev/null
 
-echo "== GET /healthz, $CONNS connections, ${DURATION}s"
-wrk -t"$THREADS" -c"$CONNS" -d"${DURATION}s" --latency "http://$ADDR/healthz" | tee "$OUT/healthz.txt"
-check_2xx "$OUT/healthz.txt"
-
-echo "== POST /v1/plan (policy), $CONNS connections, ${DURATION}s"
-wrk -t"$THREADS" -c"$CONNS" -d"${DURATION}s" --latency -s "$OUT/plan.lua" "http://$ADDR/v1/plan" | tee "$OUT/plan.txt"
-check_2xx "$OUT/plan.txt"
+for r in $(seq "$ROUNDS"); do
+    echo "== round $r of $ROUNDS: GET /healthz, $CONNS connections, ${DURATION}s"
+    wrk -t"$THREADS" -c"$CONNS" -d"${DURATION}s" --latency "http://$ADDR/healthz" | tee "$OUT/healthz.$r.txt"
+    check_2xx "$OUT/healthz.$r.txt"
+    echo "== round $r of $ROUNDS: POST /v1/plan (policy), $CONNS connections, ${DURATION}s"
+    wrk -t"$THREADS" -c"$CONNS" -d"${DURATION}s" --latency -s "$OUT/plan.lua" "http://$ADDR/v1/plan" | tee "$OUT/plan.$r.txt"
+    check_2xx "$OUT/plan.$r.txt"
+done
 
 echo "== POST /v1/plan/batch (1 000 policy queries), 1 connection, ${DURATION}s"
 before=$(curl -s "http://$ADDR/metrics")
@@ -136,9 +141,10 @@ done
 wait $WRK
 check_2xx "$OUT/memory_wrk.txt"
 
-python3 - "$OUT" "$CONNS" "$DURATION" "$LONG" "$BATCH_MEAN_MS" "$BATCH_PLAN_MS" "$BATCH_N" "$RSS_IDLE" "$MODEL_NOTE" "$SERVER_CPUS" "$WRK_CPUS" <<'PY'
-import re, sys
-out, conns, dur, long_, bmean, bplan, bn, rss_idle, note, *pins = sys.argv[1:]
+python3 - "$OUT" "$CONNS" "$DURATION" "$LONG" "$BATCH_MEAN_MS" "$BATCH_PLAN_MS" "$BATCH_N" "$RSS_IDLE" "$MODEL_NOTE" "$ROUNDS" "$SERVER_CPUS" "$WRK_CPUS" <<'PY'
+import re, sys, statistics
+out, conns, dur, long_, bmean, bplan, bn, rss_idle, note, rounds, *pins = sys.argv[1:]
+rounds = int(rounds)
 def wrk(name):
     t = open(f"{out}/{name}.txt").read()
     rps = float(re.search(r"Requests/sec:\s+([\d.]+)", t).group(1))
@@ -147,7 +153,12 @@ def wrk(name):
         v, u = float(m.group(1)), m.group(2)
         return v * {"us": 1e-3, "ms": 1, "s": 1e3}[u]
     return rps, lat(50), lat(99)
-h, p, b = wrk("healthz"), wrk("plan"), wrk("batch")
+hs = [wrk(f"healthz.{r}") for r in range(1, rounds + 1)]
+ps = [wrk(f"plan.{r}") for r in range(1, rounds + 1)]
+med = lambda rows: tuple(statistics.median(x[i] for x in rows) for i in range(3))
+h, p, b = med(hs), med(ps), wrk("batch")
+ratios = [pr[0] / hr[0] * 100 for hr, pr in zip(hs, ps)]
+each = lambda rows, i, f: ", ".join(f.format(x[i]) for x in rows)
 rss = [tuple(map(int, l.split())) for l in open(f"{out}/rss.txt") if l.strip()]
 base = rss[0][1]
 dev = max(abs(r - base) / base for _, r in rss) * 100
@@ -157,9 +168,9 @@ lines = [
     "",
     "| measurement | result | target |",
     "|---|---|---|",
-    f"| GET /healthz, {conns} connections, {dur} s | {h[0]:,.0f} req/s, p50 {h[1]:.2f} ms, p99 {h[2]:.2f} ms | — |",
-    f"| POST /v1/plan (policy), {conns} connections, {dur} s | {p[0]:,.0f} req/s, p50 {p[1]:.2f} ms, p99 {p[2]:.2f} ms | ≥ half of /healthz ({h[0]/2:,.0f}); p99 ≤ 5 ms |",
-    f"| plan / healthz throughput | {p[0]/h[0]*100:.0f} % | ≥ 50 % |",
+    f"| GET /healthz, {conns} connections, median of {rounds} rounds of {dur} s | {h[0]:,.0f} req/s, p50 {h[1]:.2f} ms, p99 {h[2]:.2f} ms (rounds: {each(hs, 0, '{:,.0f}')} req/s; p99 {each(hs, 2, '{:.2f}')} ms) | — |",
+    f"| POST /v1/plan (policy), {conns} connections, median of {rounds} rounds of {dur} s | {p[0]:,.0f} req/s, p50 {p[1]:.2f} ms, p99 {p[2]:.2f} ms (rounds: {each(ps, 0, '{:,.0f}')} req/s; p99 {each(ps, 2, '{:.2f}')} ms) | ≥ half of /healthz; p99 ≤ 5 ms |",
+    f"| plan / healthz throughput, median of the rounds' ratios | {statistics.median(ratios):.0f} % (rounds: {', '.join(f'{x:.0f}' for x in ratios)} %) | ≥ 50 % |",
     f"| POST /v1/plan/batch, 1 000 policy queries, server-side mean of {bn} | {bmean} ms (planning alone {bplan} ms); client p50 {b[1]:.2f} ms, p99 {b[2]:.2f} ms | ≤ 10 ms |",
     f"| VmRSS over a {long_} s POST /v1/plan run (every 5 s) | idle {int(rss_idle)/1024:.1f} MiB; {', '.join(f'{r/1024:.1f}' for _, r in rss)} MiB; max deviation from the 5 s sample {dev:.1f} % ({mem_rps:,.0f} req/s) | within 10 % |",
 ]
