@@ -731,13 +731,20 @@ pub fn graph_from_onnx(bytes: &[u8]) -> Result<PolicyGraph, String> {
     let k = 1 + candidate_means.len();
     let (pd, prior) = floats("prior.matrix")?;
     let obs_dim = *pd.first().ok_or("prior.matrix has no dims")?;
-    // One copy of what the graph repeats per candidate (all copies must agree).
-    let once = |name: &str, v: Vec<f32>| -> Result<Vec<f32>, String> {
-        let width = k * FREE_NODES;
+    // Files written before the stacking held one copy of the prior and the
+    // scale (repeated by Concat); today's hold one per candidate.
+    let copies = if pd.get(1) == Some(&(k * FREE_NODES)) {
+        k
+    } else {
+        1
+    };
+    // One copy of each row of 10 (the copies must agree).
+    let one_copy = |name: &str, v: Vec<f32>| -> Result<Vec<f32>, String> {
+        let width = copies * FREE_NODES;
         if v.is_empty() || !v.len().is_multiple_of(width) {
-            return Err(format!("{name}: {} numbers for {k} candidates", v.len()));
+            return Err(format!("{name}: {} numbers for {copies} copies", v.len()));
         }
-        let mut out = Vec::with_capacity(v.len() / k);
+        let mut out = Vec::with_capacity(v.len() / copies);
         for row in v.chunks(width) {
             let first = &row[..FREE_NODES];
             if row.chunks(FREE_NODES).any(|c| c != first) {
@@ -747,9 +754,6 @@ pub fn graph_from_onnx(bytes: &[u8]) -> Result<PolicyGraph, String> {
         }
         Ok(out)
     };
-    // Files before the stacking held one copy and repeated it with Concat.
-    let stacked = pd.get(1) == Some(&(k * FREE_NODES));
-    let one_copy = |name: &str, v: Vec<f32>| if stacked { once(name, v) } else { Ok(v) };
     let prior_matrix = one_copy("prior.matrix", prior)?;
     let prior_offset = one_copy("prior.offset", floats("prior.offset")?.1)?;
     let offset_scale = one_copy("offset.scale", floats("offset.scale")?.1)?;

@@ -27,7 +27,6 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use axum::extract::{MatchedPath, Request};
-use axum::http::Method;
 use axum::middleware::Next;
 use axum::response::Response;
 use metrics::{Label, SharedString};
@@ -162,10 +161,20 @@ const ROUTES: &[&str] = &[
     "/openapi.json",
 ];
 
-fn route_label(template: &str) -> SharedString {
-    match ROUTES.iter().find(|r| **r == template) {
-        Some(r) => SharedString::const_str(r),
-        None => SharedString::from_owned(template.to_string()),
+/// The standard methods and the status codes pedplan answers.
+const METHODS: &[&str] = &[
+    "GET", "POST", "PUT", "DELETE", "HEAD", "OPTIONS", "PATCH", "TRACE", "CONNECT",
+];
+const STATUSES: &[&str] = &[
+    "200", "204", "400", "401", "404", "405", "408", "413", "415", "422", "500", "503",
+];
+
+/// `value` as a label: the static string of `known` that equals it, so that
+/// labelling allocates nothing, or else an owned copy.
+fn label(known: &'static [&'static str], value: &str) -> SharedString {
+    match known.iter().find(|k| **k == value) {
+        Some(k) => SharedString::const_str(k),
+        None => SharedString::from_owned(value.to_string()),
     }
 }
 
@@ -174,7 +183,7 @@ pub async fn tag_route(req: Request, next: Next) -> Response {
     let route = req
         .extensions()
         .get::<MatchedPath>()
-        .map(|m| route_label(m.as_str()));
+        .map(|m| label(ROUTES, m.as_str()));
     let mut response = next.run(req).await;
     if let Some(route) = route {
         response.extensions_mut().insert(RouteLabel(route));
@@ -182,54 +191,10 @@ pub async fn tag_route(req: Request, next: Next) -> Response {
     response
 }
 
-/// A standard method's name as a static string (others, owned).
-fn method_label(method: &Method) -> SharedString {
-    const STANDARD: &[Method] = &[
-        Method::GET,
-        Method::POST,
-        Method::PUT,
-        Method::DELETE,
-        Method::HEAD,
-        Method::OPTIONS,
-        Method::PATCH,
-        Method::TRACE,
-        Method::CONNECT,
-    ];
-    const NAMES: &[&str] = &[
-        "GET", "POST", "PUT", "DELETE", "HEAD", "OPTIONS", "PATCH", "TRACE", "CONNECT",
-    ];
-    match STANDARD.iter().position(|m| m == method) {
-        Some(i) => SharedString::const_str(NAMES[i]),
-        None => SharedString::from_owned(method.as_str().to_string()),
-    }
-}
-
-/// The status code as a label: the codes pedplan answers as static strings.
-fn status_label(code: u16) -> SharedString {
-    const CODES: &[(u16, &str)] = &[
-        (200, "200"),
-        (204, "204"),
-        (400, "400"),
-        (401, "401"),
-        (404, "404"),
-        (405, "405"),
-        (408, "408"),
-        (413, "413"),
-        (415, "415"),
-        (422, "422"),
-        (500, "500"),
-        (503, "503"),
-    ];
-    match CODES.iter().find(|(c, _)| *c == code) {
-        Some((_, s)) => SharedString::const_str(s),
-        None => SharedString::from_owned(code.to_string()),
-    }
-}
-
 /// Outer middleware: counts and times every request by method, route and status.
 pub async fn track(req: Request, next: Next) -> Response {
     let started = Instant::now();
-    let method = method_label(req.method());
+    let method = label(METHODS, req.method().as_str());
     let response = next.run(req).await;
     let route = response
         .extensions()
@@ -238,7 +203,7 @@ pub async fn track(req: Request, next: Next) -> Response {
     let labels = vec![
         Label::new("method", method),
         Label::new("route", route),
-        Label::new("status", status_label(response.status().as_u16())),
+        Label::new("status", label(STATUSES, response.status().as_str())),
     ];
     metrics::counter!("http_requests_total", labels.clone()).increment(1);
     metrics::histogram!("http_request_duration_seconds", labels)
@@ -274,16 +239,18 @@ pub fn set_models_loaded(n: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use axum::http::Method;
 
     #[test]
     fn labels_name_every_method_route_and_status_as_sent() {
-        assert_eq!(&*method_label(&Method::POST), "POST");
+        assert_eq!(&*label(METHODS, Method::POST.as_str()), "POST");
         let odd = Method::from_bytes(b"PROPFIND").unwrap();
-        assert_eq!(&*method_label(&odd), "PROPFIND");
-        assert_eq!(&*route_label("/v1/plan/batch"), "/v1/plan/batch");
-        assert_eq!(&*route_label("/docs/{*rest}"), "/docs/{*rest}");
+        assert_eq!(&*label(METHODS, odd.as_str()), "PROPFIND");
+        assert_eq!(&*label(ROUTES, "/v1/plan/batch"), "/v1/plan/batch");
+        assert_eq!(&*label(ROUTES, "/docs/{*rest}"), "/docs/{*rest}");
         for code in [200, 422, 503, 418, 299] {
-            assert_eq!(&*status_label(code), code.to_string());
+            let status = axum::http::StatusCode::from_u16(code).unwrap();
+            assert_eq!(&*label(STATUSES, status.as_str()), code.to_string());
         }
     }
 }
