@@ -316,6 +316,10 @@ pub fn prepare<'q>(
 /// a few microseconds; below this the hand-off costs more than it saves).
 const POLICY_ANSWERS_PER_TASK: usize = 64;
 
+/// The fewest policy answers that [`Prepared::answer`] spreads over rayon's
+/// global pool; fewer are made on the caller's thread alone.
+pub const PARALLEL_POLICY_ANSWERS: usize = 2 * POLICY_ANSWERS_PER_TASK;
+
 impl Prepared<'_> {
     /// How many queries the batch holds.
     pub fn len(&self) -> usize {
@@ -365,16 +369,15 @@ impl Prepared<'_> {
         let (optimizer, policy): (Vec<usize>, Vec<usize>) = range
             .clone()
             .partition(|&i| self.queries[i].planner == PlannerKind::Optimizer);
-        let policy_answers: Vec<Option<PlanResponse>> =
-            if policy.len() >= 2 * POLICY_ANSWERS_PER_TASK {
-                policy
-                    .par_iter()
-                    .with_min_len(POLICY_ANSWERS_PER_TASK)
-                    .map(|&i| answer(i))
-                    .collect()
-            } else {
-                policy.iter().map(|&i| answer(i)).collect()
-            };
+        let policy_answers: Vec<Option<PlanResponse>> = if policy.len() >= PARALLEL_POLICY_ANSWERS {
+            policy
+                .par_iter()
+                .with_min_len(POLICY_ANSWERS_PER_TASK)
+                .map(|&i| answer(i))
+                .collect()
+        } else {
+            policy.iter().map(|&i| answer(i)).collect()
+        };
         let optimizer_answers: Vec<Option<PlanResponse>> = match optimizer.len() {
             0 => Vec::new(),
             1 => vec![answer(optimizer[0])],

@@ -594,6 +594,11 @@ impl PolicyRuntime {
 /// Queries per rayon task when a batch's candidates are scored in parallel.
 const CANDIDATE_QUERIES_PER_TASK: usize = 32;
 
+/// The fewest queries whose candidates [`PolicyPlanner::plan`] scores in
+/// parallel on rayon's global pool; a smaller batch is scored on the
+/// caller's thread alone.
+pub const PARALLEL_SCORING_QUERIES: usize = 2 * CANDIDATE_QUERIES_PER_TASK;
+
 /// The candidate (of the `K` in `rows`, each 10 wide) with the best exact
 /// reward; the first of equals. With `repair`, the repairs of the best of
 /// them ([`crate::repair::repairs`]) are scored too, after the candidates.
@@ -724,7 +729,7 @@ impl PolicyRuntime {
             best_candidate(&encoded[i], rows, scene, personality, repair)
         };
         Ok(
-            if parallel && (k > 1 || repair) && queries.len() >= 2 * CANDIDATE_QUERIES_PER_TASK {
+            if parallel && (k > 1 || repair) && queries.len() >= PARALLEL_SCORING_QUERIES {
                 (0..queries.len())
                     .into_par_iter()
                     .with_min_len(CANDIDATE_QUERIES_PER_TASK)

@@ -19,16 +19,26 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
-use std::sync::mpsc;
-
-use tokio::sync::oneshot;
+use tokio::sync::{mpsc, oneshot};
 
 use crate::api::{PlanQuery, PlanResponse};
-use crate::plan::{PlanError, PolicyPlanner, plan_batch, plan_one};
+use crate::plan::{PARALLEL_POLICY_ANSWERS, PlanError, PolicyPlanner, plan_batch, plan_one};
+use crate::policy::runtime::PARALLEL_SCORING_QUERIES;
 
-/// Most queries planned together (below `plan_batch`'s threshold for
-/// spreading answers over threads, so the batching thread stays one thread).
-pub const MAX_BATCH: usize = 64;
+/// Most queries planned together: fewer than the policy runtime's and
+/// `plan_batch`'s thresholds for spreading work over rayon's pool, so that
+/// the batching thread stays one thread. A batch this large forms when the
+/// thread was kept off a core while plans queued; waking the pool's threads
+/// then would only take the cores from the handlers (rayon's idle threads
+/// spin in `sched_yield` before they sleep again).
+pub const MAX_BATCH: usize = {
+    let pool = if PARALLEL_SCORING_QUERIES < PARALLEL_POLICY_ANSWERS {
+        PARALLEL_SCORING_QUERIES
+    } else {
+        PARALLEL_POLICY_ANSWERS
+    };
+    pool - 1
+};
 
 /// Most jobs waiting for the batching thread: 16 full batches, about 2 ms of
 /// inference.
@@ -43,7 +53,7 @@ struct Job {
 
 /// The handle of the batching thread; the thread ends when the last handle is dropped.
 pub struct PolicyBatcher {
-    jobs: mpsc::SyncSender<Job>,
+    jobs: mpsc::Sender<Job>,
 }
 
 /// Why a batched plan got no answer.
@@ -58,13 +68,13 @@ pub enum BatcherError {
 impl PolicyBatcher {
     /// Starts the batching thread for `planner`.
     pub fn start(planner: Arc<dyn PolicyPlanner>) -> std::io::Result<Self> {
-        let (jobs, queue) = mpsc::sync_channel::<Job>(MAX_QUEUED);
+        let (jobs, mut queue) = mpsc::channel::<Job>(MAX_QUEUED);
         std::thread::Builder::new()
             .name("pedplan-batcher".into())
             .spawn(move || {
                 let mut batch = Vec::with_capacity(MAX_BATCH);
-                while let Ok(first) = queue.recv() {
-                    take_batch(first, &queue, &mut batch);
+                while let Some(first) = queue.blocking_recv() {
+                    take_batch(first, &mut queue, &mut batch);
                     if batch.is_empty() {
                         continue;
                     }
@@ -86,8 +96,8 @@ impl PolicyBatcher {
         self.jobs
             .try_send(Job { query, reply })
             .map_err(|e| match e {
-                mpsc::TrySendError::Full(_) => BatcherError::Full,
-                mpsc::TrySendError::Disconnected(_) => BatcherError::Gone,
+                mpsc::error::TrySendError::Full(_) => BatcherError::Full,
+                mpsc::error::TrySendError::Closed(_) => BatcherError::Gone,
             })?;
         answer.await.map_err(|_| BatcherError::Gone)
     }
@@ -95,7 +105,7 @@ impl PolicyBatcher {
 
 /// `first` and every job waiting behind it (up to [`MAX_BATCH`]), less those
 /// whose handler has gone: nobody waits for their answers any more.
-fn take_batch(first: Job, queue: &mpsc::Receiver<Job>, batch: &mut Vec<Job>) {
+fn take_batch(first: Job, queue: &mut mpsc::Receiver<Job>, batch: &mut Vec<Job>) {
     batch.push(first);
     while batch.len() < MAX_BATCH {
         match queue.try_recv() {
@@ -215,11 +225,11 @@ mod tests {
 
     #[test]
     fn jobs_whose_handler_has_gone_are_not_planned() {
-        let (jobs, queue) = mpsc::sync_channel::<Job>(8);
+        let (jobs, mut queue) = mpsc::channel::<Job>(8);
         let mut waiting = Vec::new();
         for i in 0..4 {
             let (reply, answer) = oneshot::channel();
-            jobs.send(Job {
+            jobs.try_send(Job {
                 query: query(-1.0 + i as f64, 0.1),
                 reply,
             })
@@ -229,9 +239,9 @@ mod tests {
         // The handlers of jobs 1 and 2 time out.
         drop(waiting.remove(2));
         drop(waiting.remove(1));
-        let first = queue.recv().unwrap();
+        let first = queue.try_recv().unwrap();
         let mut batch = Vec::new();
-        take_batch(first, &queue, &mut batch);
+        take_batch(first, &mut queue, &mut batch);
         let xs: Vec<f64> = batch.iter().map(|j| j.query.scene.start().x).collect();
         assert_eq!(xs, [-1.0, 2.0]);
     }
@@ -239,7 +249,7 @@ mod tests {
     #[test]
     fn a_full_queue_is_refused_at_once() {
         let batcher = PolicyBatcher {
-            jobs: mpsc::sync_channel::<Job>(1).0,
+            jobs: mpsc::channel::<Job>(1).0,
         };
         let rt = tokio::runtime::Builder::new_current_thread()
             .build()
@@ -249,7 +259,7 @@ mod tests {
             rt.block_on(batcher.plan(query(0.0, 0.1))),
             Err(BatcherError::Gone)
         );
-        let (jobs, _queue) = mpsc::sync_channel::<Job>(1);
+        let (jobs, _queue) = mpsc::channel::<Job>(1);
         let batcher = PolicyBatcher { jobs };
         let (reply, _answer) = oneshot::channel();
         batcher
