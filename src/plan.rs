@@ -401,11 +401,10 @@ impl Prepared<'_> {
 /// Counts one planned query in `pedplan_planned_queries_total{planner}`
 /// (a no-op where no metrics recorder is installed, e.g. the CLI).
 fn record_planned(planner: PlannerKind) {
-    let label = match planner {
+    crate::server::metrics::record_planned(match planner {
         PlannerKind::Policy => "policy",
         PlannerKind::Optimizer => "optimizer",
-    };
-    metrics::counter!("pedplan_planned_queries_total", "planner" => label).increment(1);
+    });
 }
 
 /// Plans every query (all or nothing): [`prepare`], then every answer.

@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 use axum::extract::{MatchedPath, Request};
 use axum::middleware::Next;
 use axum::response::Response;
-use metrics::{Label, SharedString};
+use metrics::{Counter, Gauge, Histogram, Label, SharedString};
 use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
 
 /// Latency buckets, seconds: 50 µs to 30 s.
@@ -45,9 +45,11 @@ const MICRO_BATCH_BUCKETS: &[f64] = &[1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
 /// The route label of requests that matched no route.
 const UNMATCHED: &str = "unmatched";
 
+/// The process's Prometheus recorder, once [`handle`] has installed it.
+static HANDLE: OnceLock<PrometheusHandle> = OnceLock::new();
+
 /// The process's Prometheus recorder, installed on first use.
 pub fn handle() -> PrometheusHandle {
-    static HANDLE: OnceLock<PrometheusHandle> = OnceLock::new();
     HANDLE
         .get_or_init(|| {
             let recorder = PrometheusBuilder::new()
@@ -119,14 +121,40 @@ fn describe() {
     metrics::counter!("pedplan_refused_requests_total").increment(0);
 }
 
+/// Records with the metric handle kept in `cell`, made by `make` on first
+/// use, so that recording skips the registry's lookup by name and labels (a
+/// hash of them and a lock). While this process's recorder is not installed
+/// the handle is made afresh each time and not kept, so that a handle made
+/// before it (a no-op one) is never kept.
+pub(crate) fn with_kept<T>(
+    cell: &'static OnceLock<T>,
+    make: impl Fn() -> T,
+    record: impl FnOnce(&T),
+) {
+    match HANDLE.get() {
+        Some(_) => record(cell.get_or_init(make)),
+        None => record(&make()),
+    }
+}
+
 /// Counts one request refused by the admission control.
 pub fn record_refusal() {
-    metrics::counter!("pedplan_refused_requests_total").increment(1);
+    static C: OnceLock<Counter> = OnceLock::new();
+    with_kept(
+        &C,
+        || metrics::counter!("pedplan_refused_requests_total"),
+        |c| c.increment(1),
+    );
 }
 
 /// Sets the number of open client connections.
 pub fn set_open_connections(n: usize) {
-    metrics::gauge!("pedplan_open_connections").set(n as f64);
+    static G: OnceLock<Gauge> = OnceLock::new();
+    with_kept(
+        &G,
+        || metrics::gauge!("pedplan_open_connections"),
+        |g| g.set(n as f64),
+    );
 }
 
 /// Drains histogram buffers every 5 s while the server runs.
@@ -141,13 +169,14 @@ pub fn spawn_upkeep(handle: PrometheusHandle) -> tokio::task::JoinHandle<()> {
 }
 
 /// The matched route of a request, carried on its response so that [`track`],
-/// which runs outside the router, can label by route.
+/// which runs outside the router, can label by route: its index in
+/// [`ROUTES`] when listed there, else its template.
 #[derive(Debug, Clone)]
-struct RouteLabel(SharedString);
+struct RouteLabel(Result<usize, SharedString>);
 
-/// The routes' templates as static strings, so that labelling a request by
-/// its route allocates nothing; a template not listed here (a route added
-/// later) is still labelled, with an owned copy.
+/// The routes' templates, so that labelling a request by its route
+/// allocates nothing and its series' handles are kept; a template not listed
+/// here (a route added later) is still labelled, with an owned copy.
 const ROUTES: &[&str] = &[
     "/",
     "/v1/plan",
@@ -169,12 +198,19 @@ const STATUSES: &[&str] = &[
     "200", "204", "400", "401", "404", "405", "408", "413", "415", "422", "500", "503",
 ];
 
-/// `value` as a label: the static string of `known` that equals it, so that
-/// labelling allocates nothing, or else an owned copy.
-fn label(known: &'static [&'static str], value: &str) -> SharedString {
-    match known.iter().find(|k| **k == value) {
-        Some(k) => SharedString::const_str(k),
-        None => SharedString::from_owned(value.to_string()),
+/// The index of `value` in `known`, or `value` itself, owned.
+fn known_index(known: &'static [&'static str], value: &str) -> Result<usize, SharedString> {
+    known
+        .iter()
+        .position(|k| *k == value)
+        .ok_or_else(|| SharedString::from_owned(value.to_string()))
+}
+
+/// The label of a [`known_index`] result (no allocation for a known value).
+fn label(known: &'static [&'static str], index: &Result<usize, SharedString>) -> SharedString {
+    match index {
+        Ok(i) => SharedString::const_str(known[*i]),
+        Err(owned) => owned.clone(),
     }
 }
 
@@ -183,7 +219,7 @@ pub async fn tag_route(req: Request, next: Next) -> Response {
     let route = req
         .extensions()
         .get::<MatchedPath>()
-        .map(|m| label(ROUTES, m.as_str()));
+        .map(|m| known_index(ROUTES, m.as_str()));
     let mut response = next.run(req).await;
     if let Some(route) = route {
         response.extensions_mut().insert(RouteLabel(route));
@@ -191,44 +227,117 @@ pub async fn tag_route(req: Request, next: Next) -> Response {
     response
 }
 
+/// Series of `http_requests_total` and `http_request_duration_seconds` whose
+/// method, route and status are all known: one per combination (the route
+/// `unmatched` last), their handles kept.
+const HTTP_SERIES: usize = METHODS.len() * (ROUTES.len() + 1) * STATUSES.len();
+static HTTP: [OnceLock<(Counter, Histogram)>; HTTP_SERIES] =
+    [const { OnceLock::new() }; HTTP_SERIES];
+
 /// Outer middleware: counts and times every request by method, route and status.
 pub async fn track(req: Request, next: Next) -> Response {
     let started = Instant::now();
-    let method = label(METHODS, req.method().as_str());
+    let method = known_index(METHODS, req.method().as_str());
     let response = next.run(req).await;
+    let elapsed = started.elapsed().as_secs_f64();
     let route = response
         .extensions()
         .get::<RouteLabel>()
-        .map_or_else(|| SharedString::const_str(UNMATCHED), |r| r.0.clone());
-    let labels = vec![
-        Label::new("method", method),
-        Label::new("route", route),
-        Label::new("status", label(STATUSES, response.status().as_str())),
-    ];
-    metrics::counter!("http_requests_total", labels.clone()).increment(1);
-    metrics::histogram!("http_request_duration_seconds", labels)
-        .record(started.elapsed().as_secs_f64());
+        .map_or(Ok(ROUTES.len()), |r| r.0.clone());
+    let status = known_index(STATUSES, response.status().as_str());
+    let labels = || {
+        let route = match &route {
+            Ok(i) if *i == ROUTES.len() => SharedString::const_str(UNMATCHED),
+            r => label(ROUTES, r),
+        };
+        vec![
+            Label::new("method", label(METHODS, &method)),
+            Label::new("route", route),
+            Label::new("status", label(STATUSES, &status)),
+        ]
+    };
+    let make = || {
+        (
+            metrics::counter!("http_requests_total", labels()),
+            metrics::histogram!("http_request_duration_seconds", labels()),
+        )
+    };
+    let record = |(count, time): &(Counter, Histogram)| {
+        count.increment(1);
+        time.record(elapsed);
+    };
+    match (&method, &route, &status) {
+        (Ok(m), Ok(r), Ok(s)) => with_kept(
+            &HTTP[(m * (ROUTES.len() + 1) + r) * STATUSES.len() + s],
+            make,
+            record,
+        ),
+        _ => record(&make()),
+    }
     response
 }
 
+/// The endpoints and planners that `pedplan_planner_duration_seconds` is
+/// recorded for, so that their series' handles are kept.
+const PLANNER_SERIES: &[(&str, &str)] = &[
+    ("plan", "policy"),
+    ("plan", "policy+sfm"),
+    ("plan", "optimizer"),
+    ("plan", "optimizer+sfm"),
+    ("batch", "batch"),
+];
+
 /// Records the time one planning call took.
 pub fn record_planner(endpoint: &'static str, planner: &'static str, elapsed: Duration) {
-    metrics::histogram!(
-        "pedplan_planner_duration_seconds",
-        "endpoint" => endpoint,
-        "planner" => planner
-    )
-    .record(elapsed.as_secs_f64());
+    static H: [OnceLock<Histogram>; PLANNER_SERIES.len()] =
+        [const { OnceLock::new() }; PLANNER_SERIES.len()];
+    let make = || {
+        metrics::histogram!(
+            "pedplan_planner_duration_seconds",
+            "endpoint" => endpoint,
+            "planner" => planner
+        )
+    };
+    let record = |h: &Histogram| h.record(elapsed.as_secs_f64());
+    match PLANNER_SERIES
+        .iter()
+        .position(|s| *s == (endpoint, planner))
+    {
+        Some(i) => with_kept(&H[i], make, record),
+        None => record(&make()),
+    }
+}
+
+/// Counts one planned query in `pedplan_planned_queries_total{planner}`
+/// (`policy` or `optimizer`).
+pub fn record_planned(planner: &'static str) {
+    static C: [OnceLock<Counter>; 2] = [const { OnceLock::new() }; 2];
+    let make = || metrics::counter!("pedplan_planned_queries_total", "planner" => planner);
+    let record = |c: &Counter| c.increment(1);
+    match ["policy", "optimizer"].iter().position(|p| *p == planner) {
+        Some(i) => with_kept(&C[i], make, record),
+        None => record(&make()),
+    }
 }
 
 /// Records the size of one batch.
 pub fn record_batch_size(queries: usize) {
-    metrics::histogram!("pedplan_batch_queries").record(queries as f64);
+    static H: OnceLock<Histogram> = OnceLock::new();
+    with_kept(
+        &H,
+        || metrics::histogram!("pedplan_batch_queries"),
+        |h| h.record(queries as f64),
+    );
 }
 
 /// Records the size of one micro-batch of lone policy plans.
 pub fn record_policy_batch(queries: usize) {
-    metrics::histogram!("pedplan_policy_batch_queries").record(queries as f64);
+    static H: OnceLock<Histogram> = OnceLock::new();
+    with_kept(
+        &H,
+        || metrics::histogram!("pedplan_policy_batch_queries"),
+        |h| h.record(queries as f64),
+    );
 }
 
 /// Records how many models the server loaded.
@@ -243,14 +352,17 @@ mod tests {
 
     #[test]
     fn labels_name_every_method_route_and_status_as_sent() {
-        assert_eq!(&*label(METHODS, Method::POST.as_str()), "POST");
+        fn named(known: &'static [&'static str], value: &str) -> String {
+            label(known, &known_index(known, value)).to_string()
+        }
+        assert_eq!(named(METHODS, Method::POST.as_str()), "POST");
         let odd = Method::from_bytes(b"PROPFIND").unwrap();
-        assert_eq!(&*label(METHODS, odd.as_str()), "PROPFIND");
-        assert_eq!(&*label(ROUTES, "/v1/plan/batch"), "/v1/plan/batch");
-        assert_eq!(&*label(ROUTES, "/docs/{*rest}"), "/docs/{*rest}");
+        assert_eq!(named(METHODS, odd.as_str()), "PROPFIND");
+        assert_eq!(named(ROUTES, "/v1/plan/batch"), "/v1/plan/batch");
+        assert_eq!(named(ROUTES, "/docs/{*rest}"), "/docs/{*rest}");
         for code in [200, 422, 503, 418, 299] {
             let status = axum::http::StatusCode::from_u16(code).unwrap();
-            assert_eq!(&*label(STATUSES, status.as_str()), code.to_string());
+            assert_eq!(named(STATUSES, status.as_str()), code.to_string());
         }
     }
 }
