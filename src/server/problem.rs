@@ -266,14 +266,13 @@ pub struct BodyLimit(pub usize);
 pub struct ApiJson<T>(pub T);
 
 fn is_json_content_type(ct: &str) -> bool {
-    let essence = ct
-        .split(';')
-        .next()
-        .unwrap_or("")
-        .trim()
-        .to_ascii_lowercase();
-    essence == "application/json"
-        || (essence.starts_with("application/") && essence.ends_with("+json"))
+    let essence = ct.split(';').next().unwrap_or("").trim();
+    let (kind, subtype) = essence.split_once('/').unwrap_or((essence, ""));
+    kind.eq_ignore_ascii_case("application")
+        && (subtype.eq_ignore_ascii_case("json")
+            || subtype
+                .get(subtype.len().saturating_sub(5)..)
+                .is_some_and(|end| end.eq_ignore_ascii_case("+json")))
 }
 
 /// The raw bytes of a body declared as JSON, not yet parsed: for large
@@ -288,13 +287,14 @@ where
     type Rejection = ApiError;
 
     async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
-        let content_type = req
-            .headers()
-            .get(header::CONTENT_TYPE)
-            .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned());
-        match &content_type {
-            Some(ct) if is_json_content_type(ct) => {}
-            _ => return Err(ApiError::UnsupportedMediaType { got: content_type }),
+        let content_type = req.headers().get(header::CONTENT_TYPE);
+        if !content_type
+            .and_then(|v| std::str::from_utf8(v.as_bytes()).ok())
+            .is_some_and(is_json_content_type)
+        {
+            return Err(ApiError::UnsupportedMediaType {
+                got: content_type.map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned()),
+            });
         }
         let limit = req.extensions().get::<BodyLimit>().map(|l| l.0);
         let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
@@ -341,6 +341,12 @@ mod tests {
         assert!(is_json_content_type("application/merge-patch+json"));
         assert!(!is_json_content_type("text/plain"));
         assert!(!is_json_content_type("application/x-www-form-urlencoded"));
+        assert!(is_json_content_type(" APPLICATION/Problem+JSON ;q=1"));
+        assert!(!is_json_content_type("application/json-seq"));
+        assert!(!is_json_content_type("application/+jsonx"));
+        assert!(!is_json_content_type("text/json"));
+        assert!(!is_json_content_type("json"));
+        assert!(!is_json_content_type(""));
     }
 
     #[test]
