@@ -45,7 +45,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use axum::extract::{DefaultBodyLimit, Request, State};
-use axum::http::{HeaderValue, StatusCode, header};
+use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
@@ -127,20 +127,25 @@ fn cors_layer(origins: &[String]) -> anyhow::Result<Option<CorsLayer>> {
     ))
 }
 
-/// Answers 503 when the inner service takes longer than the limit.
-async fn timeout(State(limit): State<Duration>, req: Request, next: Next) -> Response {
+/// The layer inside CORS (and outside the access keys): answers 503 when
+/// the request takes longer than `limit`, and gives every error the same
+/// shape ([`problem_for_bare_errors`]).
+async fn limit_time_and_shape_errors(
+    State(limit): State<Duration>,
+    req: Request,
+    next: Next,
+) -> Response {
+    let uri = req.uri().clone();
+    let method = req.method().clone();
     match tokio::time::timeout(limit, next.run(req)).await {
-        Ok(response) => response,
+        Ok(response) => problem_for_bare_errors(&method, uri.path(), response),
         Err(_) => ApiError::Timeout(limit).into_response(),
     }
 }
 
 /// Turns an error status without a problem body (from a layer or a library
 /// route) into a problem document, so that every error has the same shape.
-async fn problem_for_bare_errors(req: Request, next: Next) -> Response {
-    let path = req.uri().path().to_string();
-    let method = req.method().clone();
-    let response = next.run(req).await;
+fn problem_for_bare_errors(method: &Method, path: &str, response: Response) -> Response {
     let status = response.status();
     if !(status.is_client_error() || status.is_server_error()) {
         return response;
@@ -153,8 +158,15 @@ async fn problem_for_bare_errors(req: Request, next: Next) -> Response {
         return response;
     }
     let problem = match status {
-        StatusCode::NOT_FOUND => ApiError::NotFound { path }.problem(),
-        StatusCode::METHOD_NOT_ALLOWED => ApiError::MethodNotAllowed { method, path }.problem(),
+        StatusCode::NOT_FOUND => ApiError::NotFound {
+            path: path.to_string(),
+        }
+        .problem(),
+        StatusCode::METHOD_NOT_ALLOWED => ApiError::MethodNotAllowed {
+            method: method.clone(),
+            path: path.to_string(),
+        }
+        .problem(),
         StatusCode::PAYLOAD_TOO_LARGE => ApiError::PayloadTooLarge { limit: None }.problem(),
         StatusCode::UNSUPPORTED_MEDIA_TYPE => {
             ApiError::UnsupportedMediaType { got: None }.problem()
@@ -240,17 +252,16 @@ pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Rout
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(middleware::from_fn(metrics::track))
         .option_layer(cors_layer(&settings.cors_origins)?)
-        .layer(middleware::from_fn(problem_for_bare_errors))
+        .layer(middleware::from_fn_with_state(
+            settings.request_timeout,
+            limit_time_and_shape_errors,
+        ))
         .option_layer(
             settings
                 .api_keys
                 .clone()
                 .map(|keys| middleware::from_fn_with_state(keys, auth::require_key)),
-        )
-        .layer(middleware::from_fn_with_state(
-            settings.request_timeout,
-            timeout,
-        ));
+        );
     Ok(routes.layer(layers))
 }
 
