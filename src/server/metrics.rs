@@ -45,6 +45,9 @@ const MICRO_BATCH_BUCKETS: &[f64] = &[1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
 /// The route label of requests that matched no route.
 const UNMATCHED: &str = "unmatched";
 
+/// The planners of `pedplan_planned_queries_total{planner}`.
+const PLANNERS: &[&str] = &["policy", "optimizer"];
+
 /// The process's Prometheus recorder, once [`handle`] has installed it.
 static HANDLE: OnceLock<PrometheusHandle> = OnceLock::new();
 
@@ -115,7 +118,7 @@ fn describe() {
     );
     metrics::describe_gauge!("pedplan_open_connections", "Open client connections");
     // Shown from the start (at 0), not only after the first query.
-    for planner in ["policy", "optimizer"] {
+    for &planner in PLANNERS {
         metrics::counter!("pedplan_planned_queries_total", "planner" => planner).increment(0);
     }
     metrics::counter!("pedplan_refused_requests_total").increment(0);
@@ -123,17 +126,14 @@ fn describe() {
 
 /// Records with the metric handle kept in `cell`, made by `make` on first
 /// use, so that recording skips the registry's lookup by name and labels (a
-/// hash of them and a lock). While this process's recorder is not installed
-/// the handle is made afresh each time and not kept, so that a handle made
-/// before it (a no-op one) is never kept.
-pub(crate) fn with_kept<T>(
-    cell: &'static OnceLock<T>,
-    make: impl Fn() -> T,
-    record: impl FnOnce(&T),
-) {
-    match HANDLE.get() {
-        Some(_) => record(cell.get_or_init(make)),
-        None => record(&make()),
+/// hash of them and a lock). Without a cell (a series whose labels are not
+/// listed), or while this process's recorder is not installed, the handle is
+/// made afresh each time and not kept, so that a handle made before the
+/// recorder (a no-op one) is never kept.
+fn with_kept<T>(cell: Option<&'static OnceLock<T>>, make: impl Fn() -> T, record: impl FnOnce(&T)) {
+    match (cell, HANDLE.get()) {
+        (Some(cell), Some(_)) => record(cell.get_or_init(make)),
+        _ => record(&make()),
     }
 }
 
@@ -141,7 +141,7 @@ pub(crate) fn with_kept<T>(
 pub fn record_refusal() {
     static C: OnceLock<Counter> = OnceLock::new();
     with_kept(
-        &C,
+        Some(&C),
         || metrics::counter!("pedplan_refused_requests_total"),
         |c| c.increment(1),
     );
@@ -151,7 +151,7 @@ pub fn record_refusal() {
 pub fn set_open_connections(n: usize) {
     static G: OnceLock<Gauge> = OnceLock::new();
     with_kept(
-        &G,
+        Some(&G),
         || metrics::gauge!("pedplan_open_connections"),
         |g| g.set(n as f64),
     );
@@ -176,7 +176,8 @@ struct RouteLabel(Result<usize, SharedString>);
 
 /// The routes' templates, so that labelling a request by its route
 /// allocates nothing and its series' handles are kept; a template not listed
-/// here (a route added later) is still labelled, with an owned copy.
+/// here (a route added later) is still labelled, with an owned copy. The last
+/// label, [`UNMATCHED`], is no template (they all start with `/`).
 const ROUTES: &[&str] = &[
     "/",
     "/v1/plan",
@@ -188,6 +189,7 @@ const ROUTES: &[&str] = &[
     "/readyz",
     "/metrics",
     "/openapi.json",
+    UNMATCHED,
 ];
 
 /// The standard methods and the status codes pedplan answers.
@@ -228,9 +230,9 @@ pub async fn tag_route(req: Request, next: Next) -> Response {
 }
 
 /// Series of `http_requests_total` and `http_request_duration_seconds` whose
-/// method, route and status are all known: one per combination (the route
-/// `unmatched` last), their handles kept.
-const HTTP_SERIES: usize = METHODS.len() * (ROUTES.len() + 1) * STATUSES.len();
+/// method, route and status are all known: one per combination, their
+/// handles kept.
+const HTTP_SERIES: usize = METHODS.len() * ROUTES.len() * STATUSES.len();
 static HTTP: [OnceLock<(Counter, Histogram)>; HTTP_SERIES] =
     [const { OnceLock::new() }; HTTP_SERIES];
 
@@ -243,16 +245,12 @@ pub async fn track(req: Request, next: Next) -> Response {
     let route = response
         .extensions()
         .get::<RouteLabel>()
-        .map_or(Ok(ROUTES.len()), |r| r.0.clone());
+        .map_or_else(|| known_index(ROUTES, UNMATCHED), |r| r.0.clone());
     let status = known_index(STATUSES, response.status().as_str());
     let labels = || {
-        let route = match &route {
-            Ok(i) if *i == ROUTES.len() => SharedString::const_str(UNMATCHED),
-            r => label(ROUTES, r),
-        };
         vec![
             Label::new("method", label(METHODS, &method)),
-            Label::new("route", route),
+            Label::new("route", label(ROUTES, &route)),
             Label::new("status", label(STATUSES, &status)),
         ]
     };
@@ -266,14 +264,11 @@ pub async fn track(req: Request, next: Next) -> Response {
         count.increment(1);
         time.record(elapsed);
     };
-    match (&method, &route, &status) {
-        (Ok(m), Ok(r), Ok(s)) => with_kept(
-            &HTTP[(m * (ROUTES.len() + 1) + r) * STATUSES.len() + s],
-            make,
-            record,
-        ),
-        _ => record(&make()),
-    }
+    let series = match (&method, &route, &status) {
+        (Ok(m), Ok(r), Ok(s)) => Some(&HTTP[(m * ROUTES.len() + r) * STATUSES.len() + s]),
+        _ => None,
+    };
+    with_kept(series, make, record);
     response
 }
 
@@ -298,33 +293,30 @@ pub fn record_planner(endpoint: &'static str, planner: &'static str, elapsed: Du
             "planner" => planner
         )
     };
-    let record = |h: &Histogram| h.record(elapsed.as_secs_f64());
-    match PLANNER_SERIES
+    let series = PLANNER_SERIES
         .iter()
         .position(|s| *s == (endpoint, planner))
-    {
-        Some(i) => with_kept(&H[i], make, record),
-        None => record(&make()),
-    }
+        .map(|i| &H[i]);
+    with_kept(series, make, |h| h.record(elapsed.as_secs_f64()));
 }
 
 /// Counts one planned query in `pedplan_planned_queries_total{planner}`
-/// (`policy` or `optimizer`).
+/// (one of [`PLANNERS`]).
 pub fn record_planned(planner: &'static str) {
-    static C: [OnceLock<Counter>; 2] = [const { OnceLock::new() }; 2];
-    let make = || metrics::counter!("pedplan_planned_queries_total", "planner" => planner);
-    let record = |c: &Counter| c.increment(1);
-    match ["policy", "optimizer"].iter().position(|p| *p == planner) {
-        Some(i) => with_kept(&C[i], make, record),
-        None => record(&make()),
-    }
+    static C: [OnceLock<Counter>; PLANNERS.len()] = [const { OnceLock::new() }; PLANNERS.len()];
+    let series = PLANNERS.iter().position(|p| *p == planner).map(|i| &C[i]);
+    with_kept(
+        series,
+        || metrics::counter!("pedplan_planned_queries_total", "planner" => planner),
+        |c| c.increment(1),
+    );
 }
 
 /// Records the size of one batch.
 pub fn record_batch_size(queries: usize) {
     static H: OnceLock<Histogram> = OnceLock::new();
     with_kept(
-        &H,
+        Some(&H),
         || metrics::histogram!("pedplan_batch_queries"),
         |h| h.record(queries as f64),
     );
@@ -334,7 +326,7 @@ pub fn record_batch_size(queries: usize) {
 pub fn record_policy_batch(queries: usize) {
     static H: OnceLock<Histogram> = OnceLock::new();
     with_kept(
-        &H,
+        Some(&H),
         || metrics::histogram!("pedplan_policy_batch_queries"),
         |h| h.record(queries as f64),
     );
