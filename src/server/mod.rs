@@ -23,7 +23,7 @@
 //! UUID) → one tracing span per request carrying it → echo the id back →
 //! catch panics (a 500 problem, never a dropped connection) → metrics → CORS →
 //! turn any bare error status into a problem → access keys (when configured)
-//! → request timeout → routes (each with its body limit).
+//! → request timeout → routes (each body extractor with its route's limit).
 
 pub mod admission;
 pub mod auth;
@@ -44,12 +44,12 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::Router;
+use axum::extract::{Request, State};
 use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
-use axum::{Extension, Router};
 use tower::ServiceBuilder;
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::cors::{AllowOrigin, Any, CorsLayer};
@@ -60,7 +60,7 @@ use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
 use self::config::{HealthcheckArgs, LogFormat, ServeArgs};
-use self::problem::{ApiError, BodyLimit, PROBLEM_JSON, Problem, problem_response};
+use self::problem::{ApiError, PROBLEM_JSON, Problem, problem_response};
 use self::state::{AppState, PolicyModels};
 use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};
 
@@ -198,24 +198,13 @@ fn panic_response(err: Box<dyn std::any::Any + Send + 'static>) -> Response {
 
 /// The whole service as one `Router`: routes, fallbacks and layers.
 pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Router> {
-    let body_limit = settings.body_limit;
-    let batch_body_limit = settings.batch_body_limit;
-    let limited = |limit: usize| {
-        ServiceBuilder::new()
-            .layer(Extension(BodyLimit(limit)))
-            .layer(DefaultBodyLimit::max(limit))
-    };
     let routes = Router::new()
         .route("/", get(viewer::page))
-        .route("/v1/plan", post(routes::plan).layer(limited(body_limit)))
-        .route(
-            "/v1/plan/batch",
-            post(routes::plan_batch_route).layer(limited(batch_body_limit)),
-        )
-        .route(
-            "/v1/evaluate",
-            post(routes::evaluate_route).layer(limited(body_limit)),
-        )
+        // Each body extractor reads its own limit from the state
+        // (`problem::ApiJson`, `problem::JsonBytes`).
+        .route("/v1/plan", post(routes::plan))
+        .route("/v1/plan/batch", post(routes::plan_batch_route))
+        .route("/v1/evaluate", post(routes::evaluate_route))
         .route("/v1/personalities", get(routes::personalities))
         .route("/v1/models", get(routes::models))
         .route("/healthz", get(routes::healthz))
@@ -340,6 +329,8 @@ impl Application {
         let state = AppState {
             policy,
             batcher,
+            body_limit: settings.body_limit,
+            batch_body_limit: settings.batch_body_limit,
             batch_limit: args.batch_limit,
             batch_optimizer_limit: args.batch_optimizer_limit,
             admission,

@@ -17,6 +17,7 @@
 //! (`serde_path_to_error`), so a type error deep inside a batch names
 //! `/queries/17/obstacle/radius`.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use axum::body::Bytes;
@@ -28,6 +29,7 @@ use serde::de::DeserializeOwned;
 pub use crate::error::Problem;
 use crate::error::{JsonError, ValidationError, from_json_slice};
 use crate::plan::{PlanError, PolicyError};
+use crate::server::state::AppState;
 
 /// The media type of every error body.
 pub const PROBLEM_JSON: &str = "application/problem+json";
@@ -256,12 +258,8 @@ pub async fn method_not_allowed(method: Method, uri: Uri) -> ApiError {
     }
 }
 
-/// The body limit of a route, put in the request's extensions beside axum's
-/// `DefaultBodyLimit` so that the 413 can say how large a body may be.
-#[derive(Debug, Clone, Copy)]
-pub struct BodyLimit(pub usize);
-
-/// A JSON body, read with [`parse_json`]; its rejections are [`ApiError`]s.
+/// A JSON body of at most the server's `--body-limit`, read with
+/// [`parse_json`]; its rejections are [`ApiError`]s.
 #[derive(Debug, Clone)]
 pub struct ApiJson<T>(pub T);
 
@@ -275,36 +273,47 @@ fn is_json_content_type(ct: &str) -> bool {
                 .is_some_and(|end| end.eq_ignore_ascii_case("+json")))
 }
 
-/// The raw bytes of a body declared as JSON, not yet parsed: for large
-/// bodies (batches) that are parsed on the blocking pool.
+/// The raw bytes of a batch body declared as JSON, of at most the server's
+/// `--batch-body-limit`, not yet parsed: batches are parsed on the blocking
+/// pool.
 #[derive(Debug, Clone)]
 pub struct JsonBytes(pub Bytes);
 
-impl<S> FromRequest<S> for JsonBytes
-where
-    S: Send + Sync,
-{
+/// The body of `req`, declared as JSON, read up to `limit` bytes: a larger
+/// body is refused (413 naming the limit) as soon as the limit is passed,
+/// not after it has all arrived.
+async fn read_json_body(req: Request, limit: usize) -> Result<Bytes, ApiError> {
+    let content_type = req.headers().get(header::CONTENT_TYPE);
+    if !content_type
+        .and_then(|v| std::str::from_utf8(v.as_bytes()).ok())
+        .is_some_and(is_json_content_type)
+    {
+        return Err(ApiError::UnsupportedMediaType {
+            got: content_type.map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned()),
+        });
+    }
+    axum::body::to_bytes(req.into_body(), limit)
+        .await
+        .map_err(|e| {
+            let source = std::error::Error::source(&e);
+            if source.is_some_and(|s| s.is::<http_body_util::LengthLimitError>()) {
+                ApiError::PayloadTooLarge { limit: Some(limit) }
+            } else {
+                ApiError::UnreadableBody(format!(
+                    "Failed to buffer the request body: {}",
+                    source.map_or_else(|| e.to_string(), ToString::to_string)
+                ))
+            }
+        })
+}
+
+impl FromRequest<Arc<AppState>> for JsonBytes {
     type Rejection = ApiError;
 
-    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
-        let content_type = req.headers().get(header::CONTENT_TYPE);
-        if !content_type
-            .and_then(|v| std::str::from_utf8(v.as_bytes()).ok())
-            .is_some_and(is_json_content_type)
-        {
-            return Err(ApiError::UnsupportedMediaType {
-                got: content_type.map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned()),
-            });
-        }
-        let limit = req.extensions().get::<BodyLimit>().map(|l| l.0);
-        let bytes = Bytes::from_request(req, state).await.map_err(|rejection| {
-            if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
-                ApiError::PayloadTooLarge { limit }
-            } else {
-                ApiError::UnreadableBody(rejection.body_text())
-            }
-        })?;
-        Ok(JsonBytes(bytes))
+    async fn from_request(req: Request, state: &Arc<AppState>) -> Result<Self, ApiError> {
+        read_json_body(req, state.batch_body_limit)
+            .await
+            .map(JsonBytes)
     }
 }
 
@@ -315,18 +324,15 @@ impl JsonBytes {
     }
 }
 
-impl<S, T> FromRequest<S> for ApiJson<T>
+impl<T> FromRequest<Arc<AppState>> for ApiJson<T>
 where
-    S: Send + Sync,
     T: DeserializeOwned,
 {
     type Rejection = ApiError;
 
-    async fn from_request(req: Request, state: &S) -> Result<Self, ApiError> {
-        JsonBytes::from_request(req, state)
-            .await?
-            .parse()
-            .map(ApiJson)
+    async fn from_request(req: Request, state: &Arc<AppState>) -> Result<Self, ApiError> {
+        let bytes = read_json_body(req, state.body_limit).await?;
+        from_json_slice(&bytes).map(ApiJson).map_err(ApiError::Json)
     }
 }
 

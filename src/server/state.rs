@@ -67,6 +67,10 @@ pub struct AppState {
     pub policy: PolicyModels,
     /// Micro-batches lone policy plans (present when a model is loaded).
     pub batcher: Option<Arc<crate::server::batcher::PolicyBatcher>>,
+    /// Largest body of `/v1/plan` and `/v1/evaluate`, bytes.
+    pub body_limit: usize,
+    /// Largest body of `/v1/plan/batch`, bytes.
+    pub batch_body_limit: usize,
     /// Most queries one batch may hold.
     pub batch_limit: usize,
     /// Most optimiser queries one batch may hold.
