@@ -6,6 +6,8 @@
 //! JSON pointer and a message that says how to fix it. Unknown fields are
 //! rejected, so nothing a user sent is silently ignored.
 
+pub mod json;
+
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 

@@ -31,6 +31,7 @@ use super::admission::{batch_cost, parse_cost, query_cost};
 use super::metrics;
 use super::problem::{ApiError, ApiJson, JsonBytes, Problem};
 use super::state::{AppState, ModelsResponse};
+use crate::api::json::{plan_response_json, write_plan_response};
 use crate::api::with_batch_limit;
 use crate::api::{
     BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, EvaluateResponse,
@@ -119,7 +120,6 @@ pub async fn plan(
 ) -> Result<Response, ApiError> {
     let query = PlanQuery::try_from(&request)?;
     let admitted = state.admission.try_admit(query_cost(&query))?;
-    let query_sfm = query.sfm;
     let planner = state.planner();
     let label = planner_label(&query);
     let started = Instant::now();
@@ -149,22 +149,11 @@ pub async fn plan(
         .await??
     };
     metrics::record_planner("plan", label, started.elapsed());
-    // A plan without the SFM serialises to about 1.2 kB: one allocation
-    // instead of the doublings from axum's 128-byte start.
-    Ok(json_response(
-        &response,
-        if query_sfm { 32768 } else { 2048 },
-    ))
-}
-
-/// `value` as an `application/json` response, serialised into a buffer of
-/// `capacity` bytes to start with.
-fn json_response<T: Serialize>(value: &T, capacity: usize) -> Response {
-    let mut body = Vec::with_capacity(capacity);
-    match serde_json::to_writer(&mut body, value) {
-        Ok(()) => ([(header::CONTENT_TYPE, "application/json")], body).into_response(),
-        Err(e) => ApiError::Internal(format!("cannot serialise the response: {e}")).into_response(),
-    }
+    Ok((
+        [(header::CONTENT_TYPE, "application/json")],
+        plan_response_json(&response),
+    )
+        .into_response())
 }
 
 /// Plan many walkers' paths at once, all or nothing.
@@ -252,8 +241,7 @@ pub async fn plan_batch_route(
             let results = prepared.answer(start..end, &cancel)?;
             let mut out = Vec::with_capacity(results.len() * 1300 + 16);
             out.extend_from_slice(if start == 0 { br#"{"results":["# } else { b"," });
-            write_results(&mut out, &results)
-                .map_err(|e| ApiError::Internal(format!("serialising the batch: {e}")))?;
+            write_results(&mut out, &results);
             drop(results);
             if end == n {
                 out.extend_from_slice(b"]}");
@@ -322,40 +310,46 @@ const STREAM_AFTER_BYTES: usize = 8 << 20;
 /// Fewest results per rayon task when serialising.
 const RESULTS_PER_TASK: usize = 32;
 
-/// `results` as JSON array items (comma-separated, no brackets), each
-/// serialised on rayon's pool: a thousand plans are about a megabyte of
-/// numbers, which one core takes milliseconds to format.
-fn write_results(out: &mut Vec<u8>, results: &[PlanResponse]) -> serde_json::Result<()> {
+/// `results` as JSON array items (comma-separated, no brackets), written
+/// by [`write_plan_response`] on rayon's pool: a thousand plans are about a
+/// megabyte of numbers, which one core takes a millisecond to format.
+fn write_results(out: &mut Vec<u8>, results: &[PlanResponse]) {
     use rayon::prelude::*;
-    let parts: Vec<Vec<u8>> = if results.len() >= 2 * RESULTS_PER_TASK {
-        results
-            .par_iter()
-            .with_min_len(RESULTS_PER_TASK)
-            .map(serde_json::to_vec)
-            .collect::<serde_json::Result<_>>()?
-    } else {
-        results
-            .iter()
-            .map(serde_json::to_vec)
-            .collect::<serde_json::Result<_>>()?
+    let write = |out: &mut Vec<u8>, results: &[PlanResponse]| {
+        for (i, r) in results.iter().enumerate() {
+            if i > 0 {
+                out.push(b',');
+            }
+            write_plan_response(out, r);
+        }
     };
+    if results.len() < 2 * RESULTS_PER_TASK {
+        return write(out, results);
+    }
+    let parts: Vec<Vec<u8>> = results
+        .par_chunks(RESULTS_PER_TASK)
+        .map(|chunk| {
+            let mut part = Vec::with_capacity(chunk.len() * 1500);
+            write(&mut part, chunk);
+            part
+        })
+        .collect();
     for (i, part) in parts.iter().enumerate() {
         if i > 0 {
             out.push(b',');
         }
         out.extend_from_slice(part);
     }
-    Ok(())
 }
 
 /// The JSON of `BatchResponse { results }`, byte for byte what serde_json
 /// writes (the batch route writes the same bytes chunk by chunk).
-pub fn batch_json(results: &[PlanResponse]) -> serde_json::Result<Vec<u8>> {
+pub fn batch_json(results: &[PlanResponse]) -> Vec<u8> {
     let mut out = Vec::with_capacity(results.len() * 1300 + 16);
     out.extend_from_slice(br#"{"results":["#);
-    write_results(&mut out, results)?;
+    write_results(&mut out, results);
     out.extend_from_slice(b"]}");
-    Ok(out)
+    out
 }
 
 /// Score a given path: the reward breakdown and metrics of any 12-point path.
@@ -500,7 +494,7 @@ mod tests {
                 results: results[..n].to_vec(),
             })
             .unwrap();
-            assert_eq!(batch_json(&results[..n]).unwrap(), want, "{n} results");
+            assert_eq!(batch_json(&results[..n]), want, "{n} results");
         }
     }
 }
