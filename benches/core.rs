@@ -1,13 +1,16 @@
 //! Criterion benchmarks of the planning core: one reward evaluation (the fast
-//! `total_reward` and the full `evaluate` breakdown), one SFM walk and one
-//! optimiser query (no obstacle, one, four). Results and targets:
-//! docs/benchmarks.md.
+//! `total_reward` and the full `evaluate` breakdown), one SFM walk, one
+//! optimiser query (no obstacle, one, four) and the JSON of one plan's
+//! answer (serde_json from the derived `Serialize`, and the server's
+//! writer). Results and targets: docs/benchmarks.md.
 //!
 //! `cargo bench --bench core`
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use pedplan::api::json::plan_response_json;
+use pedplan::api::{PlanResponse, PlannerKind, timed_path};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 use pedplan::path::Path;
 use pedplan::personality::{Preset, WalkingSide};
@@ -31,6 +34,34 @@ fn reward(c: &mut Criterion) {
     c.bench_function("evaluate", |b| {
         b.iter(|| evaluate(black_box(&scene), black_box(&p), black_box(&path)))
     });
+}
+
+fn answer_json(c: &mut Criterion) {
+    let scene = scene();
+    let p = Preset::Default.personality();
+    let u = [-1.1, -1.3, -1.8, -2.4, -2.6, -2.6, -2.4, -2.1, -2.0, -2.0];
+    let path = Path::from_free_nodes(&scene, &u).unwrap();
+    let eval = evaluate(&scene, &p, &path);
+    let answer = PlanResponse {
+        planner: PlannerKind::Policy,
+        model: None,
+        path: timed_path(&path, 1.34, None),
+        reward: eval.reward,
+        metrics: eval.metrics,
+        sfm: None,
+    };
+    assert_eq!(
+        serde_json::to_vec(&answer).unwrap(),
+        plan_response_json(&answer)
+    );
+    let mut group = c.benchmark_group("answer_json");
+    group.bench_function("serde_json", |b| {
+        b.iter(|| serde_json::to_vec(black_box(&answer)).unwrap())
+    });
+    group.bench_function("write_plan_response", |b| {
+        b.iter(|| plan_response_json(black_box(&answer)))
+    });
+    group.finish();
 }
 
 fn sfm(c: &mut Criterion) {
@@ -77,5 +108,5 @@ fn four_obstacles() -> Scene {
     .unwrap()
 }
 
-criterion_group!(benches, reward, sfm, optimiser);
+criterion_group!(benches, reward, answer_json, sfm, optimiser);
 criterion_main!(benches);
