@@ -1,12 +1,14 @@
 //! Measures the admission weights of `src/server/admission.rs`: the time one
 //! policy query, one optimiser query, the SFM and the SFM's trajectory in the
-//! answer take, each with its JSON, on one thread.
+//! answer take, each with its JSON as the server writes it
+//! (`api::json`), on one thread.
 //!
 //! `RAYON_NUM_THREADS=1 cargo run --release --example costs` (needs `make ort`).
 
 use std::time::Instant;
 
-use pedplan::api::{PlanQuery, PlanRequest};
+use pedplan::api::json::{plan_response_json, write_sfm};
+use pedplan::api::{PlanQuery, PlanRequest, SfmResultDto};
 use pedplan::plan::{optimizer_response, plan_batch, sfm_result_with};
 use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
 use pedplan::policy::testing::write_random_model;
@@ -32,6 +34,12 @@ fn queries(n: usize, planner: &str) -> Vec<PlanQuery> {
     out
 }
 
+fn sfm_json(sfm: &SfmResultDto) -> Vec<u8> {
+    let mut out = Vec::new();
+    write_sfm(&mut out, sfm);
+    out
+}
+
 fn main() -> anyhow::Result<()> {
     let dir = tempfile::tempdir()?;
     write_random_model(dir.path(), "default", 7)?;
@@ -42,10 +50,7 @@ fn main() -> anyhow::Result<()> {
     let _ = plan_batch(&policy[..100], Some(&runtime), true)?;
     let t = Instant::now();
     let answers = plan_batch(&policy, Some(&runtime), true)?;
-    let bytes: usize = answers
-        .iter()
-        .map(|a| serde_json::to_vec(a).map(|v| v.len()).unwrap_or(0))
-        .sum();
+    let bytes: usize = answers.iter().map(|a| plan_response_json(a).len()).sum();
     let policy_s = t.elapsed().as_secs_f64() / policy.len() as f64;
 
     // Optimiser: 100 queries seeded by the policy, as the server runs them.
@@ -53,7 +58,7 @@ fn main() -> anyhow::Result<()> {
     let t = Instant::now();
     for q in &optimizer {
         let r = optimizer_response(q, None, None);
-        std::hint::black_box(serde_json::to_vec(&r)?);
+        std::hint::black_box(plan_response_json(&r));
     }
     let optimizer_s = t.elapsed().as_secs_f64() / optimizer.len() as f64;
 
@@ -61,14 +66,14 @@ fn main() -> anyhow::Result<()> {
     let t = Instant::now();
     for q in &policy[..500] {
         let r = sfm_result_with(&q.scene, &q.personality, None, false);
-        std::hint::black_box(serde_json::to_vec(&r)?);
+        std::hint::black_box(sfm_json(&r));
     }
     let sfm_s = t.elapsed().as_secs_f64() / 500.0;
     let t = Instant::now();
     let mut trajectory_bytes = 0;
     for q in &policy[..500] {
         let r = sfm_result_with(&q.scene, &q.personality, None, true);
-        trajectory_bytes += serde_json::to_vec(&r)?.len();
+        trajectory_bytes += sfm_json(&r).len();
     }
     let sfm_trajectory_s = t.elapsed().as_secs_f64() / 500.0;
 

@@ -61,7 +61,8 @@ fn write_model(out: &mut Vec<u8>, model: &ModelRef) {
     out.push(b'}');
 }
 
-fn write_sfm(out: &mut Vec<u8>, sfm: &SfmResultDto) {
+/// Appends the JSON of the SFM's part of an answer to `out`.
+pub fn write_sfm(out: &mut Vec<u8>, sfm: &SfmResultDto) {
     out.push(b'{');
     if !sfm.trajectory.is_empty() {
         out.extend_from_slice(br#""trajectory":"#);
