@@ -1138,6 +1138,32 @@ mod tests {
     }
 
     #[test]
+    fn every_number_is_read_as_the_f64_it_names() {
+        // serde_json without its float_roundtrip feature reads some 17-digit
+        // numbers one ulp off (this one, an answer's own, among them): a
+        // plan's path posted back would not be the plan's path.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut texts = vec!["-1.6442447900772095".to_string()];
+        texts.extend((0..20_000).map(|_| rng.random_range(-4.5..4.5f64).to_string()));
+        let off: Vec<&String> = texts
+            .iter()
+            .filter(|t| {
+                let body = format!(r#"{{"start":{{"x":{t}}},"goal":{{"x":0}}}}"#);
+                let r: PlanRequest = crate::error::from_json_slice(body.as_bytes()).unwrap();
+                r.start.x.to_bits() != t.parse::<f64>().unwrap().to_bits()
+            })
+            .collect();
+        assert!(
+            off.is_empty(),
+            "{} of {} read off: {:?}",
+            off.len(),
+            texts.len(),
+            &off[..off.len().min(5)]
+        );
+    }
+
+    #[test]
     fn the_minimal_request_uses_the_default_personality_and_the_policy() {
         let q = PlanQuery::try_from(&req(r#"{"start":{"x":-1},"goal":{"x":-2}}"#)).unwrap();
         assert_eq!(q.planner, PlannerKind::Policy);
