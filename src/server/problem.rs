@@ -43,6 +43,9 @@ pub enum ApiError {
     Validation(ValidationError),
     /// The body is not declared as JSON.
     UnsupportedMediaType { got: Option<String> },
+    /// The body is compressed (`Content-Encoding` other than `identity`),
+    /// which the server does not decode.
+    UnsupportedEncoding { got: String },
     /// The body is larger than the route allows.
     PayloadTooLarge { limit: Option<usize> },
     /// The body could not be read (the client hung up, bad chunking, ...).
@@ -85,6 +88,14 @@ impl ApiError {
                     ),
                     None => "the request has no Content-Type; send the body with the header Content-Type: application/json".to_string(),
                 },
+            ),
+            ApiError::UnsupportedEncoding { got } => Problem::other(
+                415,
+                "/problems/unsupported-media-type",
+                "The body must be sent uncompressed",
+                format!(
+                    "the body was sent with Content-Encoding: {got}, which this server does not decode; send it uncompressed, without a Content-Encoding header"
+                ),
             ),
             ApiError::PayloadTooLarge { limit } => Problem::other(
                 413,
@@ -237,6 +248,13 @@ impl IntoResponse for ApiError {
                     }),
                 );
             }
+            // RFC 7694: the codings the server takes.
+            ApiError::UnsupportedEncoding { .. } => {
+                response.headers_mut().insert(
+                    header::ACCEPT_ENCODING,
+                    HeaderValue::from_static("identity"),
+                );
+            }
             _ => {}
         }
         response
@@ -291,6 +309,18 @@ async fn read_json_body(req: Request, limit: usize) -> Result<Bytes, ApiError> {
         return Err(ApiError::UnsupportedMediaType {
             got: content_type.map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned()),
         });
+    }
+    // Compressed bytes are not JSON: say so rather than "malformed JSON".
+    for coding in req.headers().get_all(header::CONTENT_ENCODING) {
+        let coding = String::from_utf8_lossy(coding.as_bytes());
+        if coding
+            .split(',')
+            .any(|c| !c.trim().is_empty() && !c.trim().eq_ignore_ascii_case("identity"))
+        {
+            return Err(ApiError::UnsupportedEncoding {
+                got: coding.into_owned(),
+            });
+        }
     }
     axum::body::to_bytes(req.into_body(), limit)
         .await

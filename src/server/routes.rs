@@ -108,7 +108,7 @@ fn planner_label(q: &PlanQuery) -> &'static str {
         (status = 200, description = "The path, its reward breakdown and metrics", body = PlanResponse),
         (status = 400, description = "The body is not valid JSON (including numbers too large for a 64-bit float)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not sent as application/json, or is sent compressed (a `Content-Encoding` other than `identity`; the answer then has `Accept-Encoding: identity`)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid fields, each named by its JSON pointer: wrong types, unknown or missing fields, out-of-range values (an obstacle entry as `/obstacles/3/radius`), more than 16 obstacles (`/obstacles`), both `obstacle` and `obstacles` (`/obstacle`), a start or goal inside an obstacle (`/start` or `/goal`, the message naming the obstacle, e.g. `/obstacles/2`), an unknown preset or model; for the policy planner, a personality outside the model's trained ranges or more obstacles of danger above 0 than the model takes (`/obstacles`; the optimiser plans both)", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The server is at capacity (`/problems/overloaded`, with `Retry-After`), a policy request while no policy model is loaded (use `planner: optimizer`), or the request took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
         (status = 500, description = "A server fault; its cause is logged under the request's x-request-id", body = Problem, content_type = "application/problem+json"),
@@ -181,7 +181,7 @@ pub async fn plan(
         (status = 200, description = "One result per query, in order", body = BatchResponse),
         (status = 400, description = "The body is not valid JSON", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the batch body limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not sent as application/json, or is sent compressed (a `Content-Encoding` other than `identity`; the answer then has `Accept-Encoding: identity`)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid queries (each listed with its index), or more queries than the batch limit", body = Problem, content_type = "application/problem+json"),
         (status = 503, description = "The server is at capacity (`/problems/overloaded`, with `Retry-After`), policy queries while no policy model is loaded, or the batch took longer than the request timeout", body = Problem, content_type = "application/problem+json"),
         (status = 500, description = "A server fault", body = Problem, content_type = "application/problem+json"),
@@ -378,7 +378,7 @@ pub fn batch_json(results: &[PlanResponse]) -> Vec<u8> {
         (status = 200, description = "The path with its times, its reward breakdown and metrics", body = EvaluateResponse),
         (status = 400, description = "The body is not valid JSON", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than the body limit", body = Problem, content_type = "application/problem+json"),
-        (status = 415, description = "The body is not sent as application/json", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not sent as application/json, or is sent compressed (a `Content-Encoding` other than `identity`; the answer then has `Accept-Encoding: identity`)", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid fields, each named by its JSON pointer: a path point off its node line or outside the corridor, and the scene's problems as for `POST /v1/plan` (an obstacle entry as `/obstacles/3/radius`, more than 16 obstacles, both obstacle forms, a start or goal inside an obstacle)", body = Problem, content_type = "application/problem+json"),
     )
 )]

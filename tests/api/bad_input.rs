@@ -278,6 +278,52 @@ async fn a_body_not_sent_as_json_is_a_415_problem() {
 }
 
 #[tokio::test]
+async fn a_compressed_body_is_a_415_problem_naming_the_coding_not_malformed_json() {
+    let app = spawn_app().await;
+    let body = r#"{"start":{"x":0},"goal":{"x":0}}"#;
+    // The bytes of `body` gzipped (what a client that compresses would send).
+    let gzipped: &[u8] = &[
+        0x1f, 0x8b, 0x08, 0x00, 0x00, 0x00, 0x00, 0x00, 0x02, 0x03, 0xab, 0x56, 0x2a, 0x2e, 0x49,
+        0x2c, 0x2a, 0x51, 0xb2, 0xaa, 0x56, 0xaa, 0x50, 0xb2, 0x32, 0xa8, 0xd5, 0x51, 0x4a, 0xcf,
+        0x4f, 0xcc, 0x81, 0x73, 0x6b, 0x01, 0xad, 0xa5, 0x3a, 0x94, 0x20, 0x00, 0x00, 0x00,
+    ];
+    for (route, coding) in [
+        ("/v1/plan", "gzip"),
+        ("/v1/evaluate", "br"),
+        ("/v1/plan/batch", "identity, gzip"),
+    ] {
+        let r = app
+            .client
+            .post(app.url(route))
+            .header("content-type", "application/json")
+            .header("content-encoding", coding)
+            .body(gzipped.to_vec())
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.headers()["accept-encoding"], "identity");
+        let p = assert_problem(r, 415).await;
+        let detail = p["detail"].as_str().unwrap();
+        assert!(
+            detail.contains(&format!("Content-Encoding: {coding}")),
+            "{p}"
+        );
+        assert!(detail.contains("uncompressed"), "{p}");
+    }
+    let r = app
+        .client
+        .post(app.url("/v1/plan"))
+        .header("content-type", "application/json")
+        .header("content-encoding", "identity")
+        .body(body)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200, "identity is no compression");
+    app.stop().await;
+}
+
+#[tokio::test]
 async fn an_unknown_route_is_a_404_problem() {
     let app = spawn_app().await;
     let p = assert_problem(app.get("/v2/plan").await, 404).await;
