@@ -29,12 +29,8 @@ pub fn write_plan_response(out: &mut Vec<u8>, response: &PlanResponse) {
         out.extend_from_slice(br#","model":"#);
         write_model(out, model);
     }
-    out.extend_from_slice(br#","path":"#);
-    write_points(out, &response.path);
-    out.extend_from_slice(br#","reward":"#);
-    write_reward(out, &response.reward);
-    out.extend_from_slice(br#","metrics":"#);
-    write_metrics(out, &response.metrics);
+    out.push(b',');
+    write_scored_path(out, &response.path, &response.reward, &response.metrics);
     if let Some(sfm) = &response.sfm {
         out.extend_from_slice(br#","sfm":"#);
         write_sfm(out, sfm);
@@ -69,17 +65,23 @@ pub fn write_sfm(out: &mut Vec<u8>, sfm: &SfmResultDto) {
         write_points(out, &sfm.trajectory);
         out.push(b',');
     }
-    out.extend_from_slice(br#""path":"#);
-    write_points(out, &sfm.path);
-    out.extend_from_slice(br#","reward":"#);
-    write_reward(out, &sfm.reward);
-    out.extend_from_slice(br#","metrics":"#);
-    write_metrics(out, &sfm.metrics);
+    write_scored_path(out, &sfm.path, &sfm.reward, &sfm.metrics);
     out.extend_from_slice(if sfm.reached_goal {
         br#","reached_goal":true}"#
     } else {
         br#","reached_goal":false}"#
     });
+}
+
+/// `"path":...,"reward":...,"metrics":...`, the members both a plan and
+/// its SFM part have.
+fn write_scored_path(out: &mut Vec<u8>, path: &[TimedPoint], reward: &Reward, metrics: &Metrics) {
+    out.extend_from_slice(br#""path":"#);
+    write_points(out, path);
+    out.extend_from_slice(br#","reward":"#);
+    write_reward(out, reward);
+    out.extend_from_slice(br#","metrics":"#);
+    write_metrics(out, metrics);
 }
 
 fn write_points(out: &mut Vec<u8>, points: &[TimedPoint]) {
@@ -88,12 +90,9 @@ fn write_points(out: &mut Vec<u8>, points: &[TimedPoint]) {
         if i > 0 {
             out.push(b',');
         }
-        out.extend_from_slice(br#"{"x":"#);
-        write_f64(out, p.x);
-        out.extend_from_slice(br#","y":"#);
-        write_f64(out, p.y);
-        out.extend_from_slice(br#","t":"#);
-        write_f64(out, p.t);
+        number(out, br#"{"x":"#, p.x);
+        number(out, br#","y":"#, p.y);
+        number(out, br#","t":"#, p.t);
         out.push(b'}');
     }
     out.push(b']');
@@ -101,36 +100,35 @@ fn write_points(out: &mut Vec<u8>, points: &[TimedPoint]) {
 
 fn write_reward(out: &mut Vec<u8>, reward: &Reward) {
     let c = &reward.components;
-    out.extend_from_slice(br#"{"total":"#);
-    write_f64(out, reward.total);
-    out.extend_from_slice(br#","components":{"shortest_path":"#);
-    write_component(out, &c.shortest_path);
-    out.extend_from_slice(br#","direction_change":"#);
-    write_component(out, &c.direction_change);
-    out.extend_from_slice(br#","parallel":"#);
-    write_component(out, &c.parallel);
-    out.extend_from_slice(br#","walking_side":"#);
-    write_component(out, &c.walking_side);
-    out.extend_from_slice(br#","boundary":"#);
-    write_component(out, &c.boundary);
-    out.extend_from_slice(br#","obstacle":"#);
-    write_component(out, &c.obstacle);
+    number(out, br#"{"total":"#, reward.total);
+    let components: [(&[u8], &Component); 6] = [
+        (br#","components":{"shortest_path":"#, &c.shortest_path),
+        (br#","direction_change":"#, &c.direction_change),
+        (br#","parallel":"#, &c.parallel),
+        (br#","walking_side":"#, &c.walking_side),
+        (br#","boundary":"#, &c.boundary),
+        (br#","obstacle":"#, &c.obstacle),
+    ];
+    for (head, c) in components {
+        out.extend_from_slice(head);
+        number(out, br#"{"raw":"#, c.raw);
+        number(out, br#","weight":"#, c.weight);
+        number(out, br#","weighted":"#, c.weighted);
+        out.push(b'}');
+    }
     out.extend_from_slice(b"}}");
 }
 
-fn write_component(out: &mut Vec<u8>, c: &Component) {
-    out.extend_from_slice(br#"{"raw":"#);
-    write_f64(out, c.raw);
-    out.extend_from_slice(br#","weight":"#);
-    write_f64(out, c.weight);
-    out.extend_from_slice(br#","weighted":"#);
-    write_f64(out, c.weighted);
-    out.push(b'}');
+/// A number after its key: `head` is the key with the punctuation before
+/// and after it (`{"x":`, `,"y":`), a key that needs no escaping.
+#[inline(always)]
+fn number(out: &mut Vec<u8>, head: &[u8], v: f64) {
+    out.extend_from_slice(head);
+    write_f64(out, v);
 }
 
 fn write_metrics(out: &mut Vec<u8>, m: &Metrics) {
-    out.extend_from_slice(br#"{"length_m":"#);
-    write_f64(out, m.length_m);
+    number(out, br#"{"length_m":"#, m.length_m);
     out.extend_from_slice(br#","min_clearance_m":"#);
     match m.min_clearance_m {
         Some(v) => write_f64(out, v),
