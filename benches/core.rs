@@ -10,10 +10,11 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use pedplan::api::json::plan_response_json;
-use pedplan::api::{PlanResponse, PlannerKind, timed_path};
+use pedplan::api::{PlanQuery, PlannerKind};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 use pedplan::path::Path;
-use pedplan::personality::{Preset, WalkingSide};
+use pedplan::personality::{DEFAULT_SPEED_MPS, Preset, WalkingSide};
+use pedplan::plan::respond;
 use pedplan::reward::{evaluate, total_reward};
 use pedplan::scene::{Obstacle, Scene};
 use pedplan::sfm::{SfmParams, simulate};
@@ -37,19 +38,18 @@ fn reward(c: &mut Criterion) {
 }
 
 fn answer_json(c: &mut Criterion) {
-    let scene = scene();
-    let p = Preset::Default.personality();
-    let u = [-1.1, -1.3, -1.8, -2.4, -2.6, -2.6, -2.4, -2.1, -2.0, -2.0];
-    let path = Path::from_free_nodes(&scene, &u).unwrap();
-    let eval = evaluate(&scene, &p, &path);
-    let answer = PlanResponse {
+    let query = PlanQuery {
+        scene: scene(),
+        personality: Preset::Default.personality(),
+        speed_mps: DEFAULT_SPEED_MPS,
+        frame: None,
         planner: PlannerKind::Policy,
+        sfm: false,
+        sfm_trajectory: true,
         model: None,
-        path: timed_path(&path, 1.34, None),
-        reward: eval.reward,
-        metrics: eval.metrics,
-        sfm: None,
     };
+    let u = [-1.1, -1.3, -1.8, -2.4, -2.6, -2.6, -2.4, -2.1, -2.0, -2.0];
+    let answer = respond(&query, &u, None);
     assert_eq!(
         serde_json::to_vec(&answer).unwrap(),
         plan_response_json(&answer)

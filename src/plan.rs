@@ -127,7 +127,10 @@ pub fn sfm_result_with(
     }
 }
 
-fn respond(q: &PlanQuery, u: &[f64; FREE_NODES], model: Option<ModelRef>) -> PlanResponse {
+/// The answer to `q` whose path has the free nodes `u` (held within the
+/// walls): the path with its times, reward breakdown and metrics, and the
+/// SFM's walk when `q` asks for it.
+pub fn respond(q: &PlanQuery, u: &[f64; FREE_NODES], model: Option<ModelRef>) -> PlanResponse {
     let u = u.map(|x| x.clamp(-crate::scene::WALL_X_M, crate::scene::WALL_X_M));
     let path = Path::from_free_nodes_unchecked(&q.scene, &u);
     let eval = evaluate(&q.scene, &q.personality, &path);

@@ -38,13 +38,17 @@ pub fn write_plan_response(out: &mut Vec<u8>, response: &PlanResponse) {
     out.push(b'}');
 }
 
+/// Room for one plan's answer without the SFM (the bundled model's answers
+/// are about 1.4 kB): what buffers of answers are sized by.
+pub const PLAN_JSON_BYTES: usize = 1536;
+
 /// `response`'s JSON in a buffer of its own, allocated once at about its size.
 pub fn plan_response_json(response: &PlanResponse) -> Vec<u8> {
     let sfm = response
         .sfm
         .as_ref()
-        .map_or(0, |s| 1536 + 72 * s.trajectory.len());
-    let mut out = Vec::with_capacity(1536 + sfm);
+        .map_or(0, |s| PLAN_JSON_BYTES + 72 * s.trajectory.len());
+    let mut out = Vec::with_capacity(PLAN_JSON_BYTES + sfm);
     write_plan_response(&mut out, response);
     out
 }

@@ -31,7 +31,7 @@ use super::admission::{batch_cost, parse_cost, query_cost};
 use super::metrics;
 use super::problem::{ApiError, ApiJson, JsonBytes, Problem};
 use super::state::{AppState, ModelsResponse};
-use crate::api::json::{plan_response_json, write_plan_response};
+use crate::api::json::{PLAN_JSON_BYTES, plan_response_json, write_plan_response};
 use crate::api::with_batch_limit;
 use crate::api::{
     BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, EvaluateResponse,
@@ -239,7 +239,7 @@ pub async fn plan_batch_route(
         while start < n {
             let end = (start + CHUNK_QUERIES).min(n);
             let results = prepared.answer(start..end, &cancel)?;
-            let mut out = Vec::with_capacity(results.len() * 1300 + 16);
+            let mut out = Vec::with_capacity(results.len() * PLAN_JSON_BYTES + 16);
             out.extend_from_slice(if start == 0 { br#"{"results":["# } else { b"," });
             write_results(&mut out, &results);
             drop(results);
@@ -329,7 +329,7 @@ fn write_results(out: &mut Vec<u8>, results: &[PlanResponse]) {
     let parts: Vec<Vec<u8>> = results
         .par_chunks(RESULTS_PER_TASK)
         .map(|chunk| {
-            let mut part = Vec::with_capacity(chunk.len() * 1500);
+            let mut part = Vec::with_capacity(chunk.len() * PLAN_JSON_BYTES);
             write(&mut part, chunk);
             part
         })
@@ -345,7 +345,7 @@ fn write_results(out: &mut Vec<u8>, results: &[PlanResponse]) {
 /// The JSON of `BatchResponse { results }`, byte for byte what serde_json
 /// writes (the batch route writes the same bytes chunk by chunk).
 pub fn batch_json(results: &[PlanResponse]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(results.len() * 1300 + 16);
+    let mut out = Vec::with_capacity(results.len() * PLAN_JSON_BYTES + 16);
     out.extend_from_slice(br#"{"results":["#);
     write_results(&mut out, results);
     out.extend_from_slice(b"]}");
@@ -466,9 +466,7 @@ pub async fn metrics_text() -> impl IntoResponse {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::api::timed_path;
-    use crate::path::Path;
-    use crate::reward::evaluate;
+    use crate::plan::respond;
     use crate::scene::Scene;
 
     #[test]
@@ -476,17 +474,17 @@ mod tests {
         let results: Vec<PlanResponse> = (0..700)
             .map(|i| {
                 let x = -4.0 + 8.0 * i as f64 / 699.0;
-                let scene = Scene::new(x, -x, &[]).unwrap();
-                let path = Path::from_free_nodes(&scene, &[x * 0.5; 10]).unwrap();
-                let eval = evaluate(&scene, &Default::default(), &path);
-                PlanResponse {
+                let query = PlanQuery {
+                    scene: Scene::new(x, -x, &[]).unwrap(),
+                    personality: Default::default(),
+                    speed_mps: crate::personality::DEFAULT_SPEED_MPS,
+                    frame: None,
                     planner: PlannerKind::Policy,
+                    sfm: false,
+                    sfm_trajectory: true,
                     model: None,
-                    path: timed_path(&path, 1.34, None),
-                    reward: eval.reward,
-                    metrics: eval.metrics,
-                    sfm: None,
-                }
+                };
+                respond(&query, &[x * 0.5; 10], None)
             })
             .collect();
         for n in [0, 1, 255, 256, 513, 700] {
