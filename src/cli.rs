@@ -8,8 +8,10 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::api::{EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, PlannerKind};
-use crate::error::{Problem, from_json_slice};
+use crate::api::{
+    EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, PlannerKind, from_json_slice,
+};
+use crate::error::Problem;
 use crate::plan::{PlanError, PolicyPlanner, plan_one};
 use crate::plot::{OPTIMIZER_COLOR, POLICY_COLOR, PlotPath, SFM_COLOR, STRAIGHT_COLOR, draw_scene};
 use crate::policy::runtime::{PolicyRuntime, RuntimeConfig};

@@ -3,9 +3,10 @@
 //! error names a field with a JSON pointer.
 
 use pedplan::api::{
-    BatchRequest, EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, parse_batch,
+    BatchRequest, EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, from_json_slice,
+    parse_batch,
 };
-use pedplan::error::{JsonError, ValidationError, from_json_slice};
+use pedplan::error::{JsonError, ValidationError};
 use proptest::prelude::*;
 use serde_json::{Value, json};
 

@@ -2,8 +2,9 @@
 //! optimiser, the SFM baseline and the scoring never panic, and their answers
 //! are finite and well-formed (12 points from start to goal, in the corridor).
 
-use pedplan::api::{EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, PlannerKind};
-use pedplan::error::from_json_slice;
+use pedplan::api::{
+    EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, PlannerKind, from_json_slice,
+};
 use pedplan::plan::{plan_one, sfm_result};
 use pedplan::reward::evaluate;
 use proptest::prelude::*;

@@ -13,9 +13,9 @@ use super::routes;
 use super::state::ModelsResponse;
 use super::viewer;
 use crate::api::{
-    BatchRequest, EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, parse_batch,
+    BatchRequest, EvaluateQuery, EvaluateRequest, PlanQuery, PlanRequest, from_json_slice,
+    parse_batch,
 };
-use crate::error::from_json_slice;
 
 /// The v1 API.
 #[derive(OpenApi)]

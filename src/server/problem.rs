@@ -26,8 +26,9 @@ use axum::http::{HeaderValue, Method, StatusCode, Uri, header};
 use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 
+use crate::api::from_json_slice;
 pub use crate::error::Problem;
-use crate::error::{JsonError, ValidationError, from_json_slice};
+use crate::error::{JsonError, ValidationError};
 use crate::plan::{PlanError, PolicyError};
 use crate::server::state::AppState;
 

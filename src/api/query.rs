@@ -1,0 +1,35 @@
+//! The validated queries: what a request becomes once every field has been
+//! checked, in the corridor frame, ready for the planners (parse, don't
+//! validate: nothing downstream sees the raw JSON).
+
+use super::plan::PlannerKind;
+use crate::frame::Frame;
+use crate::path::Path;
+use crate::personality::Personality;
+use crate::scene::Scene;
+
+/// A validated plan request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanQuery {
+    pub scene: Scene,
+    pub personality: Personality,
+    /// Walking speed, m/s: the times `t` of the answer's path.
+    pub speed_mps: f64,
+    /// The world frame of the query's points and of its answer, if any.
+    pub frame: Option<Frame>,
+    pub planner: PlannerKind,
+    pub sfm: bool,
+    /// With `sfm`: whether its answer carries the simulated trajectory.
+    pub sfm_trajectory: bool,
+    pub model: Option<String>,
+}
+
+/// A validated evaluate request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvaluateQuery {
+    pub scene: Scene,
+    pub personality: Personality,
+    pub speed_mps: f64,
+    pub frame: Option<Frame>,
+    pub path: Path,
+}

@@ -1,0 +1,154 @@
+//! The scene of a request: its start and goal, its obstacles, the points of a
+//! path sent in, and the world frame they may be given in, as the client
+//! writes them (docs/model.md §11), with their OpenAPI schemas.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use super::object_only;
+use crate::scene::{GOAL_Y_M, Point, START_Y_M};
+
+/// A start or goal. In the corridor frame `y` may be left out (it is -12 for
+/// the start, 10 for the goal); with a `frame` both coordinates are the world
+/// point's and both are required.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EndPoint {
+    /// Metres across the corridor, in `[-5, 5]` (or the world `x` with a frame).
+    #[schema(example = -1.0)]
+    pub x: f64,
+    /// Must be -12 for the start and 10 for the goal when given (or the world `y` with a frame).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y: Option<f64>,
+}
+
+/// A point of a path sent in, metres: corridor frame, or world with a `frame`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PointDto {
+    #[schema(example = -1.0)]
+    pub x: f64,
+    #[schema(example = -12.0)]
+    pub y: f64,
+    /// Ignored: a plan's path can be posted back as it came (the answer
+    /// computes its own times).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t: Option<f64>,
+}
+
+impl From<Point> for PointDto {
+    fn from(p: Point) -> Self {
+        PointDto {
+            x: p.x,
+            y: p.y,
+            t: None,
+        }
+    }
+}
+
+/// A world point, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WorldPointDto {
+    #[schema(example = 120.0)]
+    pub x: f64,
+    #[schema(example = 45.0)]
+    pub y: f64,
+}
+
+/// Where the corridor sits in the client's world: the centre of
+/// its start line at `origin`, its walking direction `+y` at `heading_deg`
+/// counter-clockwise from the world's `+x`. With a frame every point of the
+/// query and of the answer is a world point with both coordinates; radii,
+/// danger, rewards and metrics do not change. The corridor's bounds cannot be
+/// stated in this schema for world points: the server maps each point into
+/// the corridor and checks them there (422 naming the point).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FrameDto {
+    /// The world coordinates of the centre of the corridor's start line, metres
+    /// (each of magnitude ≤ 1e7).
+    #[serde(deserialize_with = "object_only::object")]
+    pub origin: WorldPointDto,
+    /// Degrees counter-clockwise from the world's `+x` to the walking
+    /// direction, in `[-360, 360]` (90 with origin (0, -12) is the corridor frame).
+    #[schema(example = 30.0, minimum = -360.0, maximum = 360.0)]
+    pub heading_deg: f64,
+}
+
+/// An obstacle: a disc the walker feels as dangerous (a puddle, a bin, a group
+/// in conversation). Its radius is the reach of that felt effect, not only the
+/// physical object. Obstacles may overlap each other and reach over the walls;
+/// overlapping ones simply add their costs. Neither the start nor the goal may
+/// lie strictly inside one (on its edge is allowed).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleDto {
+    /// Centre, metres across the corridor (0 is the centre line, positive
+    /// to the walker's right), in `[-5, 5]`; with a frame the world `x` (the
+    /// server checks the mapped centre).
+    #[schema(example = -1.2)]
+    pub x: f64,
+    /// Centre, metres along the corridor (the start line is -12, the goal
+    /// line 10), in `[-12, 10]`; with a frame the world `y`.
+    #[schema(example = 0.0)]
+    pub y: f64,
+    /// Radius of the felt effect, metres, in `[0.5, 2]`.
+    #[schema(example = 1.0, minimum = 0.5, maximum = 2.0)]
+    pub radius: f64,
+    /// How dangerous the obstacle feels, in `[0, 1]`. Entering it costs in
+    /// proportion to the square of its danger (and to how deep the path goes);
+    /// at 0 the obstacle costs nothing, so the policy and the optimiser may
+    /// walk through it, while the Social Force Model, which knows no danger,
+    /// still walks around it.
+    #[schema(example = 0.8, minimum = 0.0, maximum = 1.0)]
+    pub danger: f64,
+}
+
+/// The schema of a start or a goal: `x` in the corridor, `y` left out, null or
+/// exactly `y` (the OpenAPI form of [`EndPoint`] at that end).
+fn end_point_schema(what: &str, y: f64) -> utoipa::openapi::schema::Object {
+    use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, SchemaType, Type};
+    ObjectBuilder::new()
+        .schema_type(Type::Object)
+        .description(Some(format!(
+            "The {what}: in the corridor frame `x` in metres across the corridor, in [-5, 5], and `y` left out or {y}. \
+             With a `frame` both are the world point's coordinates and both are required; the corridor's bounds \
+             cannot be stated here for world points, so the server maps the point into the corridor and checks \
+             it there (it must lie within 0.001 m of the line y = {y})."
+        )))
+        .property(
+            "x",
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
+                    utoipa::openapi::KnownFormat::Double,
+                )))
+                .description(Some(
+                    "Corridor frame: metres across, in [-5, 5]. With a frame: the world x.",
+                ))
+                .examples([-1.0]),
+        )
+        .required("x")
+        .property(
+            "y",
+            ObjectBuilder::new()
+                .schema_type(SchemaType::Array(vec![Type::Number, Type::Null]))
+                .format(Some(utoipa::openapi::SchemaFormat::KnownFormat(
+                    utoipa::openapi::KnownFormat::Double,
+                )))
+                .description(Some(format!(
+                    "Corridor frame: must be {y} when given. With a frame: the world y, required."
+                ))),
+        )
+        .additional_properties(Some(AdditionalProperties::FreeForm(false)))
+        .build()
+}
+
+pub(super) fn start_schema() -> utoipa::openapi::schema::Object {
+    end_point_schema("start", START_Y_M)
+}
+
+pub(super) fn goal_schema() -> utoipa::openapi::schema::Object {
+    end_point_schema("goal", GOAL_Y_M)
+}
