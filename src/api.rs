@@ -11,10 +11,11 @@ pub mod json;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::components::PerComponent;
 use crate::error::ValidationError;
 use crate::frame::{Frame, LINE_TOLERANCE_M};
 use crate::path::{NODE_COUNT, Path, node_y};
-use crate::personality::{COMPONENT_KEYS, Personality, Preset, WalkingSide, Weights, check_speed};
+use crate::personality::{Personality, Preset, WalkingSide, Weights, check_speed};
 use crate::reward::{Metrics, Reward};
 use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene};
 
@@ -312,6 +313,20 @@ pub struct WeightsPatch {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(minimum = 0.0, maximum = 1e6)]
     pub obstacle: Option<f64>,
+}
+
+impl WeightsPatch {
+    /// The overrides per component (`None`: keep the preset's weight).
+    pub fn components(&self) -> PerComponent<Option<f64>> {
+        PerComponent {
+            shortest_path: self.shortest_path,
+            direction_change: self.direction_change,
+            parallel: self.parallel,
+            walking_side: self.walking_side,
+            boundary: self.boundary,
+            obstacle: self.obstacle,
+        }
+    }
 }
 
 /// A personality: a preset (default `default`) with optional overrides.
@@ -860,25 +875,12 @@ pub fn parse_personality(dto: Option<&PersonalityDto>) -> Result<Personality, Va
     };
     let preset = parse_preset(dto)?;
     let base = preset.personality();
-    let mut w = base.weights.as_array();
+    let mut w = base.weights;
     if let Some(patch) = &dto.weights {
-        let patch = [
-            patch.shortest_path,
-            patch.direction_change,
-            patch.parallel,
-            patch.walking_side,
-            patch.boundary,
-            patch.obstacle,
-        ];
-        for (slot, value) in w.iter_mut().zip(patch) {
-            if let Some(v) = value {
-                *slot = v;
-            }
-        }
+        w = w.zip(patch.components()).map(|(w, p)| p.unwrap_or(w));
     }
-    debug_assert_eq!(COMPONENT_KEYS.len(), w.len());
     Personality::new(
-        Weights::from_array(w),
+        w,
         dto.bias.unwrap_or(base.bias),
         dto.walking_side.unwrap_or(base.walking_side),
     )

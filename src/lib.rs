@@ -23,6 +23,7 @@
 
 pub mod api;
 pub mod cli;
+pub mod components;
 pub mod distribution;
 pub mod error;
 pub mod eval;

@@ -5,37 +5,19 @@
 //! `κ` by one factor, or shifting `b`, never changes the optimum), which is what
 //! lets one trained policy serve every personality inside its declared ranges.
 
-use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
+use std::borrow::Cow;
 
+use serde::{Deserialize, Serialize};
+use utoipa::openapi::RefOr;
+use utoipa::openapi::schema::{KnownFormat, ObjectBuilder, Schema, SchemaFormat, Type};
+use utoipa::{PartialSchema, ToSchema};
+
+pub use crate::components::COMPONENT_KEYS;
+use crate::components::{PerComponent, object_schema};
 use crate::error::ValidationError;
 
-/// The six reward weights, keyed as in the API.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct Weights {
-    /// κ1, on R1 (shortest path, including the bias).
-    pub shortest_path: f64,
-    /// κ2, on R2 (direction changes over 30°).
-    pub direction_change: f64,
-    /// κ3, on R3 (lateral movement).
-    pub parallel: f64,
-    /// κ4, on R4 (samples on the wrong side).
-    pub walking_side: f64,
-    /// κ5, on R5 (samples within 0.5 m of a wall).
-    pub boundary: f64,
-    /// κ6, on R6 (obstacle).
-    pub obstacle: f64,
-}
-
-/// The API keys of the six components, in the order of docs/model.md §4.
-pub const COMPONENT_KEYS: [&str; 6] = [
-    "shortest_path",
-    "direction_change",
-    "parallel",
-    "walking_side",
-    "boundary",
-    "obstacle",
-];
+/// The six reward weights `κ1..κ6`, keyed as in the API.
+pub type Weights = PerComponent<f64>;
 
 impl Weights {
     /// The authors' published weights, mapped onto docs/model.md §4.
@@ -48,31 +30,43 @@ impl Weights {
         obstacle: 0.1,
     };
 
-    pub fn as_array(&self) -> [f64; 6] {
-        [
-            self.shortest_path,
-            self.direction_change,
-            self.parallel,
-            self.walking_side,
-            self.boundary,
-            self.obstacle,
-        ]
-    }
-
-    pub fn from_array(a: [f64; 6]) -> Self {
-        Weights {
-            shortest_path: a[0],
-            direction_change: a[1],
-            parallel: a[2],
-            walking_side: a[3],
-            boundary: a[4],
-            obstacle: a[5],
-        }
-    }
+    /// What each weight multiplies, as the API documents it.
+    const DOCS: PerComponent<&'static str> = PerComponent {
+        shortest_path: "κ1, on R1 (shortest path, including the bias).",
+        direction_change: "κ2, on R2 (direction changes over 30°).",
+        parallel: "κ3, on R3 (lateral movement).",
+        walking_side: "κ4, on R4 (samples on the wrong side).",
+        boundary: "κ5, on R5 (samples within 0.5 m of a wall).",
+        obstacle: "κ6, on R6 (obstacle).",
+    };
 
     /// Every weight multiplied by `factor` (the optimum does not move).
     pub fn scaled(&self, factor: f64) -> Self {
-        Self::from_array(self.as_array().map(|w| w * factor))
+        self.map(|w| w * factor)
+    }
+}
+
+/// The `Weights` schema of the OpenAPI document: six required numbers, each
+/// with what it weighs.
+impl PartialSchema for Weights {
+    fn schema() -> RefOr<Schema> {
+        let number = |doc: &str| {
+            ObjectBuilder::new()
+                .schema_type(Type::Number)
+                .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
+                .description(Some(doc))
+                .into()
+        };
+        object_schema(
+            "The six reward weights, keyed as in the API.",
+            Weights::DOCS.map(number),
+        )
+    }
+}
+
+impl ToSchema for Weights {
+    fn name() -> Cow<'static, str> {
+        Cow::Borrowed("Weights")
     }
 }
 
@@ -120,7 +114,7 @@ impl Personality {
         walking_side: WalkingSide,
     ) -> Result<Self, ValidationError> {
         let mut e = ValidationError::new();
-        for (key, w) in COMPONENT_KEYS.iter().zip(weights.as_array()) {
+        for (key, &w) in weights.iter() {
             if !w.is_finite() || w < 0.0 {
                 e.push(
                     format!("/personality/weights/{key}"),

@@ -121,7 +121,7 @@ pub fn push_out(
         danger: 0.0,
     }; MAX_OBSTACLES];
     let mut n = 0;
-    for o in crate::optimizer::counting_obstacles(scene, p) {
+    for o in crate::reward::counting_obstacles(scene, p.weights.obstacle) {
         list[n] = *o;
         n += 1;
     }
@@ -225,7 +225,7 @@ pub fn snap_to_lines(
     band: f64,
     both_sides: bool,
 ) -> Option<[f64; FREE_NODES]> {
-    let w = p.weights.as_array();
+    let w = &p.weights;
     let good = match p.walking_side {
         WalkingSide::Left => -1.0,
         WalkingSide::Right => 1.0,
@@ -234,9 +234,12 @@ pub fn snap_to_lines(
     let mut v = *u;
     let mut moved = false;
     for x in v.iter_mut() {
-        let to = if w[3] > 0.0 && x.abs() < band && (both_sides || *x * good <= 0.0) {
+        let to = if w.walking_side > 0.0 && x.abs() < band && (both_sides || *x * good <= 0.0) {
             good * SNAP_EPS_M
-        } else if w[4] > 0.0 && (x.abs() - edge).abs() < band && (both_sides || x.abs() >= edge) {
+        } else if w.boundary > 0.0
+            && (x.abs() - edge).abs() < band
+            && (both_sides || x.abs() >= edge)
+        {
             x.signum() * (edge - SNAP_EPS_M)
         } else {
             continue;

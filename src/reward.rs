@@ -6,9 +6,13 @@
 //! optimiser and the trainer call [`total_reward`], which computes the same
 //! sums in the same order without building the breakdown.
 
-use serde::{Deserialize, Serialize};
-use utoipa::ToSchema;
+use std::borrow::Cow;
 
+use serde::{Deserialize, Serialize};
+use utoipa::openapi::{Ref, RefOr, schema::Schema};
+use utoipa::{PartialSchema, ToSchema};
+
+use crate::components::{PerComponent, object_schema};
 use crate::path::{
     FREE_NODES, N, NODE_COUNT, NODE_SPACING_M, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT,
     SEGMENT_COUNT, sample_of,
@@ -22,6 +26,28 @@ pub const DIRECTION_CHANGE_DEG: f64 = 30.0;
 pub const BOUNDARY_X_M: f64 = 4.5;
 /// The reward per sample outside the obstacle, times `d²` (R6).
 pub const OUTSIDE_OBSTACLE_REWARD: f64 = 0.01;
+
+/// Whether obstacle `o` can change the reward under the obstacle weight
+/// `obstacle_weight` (`κ6`, or a positive multiple of it such as the
+/// policy's ratio `ρ6`): danger > 0 and weight > 0. R6 is `κ6·Σ d²·…`, so
+/// any other obstacle adds exactly 0 to every path's reward; the optimiser,
+/// the repair and the policy's observation leave it out.
+#[inline]
+pub fn obstacle_counts(o: &Obstacle, obstacle_weight: f64) -> bool {
+    o.danger > 0.0 && obstacle_weight > 0.0
+}
+
+/// The obstacles of `scene` that can change the reward under
+/// `obstacle_weight` ([`obstacle_counts`]), in the scene's order.
+pub fn counting_obstacles(
+    scene: &Scene,
+    obstacle_weight: f64,
+) -> impl Iterator<Item = &Obstacle> + '_ {
+    scene
+        .obstacles()
+        .iter()
+        .filter(move |o| obstacle_counts(o, obstacle_weight))
+}
 
 /// Heaviside step, `θ(n) = 1` for `n ≥ 0`, as in the paper.
 #[inline]
@@ -59,14 +85,28 @@ impl Component {
 }
 
 /// The six components, keyed as in the API.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct Components {
-    pub shortest_path: Component,
-    pub direction_change: Component,
-    pub parallel: Component,
-    pub walking_side: Component,
-    pub boundary: Component,
-    pub obstacle: Component,
+pub type Components = PerComponent<Component>;
+
+/// The `Components` schema of the OpenAPI document: six required [`Component`]s.
+impl PartialSchema for Components {
+    fn schema() -> RefOr<Schema> {
+        let component = || Ref::from_schema_name(Component::name()).into();
+        object_schema(
+            "The six components, keyed as in the API.",
+            PerComponent::from_fn(|_| component()),
+        )
+    }
+}
+
+impl ToSchema for Components {
+    fn name() -> Cow<'static, str> {
+        Cow::Borrowed("Components")
+    }
+
+    fn schemas(schemas: &mut Vec<(String, RefOr<Schema>)>) {
+        schemas.push((Component::name().into(), Component::schema()));
+        Component::schemas(schemas);
+    }
 }
 
 /// The total reward `R = Σ κ_i R_i` with its breakdown.
@@ -115,12 +155,8 @@ pub struct Evaluation {
 /// The raw `R1..R6` of a path (unweighted; `R1` includes the bias).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RawRewards {
-    pub shortest_path: f64,
-    pub direction_change: f64,
-    pub parallel: f64,
-    pub walking_side: f64,
-    pub boundary: f64,
-    pub obstacle: f64,
+    /// `R1..R6`.
+    pub components: PerComponent<f64>,
     /// The smallest squared distance of a sample to each obstacle's centre,
     /// in the scene's order (slots past the obstacle count are `+∞`), for the
     /// clearance metrics.
@@ -289,24 +325,21 @@ pub fn raw_rewards(
     }
     let (r4, r5) = (-f64::from(wrong), -f64::from(boundary));
     RawRewards {
-        shortest_path: r1,
-        direction_change: r2,
-        parallel: r3,
-        walking_side: r4,
-        boundary: r5,
-        obstacle: r6,
+        components: PerComponent {
+            shortest_path: r1,
+            direction_change: r2,
+            parallel: r3,
+            walking_side: r4,
+            boundary: r5,
+            obstacle: r6,
+        },
         min_center_dist2_m2: min_dist2,
     }
 }
 
-fn weighted_total(raw: &RawRewards, p: &Personality) -> f64 {
-    let w = &p.weights;
-    w.shortest_path * raw.shortest_path
-        + w.direction_change * raw.direction_change
-        + w.parallel * raw.parallel
-        + w.walking_side * raw.walking_side
-        + w.boundary * raw.boundary
-        + w.obstacle * raw.obstacle
+/// `R = Σ κ_i R_i`, summed in the order of docs/model.md §4.
+fn weighted_total(raw: &PerComponent<f64>, p: &Personality) -> f64 {
+    p.weights.dot(raw)
 }
 
 /// The total reward of the path with free nodes `u`, computed faster for
@@ -385,14 +418,13 @@ pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_N
         }
         r6 += inside + outside as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
     }
-    let raw = RawRewards {
+    let raw = PerComponent {
         shortest_path: r1 + personality.bias,
         direction_change: r2,
         parallel: r3,
         walking_side: -(wrong as f64),
         boundary: -(boundary as f64),
         obstacle: r6,
-        min_center_dist2_m2: [f64::INFINITY; MAX_OBSTACLES],
     };
     weighted_total(&raw, personality)
 }
@@ -468,33 +500,33 @@ pub fn total_reward_and_distances(
     u: &[f64; FREE_NODES],
 ) -> (f64, [f64; MAX_OBSTACLES]) {
     let path = Path::from_free_nodes_unchecked(scene, u);
-    let raw = raw_rewards(
+    let rewards = raw_rewards(
         path.nodes(),
         scene.obstacles(),
         personality.bias,
         personality.walking_side,
     );
-    (weighted_total(&raw, personality), raw.min_center_dist2_m2)
+    (
+        weighted_total(&rewards.components, personality),
+        rewards.min_center_dist2_m2,
+    )
 }
 
 /// The breakdown and metrics of `path` in `scene` for `personality`.
 pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evaluation {
     let nodes = path.nodes();
-    let raw = raw_rewards(
+    let RawRewards {
+        components: raw,
+        min_center_dist2_m2,
+    } = raw_rewards(
         nodes,
         scene.obstacles(),
         personality.bias,
         personality.walking_side,
     );
-    let w = &personality.weights;
-    let components = Components {
-        shortest_path: Component::new(raw.shortest_path, w.shortest_path),
-        direction_change: Component::new(raw.direction_change, w.direction_change),
-        parallel: Component::new(raw.parallel, w.parallel),
-        walking_side: Component::new(raw.walking_side, w.walking_side),
-        boundary: Component::new(raw.boundary, w.boundary),
-        obstacle: Component::new(raw.obstacle, w.obstacle),
-    };
+    let components = raw
+        .zip(personality.weights)
+        .map(|(raw, weight)| Component::new(raw, weight));
     let length_m = (0..SEGMENT_COUNT)
         .map(|i| (nodes[i + 1] - nodes[i]).norm())
         .sum();
@@ -502,7 +534,7 @@ pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evalua
     let obstacle_clearances_m: Vec<f64> = scene
         .obstacles()
         .iter()
-        .zip(raw.min_center_dist2_m2)
+        .zip(min_center_dist2_m2)
         .map(|(o, d2)| d2.sqrt() - o.radius_m)
         .collect();
     let min_clearance_m = obstacle_clearances_m.iter().copied().reduce(f64::min);

@@ -17,7 +17,7 @@
 use serde_json::ser::{CompactFormatter, Formatter};
 
 use super::{ModelRef, PlanResponse, PlannerKind, SfmResultDto, TimedPoint};
-use crate::reward::{Component, Metrics, Reward};
+use crate::reward::{Metrics, Reward};
 
 /// Appends the JSON of `response` to `out`.
 pub fn write_plan_response(out: &mut Vec<u8>, response: &PlanResponse) {
@@ -103,18 +103,13 @@ fn write_points(out: &mut Vec<u8>, points: &[TimedPoint]) {
 }
 
 fn write_reward(out: &mut Vec<u8>, reward: &Reward) {
-    let c = &reward.components;
     number(out, br#"{"total":"#, reward.total);
-    let components: [(&[u8], &Component); 6] = [
-        (br#","components":{"shortest_path":"#, &c.shortest_path),
-        (br#","direction_change":"#, &c.direction_change),
-        (br#","parallel":"#, &c.parallel),
-        (br#","walking_side":"#, &c.walking_side),
-        (br#","boundary":"#, &c.boundary),
-        (br#","obstacle":"#, &c.obstacle),
-    ];
-    for (head, c) in components {
-        out.extend_from_slice(head);
+    out.extend_from_slice(br#","components":"#);
+    for (i, (key, c)) in reward.components.iter().enumerate() {
+        // The keys are plain identifiers: no escaping needed.
+        out.extend_from_slice(if i == 0 { b"{\"" } else { b",\"" });
+        out.extend_from_slice(key.as_bytes());
+        out.extend_from_slice(b"\":");
         number(out, br#"{"raw":"#, c.raw);
         number(out, br#","weight":"#, c.weight);
         number(out, br#","weighted":"#, c.weighted);
@@ -177,7 +172,7 @@ fn write_str(out: &mut Vec<u8>, s: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reward::Components;
+    use crate::reward::{Component, Components};
     use proptest::prelude::*;
     use std::sync::Arc;
 

@@ -207,10 +207,7 @@ impl ModelCard {
                 self.max_obstacles, now.version
             ));
         }
-        for (key, r) in crate::personality::COMPONENT_KEYS[1..]
-            .iter()
-            .zip(self.weight_ranges.as_array())
-        {
+        for (key, r) in self.weight_ranges.iter() {
             if !(r.min.is_finite() && r.max.is_finite() && 0.0 <= r.min && r.min <= r.max) {
                 return Err(format!(
                     "weight_ranges.{key} must satisfy 0 <= min <= max; got {}..{}",

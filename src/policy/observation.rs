@@ -24,9 +24,10 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::components::PerComponent;
 use crate::error::ValidationError;
 use crate::path::{FREE_NODES, node_y};
-use crate::personality::{COMPONENT_KEYS, Personality, WalkingSide, Weights};
+use crate::personality::{Personality, WalkingSide, Weights};
 use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, START_Y_M, Scene, WALL_X_M};
 
 /// The observation layout this build understands.
@@ -63,17 +64,15 @@ pub fn obs_layout() -> Vec<String> {
             names.push(format!("obstacle slot {slot} (by y): {f}"));
         }
     }
-    for key in &COMPONENT_KEYS[1..] {
+    for key in PerComponent::KEYS.without_shortest_path() {
         names.push(format!("rho_{key}/2"));
     }
     names
 }
 
-/// Whether an obstacle can change the reward for weight ratios `rho`:
-/// danger > 0 and obstacle weight > 0 (R6 is `κ6·Σ d²·…`).
-pub fn counts(o: &Obstacle, rho_obstacle: f64) -> bool {
-    o.danger > 0.0 && rho_obstacle > 0.0
-}
+/// Whether an obstacle can change the reward for weight ratio
+/// `rho_obstacle` (the one rule of [`crate::reward::obstacle_counts`]).
+pub use crate::reward::obstacle_counts as counts;
 
 /// The obstacles of `scene` that can change the reward for `personality`,
 /// in slot order (along the corridor: by `y`, then `x`, then the client's
@@ -85,11 +84,9 @@ pub fn counting_obstacles(scene: &Scene, rho_obstacle: f64) -> ([Obstacle; MAX_O
         danger: 0.0,
     }); MAX_OBSTACLES];
     let mut n = 0;
-    for o in scene.obstacles() {
-        if counts(o, rho_obstacle) {
-            out[n] = *o;
-            n += 1;
-        }
+    for o in crate::reward::counting_obstacles(scene, rho_obstacle) {
+        out[n] = *o;
+        n += 1;
     }
     // A stable sort keeps the client's order among equal (y, x).
     out[..n].sort_by(|a, b| {
@@ -104,24 +101,20 @@ pub fn counting_obstacles(scene: &Scene, rho_obstacle: f64) -> ([Obstacle; MAX_O
 /// How many obstacles of `scene` count for personality `p` (see [`counts`]).
 pub fn counting_obstacle_count(scene: &Scene, p: &Personality) -> usize {
     let rho_obstacle = weight_ratios(&p.weights).map_or(0.0, |r| r[4]);
-    scene
-        .obstacles()
-        .iter()
-        .filter(|o| counts(o, rho_obstacle))
-        .count()
+    crate::reward::counting_obstacles(scene, rho_obstacle).count()
 }
 
 /// The ratio `ρ_i` of each of the five non-`shortest_path` weights to the
 /// default ratio, or `None` when `κ_1 = 0` (no ratio exists).
 pub fn weight_ratios(w: &Weights) -> Option<[f64; 5]> {
-    let d = Weights::DEFAULT.as_array();
-    let a = w.as_array();
-    if a[0] <= 0.0 {
+    let d = Weights::DEFAULT;
+    if w.shortest_path <= 0.0 {
         return None;
     }
-    Some(std::array::from_fn(|i| {
-        (a[i + 1] / a[0]) / (d[i + 1] / d[0])
-    }))
+    let rho = w
+        .zip(d)
+        .map(|(w_i, d_i)| (w_i / w.shortest_path) / (d_i / d.shortest_path));
+    Some(rho.without_shortest_path())
 }
 
 /// The declared range of each ratio `ρ_i` a model was trained for (model card).
@@ -142,6 +135,7 @@ pub struct WeightRanges {
 }
 
 impl WeightRanges {
+    /// The ranges in the order of the ratios `ρ_2..ρ_6`.
     pub fn as_array(&self) -> [RatioRange; 5] {
         [
             self.direction_change,
@@ -150,6 +144,14 @@ impl WeightRanges {
             self.boundary,
             self.obstacle,
         ]
+    }
+
+    /// Each range with its weight's API key, in the order of the ratios.
+    pub fn iter(&self) -> impl Iterator<Item = (&'static str, RatioRange)> {
+        PerComponent::KEYS
+            .without_shortest_path()
+            .into_iter()
+            .zip(self.as_array())
     }
 
     /// Checks a personality against the ranges; errors name
@@ -164,21 +166,21 @@ impl WeightRanges {
             ));
         };
         let mut e = ValidationError::new();
-        let d = Weights::DEFAULT.as_array();
-        for (i, range) in self.as_array().iter().enumerate() {
+        let d = Weights::DEFAULT;
+        let scale = p.weights.shortest_path / d.shortest_path;
+        let (d, w) = (d.without_shortest_path(), p.weights.without_shortest_path());
+        for (i, (key, range)) in self.iter().enumerate() {
             let r = rho[i];
             if !(range.min..=range.max).contains(&r) {
-                let key = COMPONENT_KEYS[i + 1];
-                let scale = p.weights.shortest_path / d[0];
                 e.push(
                     format!("/personality/weights/{key}"),
                     format!(
                         "model {model_id:?} was trained for {key} between {:.6} and {:.6} at this shortest_path weight ({}-{} x the default ratio {key}/shortest_path); got {}. Bring it into that range, or use \"planner\": \"optimizer\", which plans any personality",
-                        range.min * d[i + 1] * scale,
-                        range.max * d[i + 1] * scale,
+                        range.min * d[i] * scale,
+                        range.max * d[i] * scale,
                         range.min,
                         range.max,
-                        p.weights.as_array()[i + 1]
+                        w[i]
                     ),
                 );
             }

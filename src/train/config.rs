@@ -266,7 +266,7 @@ impl PpoConfig {
         if self.max_attempts == 0 {
             bad.push("max_attempts must be at least 1".into());
         }
-        for r in self.weight_ranges.as_array() {
+        for (_, r) in self.weight_ranges.iter() {
             if !(r.min >= 0.0 && r.max >= r.min && r.max.is_finite()) {
                 bad.push(format!("bad weight range {}..{}", r.min, r.max));
             }

@@ -1,0 +1,322 @@
+//! The `optimizer` planner: a per-request numerical optimiser of the total
+//! reward over the ten free nodes `u_1..u_10` (docs/model.md §7), the reference optimum
+//! that the policy is measured against.
+//!
+//! Design. The reward of docs/model.md §4 is a *chain*: every term depends on one
+//! segment (R1, R3 and the samples of R4–R6 that lie on it, two neighbouring
+//! nodes) or on one turn (R2, three neighbouring nodes). It has Heaviside steps
+//! (wrong-side, boundary and direction-change counts, the obstacle's edge), so
+//! it is optimised without gradients, in four phases:
+//!
+//! 1. **Global grid.** Dynamic programming over the chain finds the best path
+//!    whose nodes lie on a grid across the corridor (`grid_step_m`), exactly,
+//!    in `O(11·G³)` for `G` grid points.
+//! 2. **Starts.** Beside that, the straight line S→G, the caller's seeds (e.g.
+//!    the policy's path), detours passing each side of the obstacle, and the
+//!    straight line pushed onto the preferred walking side.
+//! 3. **Polish.** Each start is improved by a shrinking *box search*: the same
+//!    dynamic programme over five candidates per node (`u_k + {0, ±h, ±2h}`),
+//!    which moves any subset of nodes jointly; `h` halves whenever the box
+//!    holds nothing better, down to `polish_min_step_m`. This walks along the
+//!    Heaviside edges where the optimum usually sits.
+//! 4. **Restarts.** The cross-entropy method restarted from the best distinct
+//!    local optima (and from random paths, if asked), each result polished
+//!    again.
+//!
+//! The search scores paths with an internal chain form of the reward whose
+//! samples are bit-identical to docs/model.md §3; the reported total is recomputed by
+//! [`total_reward`]. Deterministic for a given seed.
+//!
+//! Rooms: `chain.rs` holds the chain form of the reward, `dp.rs` the dynamic
+//! programme over it, `starts.rs` phase 2's heuristic starts and `search.rs`
+//! the polish and the CEM restarts; this file runs the four phases.
+
+mod chain;
+mod dp;
+mod search;
+mod starts;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::path::{FREE_NODES, SEGMENT_COUNT};
+use crate::personality::Personality;
+use crate::reward::total_reward;
+use crate::scene::{Scene, WALL_X_M};
+use chain::Chain;
+use dp::Dp;
+use search::{cem, polish};
+use starts::heuristic_starts;
+
+/// Settings of the optimiser. [`OptimizerConfig::default`] answers one query
+/// in a few milliseconds; [`OptimizerConfig::thorough`] spends far more for
+/// reference optima.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OptimizerConfig {
+    /// Seed of the random sampler (CEM restarts and random starts).
+    pub seed: u64,
+    /// Spacing of the global grid, metres (0.06 → 168 points across the corridor).
+    pub grid_step_m: f64,
+    /// Largest step of the box-search polish, metres.
+    pub polish_max_step_m: f64,
+    /// The polish stops once its step falls below this, metres.
+    pub polish_min_step_m: f64,
+    /// Global grids: grid `g` (from 0) has spacing
+    /// `grid_step_m·(1 + grid_growth·g)`.
+    /// Their optima differ where the best path hangs on a Heaviside edge, so
+    /// each is polished.
+    pub grids: usize,
+    /// See [`OptimizerConfig::grids`].
+    pub grid_growth: f64,
+    /// Heuristic starts polished besides the grid optima and the caller's
+    /// seeds (best first).
+    pub polished_starts: usize,
+    /// CEM restarts from the best distinct local optima.
+    pub restarts: usize,
+    /// Extra CEM restarts from uniformly random paths.
+    pub random_restarts: usize,
+    /// Candidates sampled per CEM iteration.
+    pub population: usize,
+    /// Best candidates kept to refit the CEM sampling distribution.
+    pub elite: usize,
+    /// Iterations per CEM restart.
+    pub iterations: usize,
+    /// Initial standard deviation of each node in a CEM restart, metres.
+    pub initial_sigma_m: f64,
+}
+
+impl Default for OptimizerConfig {
+    fn default() -> Self {
+        OptimizerConfig {
+            seed: 0x5eed,
+            grid_step_m: 0.06,
+            polish_max_step_m: 0.5,
+            polish_min_step_m: 1e-6,
+            grids: 6,
+            grid_growth: 0.37,
+            polished_starts: 2,
+            restarts: 2,
+            random_restarts: 0,
+            population: 24,
+            elite: 6,
+            iterations: 15,
+            initial_sigma_m: 0.5,
+        }
+    }
+}
+
+impl OptimizerConfig {
+    /// A much longer search (finer grid, every start polished, many CEM
+    /// restarts, random ones too) for reference optima and checks.
+    pub fn thorough(seed: u64) -> Self {
+        // Each seed gets its own grid (167–250 intervals), so runs differ in
+        // their grid optimum as well as in their random restarts.
+        let jitter = (seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64;
+        OptimizerConfig {
+            seed,
+            grid_step_m: 0.04 + 0.02 * jitter,
+            polish_max_step_m: 1.0,
+            polish_min_step_m: 1e-8,
+            grids: 4,
+            grid_growth: 0.5,
+            polished_starts: usize::MAX,
+            restarts: 8,
+            random_restarts: 8,
+            population: 64,
+            elite: 8,
+            iterations: 60,
+            initial_sigma_m: 1.0,
+        }
+    }
+}
+
+/// The best path found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Optimum {
+    pub free_nodes: [f64; FREE_NODES],
+    /// Its total reward, [`total_reward`] of `free_nodes`.
+    pub total: f64,
+    /// Work spent, in whole-path reward evaluations (segment evaluations / 11).
+    pub evaluations: usize,
+}
+
+/// Maximises the total reward of docs/model.md §4 for `scene` and `personality`.
+/// `seeds` are extra starting paths (e.g. the policy's); values outside the
+/// corridor are clamped into it.
+pub fn optimize(
+    scene: &Scene,
+    personality: &Personality,
+    seeds: &[[f64; FREE_NODES]],
+    config: &OptimizerConfig,
+) -> Optimum {
+    optimize_until(scene, personality, seeds, config, &|| false)
+}
+
+/// As [`optimize`], asking `stop` between the grids, the polishes and the
+/// restarts (each well under a millisecond at the default settings) and
+/// returning the best path so far once it says yes: a server stops the
+/// work of a request nobody waits for any more.
+pub fn optimize_until(
+    scene: &Scene,
+    personality: &Personality,
+    seeds: &[[f64; FREE_NODES]],
+    config: &OptimizerConfig,
+    stop: &dyn Fn() -> bool,
+) -> Optimum {
+    let chain = Chain::new(scene, personality);
+    let mut work = Dp::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+
+    // Phase 1: the optima of the global grids.
+    let mut starts: Vec<[f64; FREE_NODES]> = (0..config.grids.max(1))
+        .take_while(|_| !stop())
+        .map(|g| {
+            let grid = grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
+            work.solve_grid(&chain, &grid, grid[1] - grid[0]).0
+        })
+        .collect();
+    // Phase 2: the caller's seeds, and the best few heuristic starts.
+    starts.extend(seeds.iter().map(|s| s.map(clamp_x)));
+    let mut others: Vec<([f64; FREE_NODES], f64)> = heuristic_starts(scene, personality)
+        .into_iter()
+        .map(|u| (u, chain.value(&u)))
+        .collect();
+    others.sort_by(|a, b| b.1.total_cmp(&a.1));
+    starts.extend(others.iter().take(config.polished_starts).map(|(u, _)| *u));
+
+    // Phase 3: polish every distinct start.
+    let mut optima: Vec<([f64; FREE_NODES], f64)> = Vec::new();
+    for (i, u) in starts.iter().enumerate() {
+        if starts[..i].iter().any(|o| same_path(o, u)) {
+            continue;
+        }
+        if stop() && !optima.is_empty() {
+            break;
+        }
+        optima.push(polish(&chain, &mut work, *u, config));
+    }
+    optima.sort_by(|a, b| b.1.total_cmp(&a.1));
+    optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+
+    // Phase 4: CEM restarts from the best local optima and random paths.
+    let mut restarts: Vec<([f64; FREE_NODES], f64)> = optima
+        .iter()
+        .cycle()
+        .take(config.restarts.min(optima.len() * 2))
+        .map(|o| (o.0, config.initial_sigma_m))
+        .collect();
+    for _ in 0..config.random_restarts {
+        let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-WALL_X_M..=WALL_X_M));
+        restarts.push((u, 2.0 * config.initial_sigma_m));
+    }
+    for (mean, sigma) in restarts {
+        if stop() {
+            break;
+        }
+        let found = cem(&chain, mean, sigma, config, &mut rng);
+        optima.push(polish(&chain, &mut work, found, config));
+    }
+
+    // The winner, scored exactly.
+    let mut best = Optimum {
+        free_nodes: optima[0].0,
+        total: f64::NEG_INFINITY,
+        evaluations: 0,
+    };
+    for (u, _) in &optima {
+        let total = total_reward(scene, personality, u);
+        if total > best.total {
+            best.total = total;
+            best.free_nodes = *u;
+        }
+    }
+    best.evaluations = (chain.segment_evaluations.get() + 10 * optima.len()) / SEGMENT_COUNT;
+    best
+}
+
+fn clamp_x(x: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-WALL_X_M, WALL_X_M)
+    }
+}
+
+fn same_path(a: &[f64; FREE_NODES], b: &[f64; FREE_NODES]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9)
+}
+
+/// Grid points from -5 to 5 with spacing about `step` (both walls included).
+fn grid_points(step: f64) -> Vec<f64> {
+    let n = ((2.0 * WALL_X_M / step.max(1e-3)).round() as usize).max(2);
+    (0..=n)
+        .map(|i| -WALL_X_M + 2.0 * WALL_X_M * i as f64 / n as f64)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::path::straight_free_nodes;
+    use crate::personality::{Preset, Weights};
+    use crate::scene::Obstacle;
+
+    /// Scenes without, with one and with a wall-side obstacle.
+    pub(super) fn scenes() -> Vec<Scene> {
+        vec![
+            Scene::new(-1.0, -2.0, &[]).unwrap(),
+            Scene::new(-1.0, -2.0, &[Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap()]).unwrap(),
+            Scene::new(3.0, 4.5, &[Obstacle::new(4.0, -3.0, 2.0, 1.0).unwrap()]).unwrap(),
+        ]
+    }
+
+    #[test]
+    fn without_an_obstacle_the_default_walker_keeps_left_on_a_straight_line() {
+        let scene = scenes()[0];
+        let best = optimize(
+            &scene,
+            &Preset::Default.personality(),
+            &[],
+            &OptimizerConfig::default(),
+        );
+        // Start and goal on the left: the straight line is optimal.
+        let straight = straight_free_nodes(&scene);
+        for (a, b) in best.free_nodes.iter().zip(straight) {
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+        }
+        assert_eq!(
+            best.total,
+            total_reward(&scene, &Preset::Default.personality(), &best.free_nodes)
+        );
+    }
+
+    #[test]
+    fn a_dangerous_obstacle_on_the_line_is_avoided() {
+        let scene = scenes()[1];
+        let p = Personality {
+            weights: Weights {
+                obstacle: 0.3,
+                ..Weights::DEFAULT
+            },
+            ..Preset::Default.personality()
+        };
+        let best = optimize(&scene, &p, &[], &OptimizerConfig::default());
+        let path = crate::path::Path::from_free_nodes(&scene, &best.free_nodes).unwrap();
+        let e = crate::reward::evaluate(&scene, &p, &path);
+        assert!(e.metrics.min_clearance_m.unwrap() >= 0.0);
+        assert!(best.total > total_reward(&scene, &p, &straight_free_nodes(&scene)) + 0.1);
+    }
+
+    #[test]
+    fn seeds_outside_the_corridor_are_clamped() {
+        let scene = scenes()[0];
+        let best = optimize(
+            &scene,
+            &Preset::Default.personality(),
+            &[[f64::NAN, 9.0, -9.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
+            &OptimizerConfig::default(),
+        );
+        assert!(best.free_nodes.iter().all(|x| x.abs() <= 5.0));
+        assert!(best.total.is_finite());
+    }
+}
