@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::object_only;
+use crate::components::PerComponent;
 use crate::personality::{Preset, WalkingSide, Weights};
 
 /// Single weights to override on top of the preset; left-out keys keep the preset's value.
@@ -29,6 +30,20 @@ pub struct WeightsPatch {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(minimum = 0.0, maximum = 1e6)]
     pub obstacle: Option<f64>,
+}
+
+impl WeightsPatch {
+    /// The overrides per component (`None`: keep the preset's weight).
+    pub fn components(&self) -> PerComponent<Option<f64>> {
+        PerComponent {
+            shortest_path: self.shortest_path,
+            direction_change: self.direction_change,
+            parallel: self.parallel,
+            walking_side: self.walking_side,
+            boundary: self.boundary,
+            obstacle: self.obstacle,
+        }
+    }
 }
 
 /// A personality: a preset (default `default`) with optional overrides.

@@ -3,7 +3,7 @@
 
 use crate::api::personality::PersonalityDto;
 use crate::error::ValidationError;
-use crate::personality::{COMPONENT_KEYS, Personality, Preset, Weights, check_speed};
+use crate::personality::{Personality, Preset, check_speed};
 
 /// The personality of a request: the preset (default `default`) with overrides.
 pub fn parse_personality(dto: Option<&PersonalityDto>) -> Result<Personality, ValidationError> {
@@ -12,25 +12,12 @@ pub fn parse_personality(dto: Option<&PersonalityDto>) -> Result<Personality, Va
     };
     let preset = parse_preset(dto)?;
     let base = preset.personality();
-    let mut w = base.weights.as_array();
+    let mut w = base.weights;
     if let Some(patch) = &dto.weights {
-        let patch = [
-            patch.shortest_path,
-            patch.direction_change,
-            patch.parallel,
-            patch.walking_side,
-            patch.boundary,
-            patch.obstacle,
-        ];
-        for (slot, value) in w.iter_mut().zip(patch) {
-            if let Some(v) = value {
-                *slot = v;
-            }
-        }
+        w = w.zip(patch.components()).map(|(w, p)| p.unwrap_or(w));
     }
-    debug_assert_eq!(COMPONENT_KEYS.len(), w.len());
     Personality::new(
-        Weights::from_array(w),
+        w,
         dto.bias.unwrap_or(base.bias),
         dto.walking_side.unwrap_or(base.walking_side),
     )
