@@ -6,9 +6,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::answer::TimedPoint;
-use super::object_only;
-use super::personality::PersonalityDto;
-use super::scene::{EndPoint, FrameDto, ObstacleDto, goal_schema, start_schema};
+use super::scene::scene_request;
 use crate::reward::{Metrics, Reward};
 
 /// Which planner produces `path`.
@@ -30,67 +28,28 @@ fn is_true(b: &bool) -> bool {
     *b
 }
 
-/// `POST /v1/plan`: plan one walker's path.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct PlanRequest {
-    /// Where the corridor sits in the world; with it every point in and out
-    /// is a world point. Left out: the corridor frame.
-    #[serde(
-        default,
-        deserialize_with = "object_only::opt_object",
-        skip_serializing_if = "Option::is_none"
-    )]
-    pub frame: Option<FrameDto>,
-    #[serde(deserialize_with = "object_only::object")]
-    #[schema(schema_with = start_schema)]
-    pub start: EndPoint,
-    #[serde(deserialize_with = "object_only::object")]
-    #[schema(schema_with = goal_schema)]
-    pub goal: EndPoint,
-    /// A single obstacle: the one-element form of `obstacles`. Give one form
-    /// or the other; a request with both is refused (422 naming `/obstacle`).
-    /// Errors about it are named `/obstacle/...`.
-    #[serde(
-        default,
-        deserialize_with = "object_only::opt_object",
-        skip_serializing_if = "Option::is_none"
-    )]
-    pub obstacle: Option<ObstacleDto>,
-    /// The scene's obstacles: up to 16, in the client's order, which every
-    /// answer keeps (`metrics.obstacle_clearances_m` has one entry per
-    /// obstacle, in this order; errors name an entry as `/obstacles/3/...`).
-    /// The reward's obstacle term adds up over all of them. Left out, `null`
-    /// or `[]`: no obstacles. The policy planner takes only as many obstacles
-    /// of danger above 0 as its model declares (`max_obstacles` in
-    /// `GET /v1/models`); the optimiser takes any number.
-    #[serde(
-        default,
-        deserialize_with = "object_only::opt_objects",
-        skip_serializing_if = "Option::is_none"
-    )]
-    #[schema(max_items = 16)]
-    pub obstacles: Option<Vec<ObstacleDto>>,
-    #[serde(
-        default,
-        deserialize_with = "object_only::opt_object",
-        skip_serializing_if = "Option::is_none"
-    )]
-    pub personality: Option<PersonalityDto>,
-    /// `policy` (default) or `optimizer`.
-    #[serde(default)]
-    pub planner: PlannerKind,
-    /// Also run the Social Force Model baseline and return it under `sfm`.
-    #[serde(default)]
-    pub sfm: bool,
-    /// With `sfm`: `false` leaves the simulated `trajectory` (about 27 kB of JSON) out of the `sfm` answer; its 12-point path, reward and metrics stay.
-    #[serde(default = "yes", skip_serializing_if = "is_true")]
-    #[schema(default = true)]
-    pub sfm_trajectory: bool,
-    /// A model id from `GET /v1/models` (policy planner only); default: the server's default model.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    #[schema(min_length = 1, max_length = 128)]
-    pub model: Option<String>,
+// The body opens with the six scene fields (frame, start, goal, obstacle,
+// obstacles, personality) that `scene_request!` writes.
+scene_request! {
+    /// `POST /v1/plan`: plan one walker's path.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+    #[serde(deny_unknown_fields)]
+    pub struct PlanRequest {
+        /// `policy` (default) or `optimizer`.
+        #[serde(default)]
+        pub planner: PlannerKind,
+        /// Also run the Social Force Model baseline and return it under `sfm`.
+        #[serde(default)]
+        pub sfm: bool,
+        /// With `sfm`: `false` leaves the simulated `trajectory` (about 27 kB of JSON) out of the `sfm` answer; its 12-point path, reward and metrics stay.
+        #[serde(default = "yes", skip_serializing_if = "is_true")]
+        #[schema(default = true)]
+        pub sfm_trajectory: bool,
+        /// A model id from `GET /v1/models` (policy planner only); default: the server's default model.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[schema(min_length = 1, max_length = 128)]
+        pub model: Option<String>,
+    }
 }
 
 /// The model that planned a path.

@@ -1,11 +1,16 @@
 //! The scene of a request: its start and goal, its obstacles, the points of a
 //! path sent in, and the world frame they may be given in, as the client
 //! writes them (docs/model.md §11), with their OpenAPI schemas.
+//!
+//! [`scene_request!`] writes the six fields a plan and an evaluation share
+//! (frame, start, goal, obstacle, obstacles, personality) once;
+//! [`ScenePart`] borrows them for the one parser of that part.
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::object_only;
+use super::personality::PersonalityDto;
 use crate::scene::{GOAL_Y_M, Point, START_Y_M};
 
 /// A start or goal. In the corridor frame `y` may be left out (it is -12 for
@@ -151,4 +156,100 @@ pub(super) fn start_schema() -> utoipa::openapi::schema::Object {
 
 pub(super) fn goal_schema() -> utoipa::openapi::schema::Object {
     end_point_schema("goal", GOAL_Y_M)
+}
+
+/// Declares a request type whose body opens with the six fields of its scene
+/// (`frame`, `start`, `goal`, `obstacle`, `obstacles`, `personality`),
+/// written once here, followed by the type's own fields; it also gives the
+/// type `scene_part()`, the [`ScenePart`] that one parser reads for every such
+/// request.
+///
+/// Why not a `#[serde(flatten)]` struct: serde reads a flattened struct
+/// through its buffered `Content`, where `deny_unknown_fields`, the
+/// object-only readers and serde_path_to_error's pointers do not reach, and
+/// utoipa writes it as an `allOf`: the problem documents and the OpenAPI
+/// document would change. The derives here see the same struct as if the
+/// six fields were written out in it.
+macro_rules! scene_request {
+    (
+        $(#[$meta:meta])*
+        pub struct $name:ident {
+            $($(#[$field_meta:meta])* pub $field:ident: $ty:ty,)*
+        }
+    ) => {
+        $(#[$meta])*
+        pub struct $name {
+            /// Where the corridor sits in the world; with it every point in and out
+            /// is a world point. Left out: the corridor frame.
+            #[serde(
+                default,
+                deserialize_with = "crate::api::object_only::opt_object",
+                skip_serializing_if = "Option::is_none"
+            )]
+            pub frame: Option<crate::api::FrameDto>,
+            #[serde(deserialize_with = "crate::api::object_only::object")]
+            #[schema(schema_with = crate::api::scene::start_schema)]
+            pub start: crate::api::EndPoint,
+            #[serde(deserialize_with = "crate::api::object_only::object")]
+            #[schema(schema_with = crate::api::scene::goal_schema)]
+            pub goal: crate::api::EndPoint,
+            /// A single obstacle: the one-element form of `obstacles`. Give one form
+            /// or the other; a request with both is refused (422 naming `/obstacle`).
+            /// Errors about it are named `/obstacle/...`.
+            #[serde(
+                default,
+                deserialize_with = "crate::api::object_only::opt_object",
+                skip_serializing_if = "Option::is_none"
+            )]
+            pub obstacle: Option<crate::api::ObstacleDto>,
+            /// The scene's obstacles: up to 16, in the client's order, which every
+            /// answer keeps (`metrics.obstacle_clearances_m` has one entry per
+            /// obstacle, in this order; errors name an entry as `/obstacles/3/...`).
+            /// The reward's obstacle term adds up over all of them. Left out, `null`
+            /// or `[]`: no obstacles. The policy planner takes only as many obstacles
+            /// of danger above 0 as its model declares (`max_obstacles` in
+            /// `GET /v1/models`); the optimiser takes any number.
+            #[serde(
+                default,
+                deserialize_with = "crate::api::object_only::opt_objects",
+                skip_serializing_if = "Option::is_none"
+            )]
+            #[schema(max_items = 16)]
+            pub obstacles: Option<Vec<crate::api::ObstacleDto>>,
+            #[serde(
+                default,
+                deserialize_with = "crate::api::object_only::opt_object",
+                skip_serializing_if = "Option::is_none"
+            )]
+            pub personality: Option<crate::api::PersonalityDto>,
+            $($(#[$field_meta])* pub $field: $ty,)*
+        }
+
+        impl $name {
+            /// The scene part of this request, borrowed.
+            pub(crate) fn scene_part(&self) -> crate::api::scene::ScenePart<'_> {
+                crate::api::scene::ScenePart {
+                    frame: self.frame.as_ref(),
+                    start: &self.start,
+                    goal: &self.goal,
+                    obstacle: self.obstacle.as_ref(),
+                    obstacles: self.obstacles.as_deref(),
+                    personality: self.personality.as_ref(),
+                }
+            }
+        }
+    };
+}
+pub(super) use scene_request;
+
+/// The scene part of a request (the fields [`scene_request!`] writes),
+/// borrowed: what a plan and an evaluation are parsed from alike.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ScenePart<'a> {
+    pub frame: Option<&'a FrameDto>,
+    pub start: &'a EndPoint,
+    pub goal: &'a EndPoint,
+    pub obstacle: Option<&'a ObstacleDto>,
+    pub obstacles: Option<&'a [ObstacleDto]>,
+    pub personality: Option<&'a PersonalityDto>,
 }

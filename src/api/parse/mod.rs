@@ -3,7 +3,9 @@
 //! which collects *every* problem with a JSON pointer and a message that says
 //! how to fix it.
 //!
-//! The parts: the scene ([`scene`]) and the walker ([`personality`]).
+//! A plan and an evaluation open alike, with the scene part both requests
+//! carry ([`parse_scene_part`]): the frame, the scene ([`scene`]) and the
+//! walker ([`personality`]).
 
 mod personality;
 mod scene;
@@ -17,26 +19,44 @@ use super::batch::BatchRequest;
 use super::evaluate::EvaluateRequest;
 use super::plan::PlanRequest;
 use super::query::{EvaluateQuery, PlanQuery};
-use super::scene::PointDto;
+use super::scene::{PointDto, ScenePart};
 use crate::error::ValidationError;
 use crate::frame::{Frame, LINE_TOLERANCE_M};
 use crate::path::{NODE_COUNT, Path, node_y};
+use crate::personality::Personality;
 use crate::scene::Scene;
+
+/// The scene part of a request parsed, before the request's own fields: the
+/// frame, then the scene and the walker each with its own errors, which the
+/// caller collects in its order among its own.
+struct SceneParsed {
+    frame: Option<Frame>,
+    scene: Result<Scene, ValidationError>,
+    walker: Result<(Personality, f64), ValidationError>,
+}
+
+/// Parses the scene part of a plan or an evaluation. Without a valid frame
+/// the points mean nothing: the frame's errors are then the whole answer.
+fn parse_scene_part(r: ScenePart<'_>) -> Result<SceneParsed, ValidationError> {
+    let frame = parse_frame(r.frame)?;
+    let scene = parse_scene(frame.as_ref(), r.start, r.goal, r.obstacle, r.obstacles);
+    let walker = parse_walker(r.personality);
+    Ok(SceneParsed {
+        frame,
+        scene,
+        walker,
+    })
+}
 
 impl TryFrom<&PlanRequest> for PlanQuery {
     type Error = ValidationError;
 
     fn try_from(r: &PlanRequest) -> Result<Self, ValidationError> {
-        // Without a valid frame the points mean nothing: report the frame alone.
-        let frame = parse_frame(r.frame.as_ref())?;
-        let scene = parse_scene(
-            frame.as_ref(),
-            &r.start,
-            &r.goal,
-            r.obstacle.as_ref(),
-            r.obstacles.as_deref(),
-        );
-        let walker = parse_walker(r.personality.as_ref());
+        let SceneParsed {
+            frame,
+            scene,
+            walker,
+        } = parse_scene_part(r.scene_part())?;
         let mut e = ValidationError::new();
         if let Some(m) = &r.model
             && (m.is_empty() || m.len() > 128)
@@ -114,15 +134,11 @@ impl TryFrom<&EvaluateRequest> for EvaluateQuery {
     type Error = ValidationError;
 
     fn try_from(r: &EvaluateRequest) -> Result<Self, ValidationError> {
-        let frame = parse_frame(r.frame.as_ref())?;
-        let scene = parse_scene(
-            frame.as_ref(),
-            &r.start,
-            &r.goal,
-            r.obstacle.as_ref(),
-            r.obstacles.as_deref(),
-        );
-        let walker = parse_walker(r.personality.as_ref());
+        let SceneParsed {
+            frame,
+            scene,
+            walker,
+        } = parse_scene_part(r.scene_part())?;
         let mut e = ValidationError::new();
         let path = if r.path.len() != NODE_COUNT {
             e.push(
