@@ -9,10 +9,11 @@ use std::path::Path as FsPath;
 
 use anyhow::{Context, Result, bail};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::scene::{GOAL_Y_M, START_Y_M, Scene, WALL_X_M};
+use crate::scene::{GOAL_Y_M, Obstacle, START_Y_M, Scene, WALL_X_M};
 
 /// Colour of the policy's path.
 pub const POLICY_COLOR: RGBColor = RGBColor(31, 119, 180);
@@ -68,6 +69,10 @@ pub fn draw_scene(out: &FsPath, scene: &Scene, paths: &[PlotPath], title: &str) 
 }
 
 /// Draws onto any plotters drawing area (so callers can tile panels).
+///
+/// Back to front: the corridor's axes, walls, start and goal lines, the
+/// obstacles, the paths, the start and goal markers, the obstacles' index
+/// badges; then the legend beside the corridor.
 pub fn draw_on<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     scene: &Scene,
@@ -80,9 +85,35 @@ where
     root.fill(&WHITE).map_err(err)?;
     let (w, _) = root.dim_in_pixel();
     let (area, legend_area) = root.split_horizontally(w.saturating_sub(LEGEND_PX));
-    let mut legend: Vec<(String, RGBColor, LegendKind)> = Vec::new();
-    let (title, title_px) = fitted_title(&area, title);
-    let mut chart = ChartBuilder::on(&area)
+    let mut chart = corridor_chart(&area, title)?;
+    draw_walls_and_lines(&mut chart)?;
+    let obstacles = scene.obstacles();
+    draw_obstacles(&mut chart, obstacles)?;
+    let mut legend = obstacle_legend(obstacles);
+    legend.extend(draw_paths(&mut chart, paths)?);
+    draw_start_and_goal(&mut chart, scene)?;
+    if obstacles.len() > 1 {
+        draw_badges(root, &chart, obstacles)?;
+    }
+    draw_legend(&legend_area, &legend)
+}
+
+/// A chart in corridor metres, one metre of margin around walls, start and goal lines.
+type CorridorChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One entry of the legend: its label, colour and how it is drawn.
+type LegendEntry = (String, RGBColor, LegendKind);
+
+/// The chart of the corridor in `area`, its title fitted, axes and grid drawn.
+fn corridor_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<CorridorChart<'a, DB>>
+where
+    DB::ErrorType: 'static,
+{
+    let (title, title_px) = fitted_title(area, title);
+    let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", title_px))
         .margin(10)
         .x_label_area_size(30)
@@ -103,7 +134,14 @@ where
         .bold_line_style(BLACK.mix(0.06))
         .draw()
         .map_err(err)?;
-    // Walls, start and goal lines.
+    Ok(chart)
+}
+
+/// The walls, and the start and goal lines with their labels.
+fn draw_walls_and_lines<DB: DrawingBackend>(chart: &mut CorridorChart<DB>) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     for x in [-WALL_X_M, WALL_X_M] {
         chart
             .draw_series(LineSeries::new(
@@ -129,24 +167,19 @@ where
             )))
             .map_err(err)?;
     }
-    // Every obstacle, shaded by its danger: all the discs first, then all the
-    // outlines, so that where discs overlap each one's edge still shows.
-    let obstacles = scene.obstacles();
-    let several = obstacles.len() > 1;
-    let rings: Vec<Vec<(f64, f64)>> = obstacles
-        .iter()
-        .map(|o| {
-            (0..=96)
-                .map(|k| {
-                    let a = k as f64 / 96.0 * std::f64::consts::TAU;
-                    (
-                        o.center.x + o.radius_m * a.cos(),
-                        o.center.y + o.radius_m * a.sin(),
-                    )
-                })
-                .collect()
-        })
-        .collect();
+    Ok(())
+}
+
+/// Every obstacle, shaded by its danger: all the discs first, then all the
+/// outlines, so that where discs overlap each one's edge still shows.
+fn draw_obstacles<DB: DrawingBackend>(
+    chart: &mut CorridorChart<DB>,
+    obstacles: &[Obstacle],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let rings: Vec<Vec<(f64, f64)>> = obstacles.iter().map(ring).collect();
     for (o, ring) in obstacles.iter().zip(&rings) {
         chart
             .draw_series(std::iter::once(Polygon::new(
@@ -163,21 +196,56 @@ where
             ))
             .map_err(err)?;
     }
-    for (i, o) in obstacles.iter().enumerate() {
-        legend.push((
-            if several {
-                format!(
-                    "obstacle {i}: r={:.2} m, danger={:.2}",
-                    o.radius_m, o.danger
-                )
-            } else {
-                format!("obstacle r={:.2} m, danger={:.2}", o.radius_m, o.danger)
-            },
-            OBSTACLE_COLOR,
-            LegendKind::Disc(danger_shade(o.danger)),
-        ));
-    }
-    // Paths.
+    Ok(())
+}
+
+/// An obstacle's outline as a closed polygon of 96 sides.
+fn ring(o: &Obstacle) -> Vec<(f64, f64)> {
+    (0..=96)
+        .map(|k| {
+            let a = k as f64 / 96.0 * std::f64::consts::TAU;
+            (
+                o.center.x + o.radius_m * a.cos(),
+                o.center.y + o.radius_m * a.sin(),
+            )
+        })
+        .collect()
+}
+
+/// The obstacles' legend entries, numbered by their place in the list when
+/// there are several.
+fn obstacle_legend(obstacles: &[Obstacle]) -> Vec<LegendEntry> {
+    let several = obstacles.len() > 1;
+    obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, o)| {
+            (
+                if several {
+                    format!(
+                        "obstacle {i}: r={:.2} m, danger={:.2}",
+                        o.radius_m, o.danger
+                    )
+                } else {
+                    format!("obstacle r={:.2} m, danger={:.2}", o.radius_m, o.danger)
+                },
+                OBSTACLE_COLOR,
+                LegendKind::Disc(danger_shade(o.danger)),
+            )
+        })
+        .collect()
+}
+
+/// Each path in its colour, solid or dashed, its points marked if asked;
+/// returns their legend entries.
+fn draw_paths<DB: DrawingBackend>(
+    chart: &mut CorridorChart<DB>,
+    paths: &[PlotPath],
+) -> Result<Vec<LegendEntry>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut legend = Vec::new();
     for p in paths {
         let style = p.color.stroke_width(2);
         let color = p.color;
@@ -202,7 +270,17 @@ where
                 .map_err(err)?;
         }
     }
-    // Start and goal.
+    Ok(legend)
+}
+
+/// The start and goal markers, labelled S and G.
+fn draw_start_and_goal<DB: DrawingBackend>(
+    chart: &mut CorridorChart<DB>,
+    scene: &Scene,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let (s, g) = (scene.start(), scene.goal());
     chart
         .draw_series([
@@ -216,17 +294,36 @@ where
             Text::new("G", (g.x + 0.25, g.y - 0.6), ("sans-serif", 14)),
         ])
         .map_err(err)?;
-    // Each obstacle's index (its place in the request's list) on a white
-    // badge at its centre, above the paths so that it stays readable.
-    if several {
-        for (i, o) in obstacles.iter().enumerate() {
-            // Backend pixels, made relative to `root` (a tile of a larger figure, perhaps).
-            let (px, py) = chart.backend_coord(&(o.center.x, o.center.y));
-            let (bx, by) = root.get_base_pixel();
-            draw_badge(root, (px - bx, py - by), i)?;
-        }
+    Ok(())
+}
+
+/// Each obstacle's index (its place in the request's list) on a white
+/// badge at its centre, above the paths so that it stays readable.
+fn draw_badges<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    chart: &CorridorChart<DB>,
+    obstacles: &[Obstacle],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    for (i, o) in obstacles.iter().enumerate() {
+        // Backend pixels, made relative to `root` (a tile of a larger figure, perhaps).
+        let (px, py) = chart.backend_coord(&(o.center.x, o.center.y));
+        let (bx, by) = root.get_base_pixel();
+        draw_badge(root, (px - bx, py - by), i)?;
     }
-    // The legend, beside the corridor.
+    Ok(())
+}
+
+/// The legend, one entry a row, beside the corridor.
+fn draw_legend<DB: DrawingBackend>(
+    legend_area: &DrawingArea<DB, Shift>,
+    legend: &[LegendEntry],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     for (i, (label, color, kind)) in legend.iter().enumerate() {
         let y = 50 + 24 * i as i32;
         match kind {
