@@ -1,0 +1,295 @@
+//! The behaviours of docs/model.md §8 (paper §7, Figure 4) as pass/fail
+//! checks: one named function a behaviour, read off one set of observations.
+//!
+//! The policy is asked three times, always in the same batches: (a) alone
+//! (the other scenes are built around its path), then (b) with the danger
+//! sweep of (c)/(d), then the same sweep among two other obstacles. Each check
+//! in `CHECKS` then only reads what was observed, so adding a behaviour is
+//! one function and one line of the table.
+
+use super::planners::PlanFn;
+use super::scenes::{FigureScenes, among_others, with_others};
+use crate::path::{FREE_NODES, Path, SAMPLE_COUNT, straight_free_nodes};
+use crate::personality::{Personality, Preset};
+use crate::reward::evaluate;
+use crate::scene::Scene;
+use crate::sfm::{SfmParams, simulate};
+
+/// One behaviour of docs/model.md §8 and whether it held.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Behaviour {
+    pub name: &'static str,
+    pub passed: bool,
+    /// The numbers the verdict rests on.
+    pub detail: String,
+}
+
+/// How far the clearance of the danger sweep may fall from one danger to the
+/// next and still count as rising (docs/model.md §8.1).
+const MONOTONE_TOLERANCE_M: f64 = 0.05;
+
+/// The checks, in the order of the report.
+const CHECKS: [fn(&Observed) -> Behaviour; 8] = [
+    a_policy_keeps_left,
+    a_sfm_goes_straight,
+    b_far_obstacle_leaves_path,
+    cd_clearance_rises_with_danger,
+    c_danger_zero_is_a,
+    d_danger_one_stays_out,
+    cd_among_others,
+    sfm_ignores_danger,
+];
+
+/// Checks every behaviour of docs/model.md §8 for `policy` (default personality, keep-left).
+pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
+    let observed = Observed::plan(policy)?;
+    Ok(CHECKS.iter().map(|check| check(&observed)).collect())
+}
+
+/// What the checks read: the policy's paths in the Figure 4 scenes and along
+/// the danger sweeps, default personality.
+struct Observed {
+    p: Personality,
+    fig: FigureScenes,
+    /// The policy's path in (a) and in (b).
+    a_u: [f64; FREE_NODES],
+    b_u: [f64; FREE_NODES],
+    /// The sweep's dangers, 0, 0.1, …, 1, and the policy's path at each.
+    dangers: Vec<f64>,
+    sweep_u: Vec<[f64; FREE_NODES]>,
+    /// The sweep among two other obstacles: scenes and the policy's paths.
+    among: Vec<(Scene, Personality)>,
+    among_u: Vec<[f64; FREE_NODES]>,
+}
+
+impl Observed {
+    /// Asks `policy` for every path the checks read.
+    fn plan(policy: &PlanFn) -> anyhow::Result<Self> {
+        let p = Preset::Default.personality();
+        let a_u = policy(&[(FigureScenes::scene_a(), p)])?[0];
+        let fig = FigureScenes::new(&a_u);
+        let dangers: Vec<f64> = (0..=10).map(|i| i as f64 / 10.0).collect();
+        let mut queries = vec![(fig.b, p)];
+        queries.extend(dangers.iter().map(|d| (fig.at_danger(*d), p)));
+        let out = policy(&queries)?;
+        // (c)/(d) among others: the same sweep with two more obstacles in the
+        // scene, off the path.
+        let others = among_others(&fig);
+        let among: Vec<(Scene, Personality)> = dangers
+            .iter()
+            .map(|d| (with_others(&fig.at_danger(*d), &others), p))
+            .collect();
+        let among_u = policy(&among)?;
+        Ok(Observed {
+            p,
+            fig,
+            a_u,
+            b_u: out[0],
+            dangers,
+            sweep_u: out[1..].to_vec(),
+            among,
+            among_u,
+        })
+    }
+
+    /// The policy's path in (a).
+    fn a_path(&self) -> Path {
+        Path::from_free_nodes_unchecked(&self.fig.a, &self.a_u)
+    }
+
+    /// The policy path's `min_clearance_m` at each danger of the sweep.
+    fn sweep_clearances(&self) -> Vec<f64> {
+        self.dangers
+            .iter()
+            .zip(&self.sweep_u)
+            .map(|(d, u)| {
+                let s = self.fig.at_danger(*d);
+                evaluate(&s, &self.p, &Path::from_free_nodes_unchecked(&s, u))
+                    .metrics
+                    .min_clearance_m
+                    .expect("obstacle")
+            })
+            .collect()
+    }
+}
+
+/// (a): at least 90 % of the samples at `x < 0` and `R2 ≥ −1`.
+fn a_policy_keeps_left(o: &Observed) -> Behaviour {
+    let a_path = o.a_path();
+    let a_eval = evaluate(&o.fig.a, &o.p, &a_path);
+    let left = a_path.samples().iter().filter(|s| s.x < 0.0).count() as f64 / SAMPLE_COUNT as f64;
+    let r2 = a_eval.reward.components.direction_change.raw;
+    Behaviour {
+        name: "(a) policy keeps left and turns smoothly",
+        passed: left >= 0.9 && r2 >= -1.0,
+        detail: format!(
+            "{:.1} % of samples at x < 0 (need ≥ 90 %), R2 = {r2} (need ≥ -1)",
+            left * 100.0
+        ),
+    }
+}
+
+/// (a): every SFM node within 0.3 m of the straight line S→G.
+fn a_sfm_goes_straight(o: &Observed) -> Behaviour {
+    let sfm_a = simulate(&o.fig.a, o.p.walking_side, &SfmParams::default());
+    let sfm_dev = max_node_shift(&sfm_a.path.free_nodes(), &straight_free_nodes(&o.fig.a));
+    Behaviour {
+        name: "(a) SFM goes (nearly) straight from S to G",
+        passed: sfm_dev < 0.3,
+        detail: format!("largest node offset from the straight line {sfm_dev:.3} m (need < 0.3)"),
+    }
+}
+
+/// (b): an obstacle at least 1.5 m from (a)'s path moves no node by 0.3 m.
+fn b_far_obstacle_leaves_path(o: &Observed) -> Behaviour {
+    let a_clearance = evaluate(&o.fig.b, &o.p, &o.a_path())
+        .metrics
+        .min_clearance_m
+        .expect("obstacle");
+    let b_shift = max_node_shift(&o.a_u, &o.b_u);
+    Behaviour {
+        name: "(b) an obstacle away from the path changes it by < 0.3 m",
+        passed: a_clearance >= 1.5 && b_shift < 0.3,
+        detail: format!(
+            "(a)'s clearance from the obstacle {a_clearance:.2} m (need ≥ 1.5); largest node shift {b_shift:.3} m"
+        ),
+    }
+}
+
+/// (c)/(d): the clearance never falls by more than the tolerance as danger rises.
+fn cd_clearance_rises_with_danger(o: &Observed) -> Behaviour {
+    let clearance = o.sweep_clearances();
+    Behaviour {
+        name: "(c)/(d) clearance rises with danger",
+        passed: rises(&clearance),
+        detail: format!(
+            "min clearance at danger 0, 0.1, …, 1: [{}] m (each ≥ the previous − {MONOTONE_TOLERANCE_M})",
+            metres(&clearance)
+        ),
+    }
+}
+
+/// (c): at danger 0 the path is (a)'s within 0.3 m at every node.
+fn c_danger_zero_is_a(o: &Observed) -> Behaviour {
+    let zero_shift = max_node_shift(&o.sweep_u[0], &o.a_u);
+    Behaviour {
+        name: "(c) at danger 0 the path is (a)'s",
+        passed: zero_shift < 0.3,
+        detail: format!("largest node shift from (a) {zero_shift:.3} m (need < 0.3)"),
+    }
+}
+
+/// (d): at danger 1 no sample inside, and 0.3 m more clearance than at 0.1.
+fn d_danger_one_stays_out(o: &Observed) -> Behaviour {
+    let clearance = o.sweep_clearances();
+    let (c01, c1) = (clearance[1], clearance[10]);
+    Behaviour {
+        name: "(d) at danger 1 the path stays out, ≥ 0.3 m further than at 0.1",
+        passed: c1 >= 0.0 && c1 >= c01 + 0.3,
+        detail: format!("clearance {c1:.3} m at danger 1, {c01:.3} m at danger 0.1"),
+    }
+}
+
+/// (c)/(d) among two other obstacles: the swept obstacle's own clearance
+/// rises with danger as alone, and is out at danger 1.
+fn cd_among_others(o: &Observed) -> Behaviour {
+    let own: Vec<f64> = o
+        .among
+        .iter()
+        .zip(&o.among_u)
+        .map(|((s, _), u)| {
+            evaluate(s, &o.p, &Path::from_free_nodes_unchecked(s, u))
+                .metrics
+                .obstacle_clearances_m[0]
+        })
+        .collect();
+    Behaviour {
+        name: "(c)/(d) among two other obstacles: clearance rises with danger, out at danger 1",
+        passed: rises(&own) && own[10] >= 0.0 && own[10] >= own[1] + 0.3,
+        detail: format!(
+            "the swept obstacle's clearance at danger 0, 0.1, …, 1: [{}] m",
+            metres(&own)
+        ),
+    }
+}
+
+/// The SFM's path is the same at danger 0.1 and 1.
+fn sfm_ignores_danger(o: &Observed) -> Behaviour {
+    let sfm_c = simulate(&o.fig.c, o.p.walking_side, &SfmParams::default()).path;
+    let sfm_d = simulate(&o.fig.d, o.p.walking_side, &SfmParams::default()).path;
+    Behaviour {
+        name: "SFM path does not depend on danger",
+        passed: sfm_c == sfm_d,
+        detail: format!(
+            "largest node difference between danger 0.1 and 1: {:.3e} m",
+            max_node_shift(&sfm_c.free_nodes(), &sfm_d.free_nodes())
+        ),
+    }
+}
+
+/// Each clearance at least the previous one less [`MONOTONE_TOLERANCE_M`].
+fn rises(clearances: &[f64]) -> bool {
+    clearances
+        .windows(2)
+        .all(|w| w[1] >= w[0] - MONOTONE_TOLERANCE_M)
+}
+
+/// `1.23, 0.45, …`: clearances to two decimals.
+fn metres(clearances: &[f64]) -> String {
+    clearances
+        .iter()
+        .map(|c| format!("{c:.2}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The largest distance between corresponding free nodes of two paths.
+fn max_node_shift(a: &[f64; FREE_NODES], b: &[f64; FREE_NODES]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Plans the straight line S→G whatever the scene.
+    fn straight(queries: &[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> {
+        Ok(queries
+            .iter()
+            .map(|(s, _)| straight_free_nodes(s))
+            .collect())
+    }
+
+    #[test]
+    fn a_planner_blind_to_obstacles_passes_the_plain_checks_and_fails_only_those_at_danger_one() {
+        let checks = behaviours(&straight).unwrap();
+        let verdicts: Vec<(&str, bool)> = checks.iter().map(|c| (c.name, c.passed)).collect();
+        assert_eq!(
+            verdicts,
+            [
+                ("(a) policy keeps left and turns smoothly", true),
+                ("(a) SFM goes (nearly) straight from S to G", true),
+                (
+                    "(b) an obstacle away from the path changes it by < 0.3 m",
+                    true
+                ),
+                // The straight line crosses the obstacle's centre at every danger:
+                // its clearance is flat (so "rises" holds) but never out.
+                ("(c)/(d) clearance rises with danger", true),
+                ("(c) at danger 0 the path is (a)'s", true),
+                (
+                    "(d) at danger 1 the path stays out, ≥ 0.3 m further than at 0.1",
+                    false
+                ),
+                (
+                    "(c)/(d) among two other obstacles: clearance rises with danger, out at danger 1",
+                    false
+                ),
+                ("SFM path does not depend on danger", true),
+            ]
+        );
+    }
+}

@@ -1,0 +1,62 @@
+//! The planners an evaluation compares, as batch functions: the policy is
+//! passed in ([`PlanFn`]), so the scoring knows nothing of ONNX Runtime and the
+//! trainer can evaluate its own network ([`graph_planner`]); the optimiser,
+//! seeded with the policy's path, is the reference ([`optimum_paths`]).
+
+use crate::optimizer::{OptimizerConfig, optimize};
+use crate::path::FREE_NODES;
+use crate::personality::Personality;
+use crate::scene::Scene;
+
+/// A batch planner: free nodes for each (scene, personality).
+pub type PlanFn<'a> =
+    dyn Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a;
+
+/// Runs `f` on every query over all cores (rayon; results in the queries' order).
+pub(super) fn par_map<T: Send>(
+    queries: &[(Scene, Personality)],
+    f: impl Fn(&Scene, &Personality, usize) -> T + Sync,
+) -> Vec<T> {
+    use rayon::prelude::*;
+    (0..queries.len())
+        .into_par_iter()
+        .map(|i| f(&queries[i].0, &queries[i].1, i))
+        .collect()
+}
+
+/// The optimiser's paths for `queries`, each seeded with `seeds[i]` (the
+/// policy's path, so the optimum is never worse than it), over all cores.
+pub fn optimum_paths(
+    queries: &[(Scene, Personality)],
+    seeds: &[[f64; FREE_NODES]],
+) -> Vec<[f64; FREE_NODES]> {
+    let config = OptimizerConfig::default();
+    par_map(queries, |scene, p, i| {
+        optimize(scene, p, &[seeds[i]], &config).free_nodes
+    })
+}
+
+/// A batch planner running a `PolicyGraph` in plain Rust (the trainer's
+/// export, before ONNX): encode, forward, decode, mirroring included, and
+/// the repairs when `repair` (as the server does for a card that asks).
+pub fn graph_planner(
+    graph: &crate::policy::graph::PolicyGraph,
+    repair: bool,
+) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + '_ {
+    move |queries| {
+        queries
+            .iter()
+            .map(|(s, p)| {
+                let e = crate::policy::observation::encode(s, p)
+                    .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))?;
+                Ok(crate::policy::runtime::best_candidate(
+                    &e,
+                    &graph.forward(&e.obs),
+                    s,
+                    p,
+                    repair,
+                ))
+            })
+            .collect()
+    }
+}
