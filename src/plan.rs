@@ -343,6 +343,18 @@ impl Prepared<'_> {
         range: std::ops::Range<usize>,
         cancel: &Cancel,
     ) -> Result<Vec<PlanResponse>, PlanError> {
+        self.answer_with(range, cancel, &|_| {})
+    }
+
+    /// As [`Prepared::answer`], calling `answered` with a query's planner as
+    /// soon as its answer is made (not for one cancelled before it was done):
+    /// how a caller counts the queries planned while a long batch runs.
+    pub fn answer_with(
+        &self,
+        range: std::ops::Range<usize>,
+        cancel: &Cancel,
+        answered: &(dyn Fn(PlannerKind) + Sync),
+    ) -> Result<Vec<PlanResponse>, PlanError> {
         let answer = |i: usize| -> Option<PlanResponse> {
             if cancel.is_cancelled() {
                 return None;
@@ -366,7 +378,7 @@ impl Prepared<'_> {
             if cancel.is_cancelled() {
                 return None;
             }
-            record_planned(q.planner);
+            answered(q.planner);
             Some(r)
         };
         let (optimizer, policy): (Vec<usize>, Vec<usize>) = range
@@ -399,15 +411,6 @@ impl Prepared<'_> {
         }
         Ok(out)
     }
-}
-
-/// Counts one planned query in `pedplan_planned_queries_total{planner}`
-/// (a no-op where no metrics recorder is installed, e.g. the CLI).
-fn record_planned(planner: PlannerKind) {
-    crate::server::metrics::record_planned(match planner {
-        PlannerKind::Policy => "policy",
-        PlannerKind::Optimizer => "optimizer",
-    });
 }
 
 /// Plans every query (all or nothing): [`prepare`], then every answer.

@@ -21,6 +21,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use tokio::sync::{mpsc, oneshot};
 
+use super::metrics;
 use crate::api::{PlanQuery, PlanResponse};
 use crate::plan::{PARALLEL_POLICY_ANSWERS, PlanError, PolicyPlanner, plan_batch, plan_one};
 use crate::policy::runtime::PARALLEL_SCORING_QUERIES;
@@ -116,12 +117,17 @@ fn take_batch(first: Job, queue: &mut mpsc::Receiver<Job>, batch: &mut Vec<Job>)
     batch.retain(|job| !job.reply.is_closed());
 }
 
+/// Plans `batch` and answers each of its handlers; every query planned is
+/// counted in `pedplan_planned_queries_total` before its answer is sent.
 fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
-    crate::server::metrics::record_policy_batch(batch.len());
+    metrics::record_policy_batch(batch.len());
     let (queries, replies): (Vec<PlanQuery>, Vec<Reply>) =
         batch.drain(..).map(|j| (j.query, j.reply)).unzip();
     match plan_batch(&queries, Some(planner), false) {
         Ok(results) => {
+            for result in &results {
+                metrics::record_planned(result.planner);
+            }
             for (reply, result) in replies.into_iter().zip(results) {
                 let _ = reply.send(Ok(result));
             }
@@ -134,7 +140,11 @@ fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
         }
         Err(_) => {
             for (query, reply) in queries.iter().zip(replies) {
-                let _ = reply.send(plan_one(query, Some(planner)));
+                let result = plan_one(query, Some(planner));
+                if let Ok(planned) = &result {
+                    metrics::record_planned(planned.planner);
+                }
+                let _ = reply.send(result);
             }
         }
     }

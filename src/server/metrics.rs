@@ -12,8 +12,10 @@
 //!   queries answered together by one ONNX Runtime call (the micro-batcher).
 //! - `pedplan_models_loaded` (gauge).
 //! - `pedplan_planned_queries_total{planner}` (counter): queries planned, by
-//!   planner (`policy`, `optimizer`), counted by the planning core as each
-//!   answer is made; it stops growing when abandoned work is cancelled.
+//!   planner (`policy`, `optimizer`), counted by the server as the planning
+//!   core makes each answer ([`record_planned`], handed to
+//!   `Prepared::answer_with` by the routes, and by the micro-batcher for its
+//!   answers); it stops growing when abandoned work is cancelled.
 //! - `pedplan_refused_requests_total` (counter): requests refused with 503
 //!   overloaded by the admission control.
 //! - `pedplan_open_connections` (gauge).
@@ -31,6 +33,8 @@ use axum::middleware::Next;
 use axum::response::Response;
 use metrics::{Counter, Gauge, Histogram, Label, SharedString};
 use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
+
+use crate::api::PlannerKind;
 
 /// Latency buckets, seconds: 50 µs to 30 s.
 const SECONDS_BUCKETS: &[f64] = &[
@@ -300,9 +304,13 @@ pub fn record_planner(endpoint: &'static str, planner: &'static str, elapsed: Du
     with_kept(series, make, |h| h.record(elapsed.as_secs_f64()));
 }
 
-/// Counts one planned query in `pedplan_planned_queries_total{planner}`
-/// (one of [`PLANNERS`]).
-pub fn record_planned(planner: &'static str) {
+/// Counts one query planned by `planner` in
+/// `pedplan_planned_queries_total{planner}` (`policy` or `optimizer`).
+pub fn record_planned(planner: PlannerKind) {
+    let planner = match planner {
+        PlannerKind::Policy => "policy",
+        PlannerKind::Optimizer => "optimizer",
+    };
     static C: [OnceLock<Counter>; PLANNERS.len()] = [const { OnceLock::new() }; PLANNERS.len()];
     let series = PLANNERS.iter().position(|p| *p == planner).map(|i| &C[i]);
     with_kept(

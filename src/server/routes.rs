@@ -144,7 +144,9 @@ pub async fn plan(
         blocking(move || {
             let _admitted = admitted;
             let prepared = prepare(std::slice::from_ref(&query), planner.as_deref(), false)?;
-            prepared.answer(0..1, &cancel).map(|mut v| v.remove(0))
+            prepared
+                .answer_with(0..1, &cancel, &metrics::record_planned)
+                .map(|mut v| v.remove(0))
         })
         .await??
     };
@@ -238,7 +240,7 @@ pub async fn plan_batch_route(
         let mut start = 0;
         while start < n {
             let end = (start + CHUNK_QUERIES).min(n);
-            let results = prepared.answer(start..end, &cancel)?;
+            let results = prepared.answer_with(start..end, &cancel, &metrics::record_planned)?;
             let mut out = Vec::with_capacity(results.len() * PLAN_JSON_BYTES + 16);
             out.extend_from_slice(if start == 0 { br#"{"results":["# } else { b"," });
             write_results(&mut out, &results);
