@@ -5,30 +5,39 @@
 //! router; [`Application::port`] tells a test which port it got (tests bind
 //! `127.0.0.1:0`); [`Application::run_until_stopped`] serves until SIGTERM or
 //! ctrl-c and then finishes the requests in flight. Production and tests start
-//! the server the same way; [`router`] alone serves `oneshot` tests.
+//! the server the same way (tests stop it with [`Application::run_until`]).
+//! [`router`] is the whole service as one `Router`; [`listener::serve`] hands
+//! it each request of each connection.
 //!
 //! Modules:
 //! - [`config`] — flags and environment variables.
-//! - [`admission`] — admission control by cost (503 overloaded past capacity).
-//! - [`auth`] — optional access keys (401 before the body is read).
 //! - [`listener`] — the accept loop: header and idle timeouts, connection cap.
-//! - [`state`] — what handlers share: the policy planner, the model listing, limits.
+//! - [`auth`] — optional access keys (401 before the body is read).
+//! - [`extract`] — the body extractors: content type, encoding and size
+//!   checks, JSON read with a pointer to any bad field.
+//! - [`admission`] — admission control by cost (503 overloaded past capacity).
+//! - [`state`] — what handlers share: the policy models, the micro-batcher,
+//!   the limits and the admission control.
 //! - [`routes`] — the handlers, each with its OpenAPI annotation.
-//! - [`problem`] — every error as `application/problem+json`, the JSON extractor.
-//! - [`metrics`] — Prometheus counters and histograms.
+//! - [`batcher`] — micro-batching of lone policy plans into shared inferences.
+//! - [`problem`] — every error as `application/problem+json`.
+//! - [`metrics`] — Prometheus counters and histograms, planned queries among them.
 //! - [`openapi`] — the OpenAPI 3.1 document.
 //! - [`viewer`] — the built-in path viewer page at `/`.
 //!
 //! The layers, outermost first: request id (accept `x-request-id` or make a
 //! UUID) → one tracing span per request carrying it → echo the id back →
-//! catch panics (a 500 problem, never a dropped connection) → metrics → CORS →
-//! turn any bare error status into a problem → access keys (when configured)
-//! → request timeout → routes (each body extractor with its route's limit).
+//! catch panics (a 500 problem, never a dropped connection) → metrics → CORS
+//! (when configured) → request timeout, which also turns any bare error
+//! status from within into a problem → access keys (when configured) →
+//! routes (each tagged with its route template for the metrics, each body
+//! extractor with its route's limit).
 
 pub mod admission;
 pub mod auth;
 pub mod batcher;
 pub mod config;
+pub mod extract;
 pub mod listener;
 pub mod metrics;
 pub mod openapi;
@@ -201,7 +210,7 @@ pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Rout
     let routes = Router::new()
         .route("/", get(viewer::page))
         // Each body extractor reads its own limit from the state
-        // (`problem::ApiJson`, `problem::JsonBytes`).
+        // (`extract::ApiJson`, `extract::JsonBytes`).
         .route("/v1/plan", post(routes::plan))
         .route("/v1/plan/batch", post(routes::plan_batch_route))
         .route("/v1/evaluate", post(routes::evaluate_route))

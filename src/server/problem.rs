@@ -1,35 +1,32 @@
 //! Every error the server sends, from one place: [`ApiError`] becomes an RFC
 //! 9457 `application/problem+json` body (the [`Problem`] of `error.rs`, the
 //! same document the CLI prints) with `type`, `title`, `status`, `detail` and,
-//! for bad fields, an `errors` list of JSON pointers.
+//! for bad fields, an `errors` list of JSON pointers. Each family of errors
+//! has its own functions below, in the order of the policy.
 //!
 //! The policy:
 //! - Bad input of any kind is the client's to fix and gets a 4xx that says how:
 //!   unparsable JSON 400, wrong types/unknown or missing fields/out-of-range values
-//!   422 (each naming the field as a JSON pointer), wrong content type 415,
-//!   oversize body 413, unknown route 404, wrong method 405.
+//!   422 (each naming the field as a JSON pointer; so is a batch with more
+//!   optimiser queries than `--batch-optimizer-limit`), wrong content type or
+//!   a compressed body 415, oversize body 413, unknown route 404, wrong method
+//!   405, a missing or wrong access key 401.
 //! - A policy request while no model is loaded is 503 (the server is not ready
-//!   for it; `planner: optimizer` works), as is a request that runs out of time.
+//!   for it; `planner: optimizer` works), as is a request that runs out of time
+//!   or finds the planning capacity in use (with `Retry-After`).
 //! - Anything else is a 500 whose cause is logged, never shown to the client.
 //!
-//! [`ApiJson`] replaces axum's `Json` extractor so that its rejections take the
-//! same shape; it reads the body with the CLI's `from_json_slice`
-//! (`serde_path_to_error`), so a type error deep inside a batch names
-//! `/queries/17/obstacle/radius`.
+//! The body extractors (`extract.rs`) reject with these errors too, so a bad
+//! body has the same shape as every other error.
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use axum::body::Bytes;
-use axum::extract::{FromRequest, Request};
 use axum::http::{HeaderValue, Method, StatusCode, Uri, header};
 use axum::response::{IntoResponse, Response};
-use serde::de::DeserializeOwned;
 
 pub use crate::error::Problem;
-use crate::error::{JsonError, ValidationError, from_json_slice};
+use crate::error::{JsonError, ValidationError};
 use crate::plan::{PlanError, PolicyError};
-use crate::server::state::AppState;
 
 /// The media type of every error body.
 pub const PROBLEM_JSON: &str = "application/problem+json";
@@ -73,110 +70,176 @@ impl ApiError {
         StatusCode::from_u16(self.problem().status).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
     }
 
-    /// The problem document of this error.
+    /// The problem document of this error, made by the function of its family.
     pub fn problem(&self) -> Problem {
         match self {
             ApiError::Json(e) => Problem::bad_json(e),
             ApiError::Validation(v) => Problem::validation(v),
-            ApiError::UnsupportedMediaType { got } => Problem::other(
-                415,
-                "/problems/unsupported-media-type",
-                "The body must be JSON",
-                match got {
-                    Some(ct) => format!(
-                        "the body was sent as {ct:?}; send it with the header Content-Type: application/json"
-                    ),
-                    None => "the request has no Content-Type; send the body with the header Content-Type: application/json".to_string(),
-                },
-            ),
-            ApiError::UnsupportedEncoding { got } => Problem::other(
-                415,
-                "/problems/unsupported-media-type",
-                "The body must be sent uncompressed",
-                format!(
-                    "the body was sent with Content-Encoding: {got}, which this server does not decode; send it uncompressed, without a Content-Encoding header"
-                ),
-            ),
-            ApiError::PayloadTooLarge { limit } => Problem::other(
-                413,
-                "/problems/body-too-large",
-                "The body is too large",
-                match limit {
-                    Some(n) => format!(
-                        "the body is larger than this route's limit of {n} bytes; send less (split a batch into several requests) or raise the server's limit (--body-limit, --batch-body-limit)"
-                    ),
-                    None => "the body is larger than this route's limit; send less or raise the server's limit (--body-limit, --batch-body-limit)".to_string(),
-                },
-            ),
-            ApiError::UnreadableBody(why) => Problem::other(
-                400,
-                "/problems/unreadable-body",
-                "The body could not be read",
-                format!("{why}; send the whole body again"),
-            ),
-            ApiError::NotFound { path } => Problem::other(
-                404,
-                "/problems/not-found",
-                "No such route",
-                format!("there is no route {path}; see GET /openapi.json or /docs for the API"),
-            ),
-            ApiError::MethodNotAllowed { method, path } => Problem::other(
-                405,
-                "/problems/method-not-allowed",
-                "Method not allowed",
-                format!(
-                    "{path} does not accept {method}; the Allow header lists the methods it does accept"
-                ),
-            ),
-            ApiError::NoModel => Problem::other(
-                503,
-                "/problems/no-model",
-                "No policy model",
-                PolicyError::NoModel.to_string(),
-            ),
-            ApiError::Timeout(limit) => Problem::other(
-                503,
-                "/problems/timeout",
-                "The request took too long",
-                format!(
-                    "the request was not answered within the server's limit of {:.3} s; send fewer queries per request or use the faster policy planner",
-                    limit.as_secs_f64()
-                ),
-            ),
-            ApiError::Overloaded { retry_after_s } => Problem::other(
-                503,
-                "/problems/overloaded",
-                "The server is at capacity",
-                format!(
-                    "the server's planning capacity is in use; retry after {retry_after_s} s (the Retry-After header), or send smaller batches"
-                ),
-            ),
             ApiError::TooManyOptimizerQueries { got, limit } => {
-                Problem::validation(&ValidationError::single(
-                    "/queries",
-                    format!(
-                        "holds {got} queries with \"planner\": \"optimizer\"; at most {limit} are allowed per batch (--batch-optimizer-limit): split it into several requests"
-                    ),
-                ))
+                too_many_optimizer_queries(*got, *limit)
             }
-            ApiError::Unauthorized(why) => Problem::other(
-                401,
-                "/problems/unauthorized",
-                "An access key is required",
-                match why {
-                    Unauthorized::Missing => "this server requires an access key: send the header Authorization: Bearer <key>",
-                    Unauthorized::Malformed => "the Authorization header is not of the form Bearer <key>; send Authorization: Bearer <key>",
-                    Unauthorized::Wrong => "the access key is not valid on this server; send one of its keys as Authorization: Bearer <key>",
-                },
-            ),
-            ApiError::Internal(_) => Problem::other(
-                500,
-                "/problems/internal",
-                "Internal server error",
-                "the server failed to answer this request; the cause is in its log under this request's x-request-id",
-            ),
+            ApiError::UnsupportedMediaType { got } => unsupported_media_type(got.as_deref()),
+            ApiError::UnsupportedEncoding { got } => unsupported_encoding(got),
+            ApiError::PayloadTooLarge { limit } => payload_too_large(*limit),
+            ApiError::UnreadableBody(why) => unreadable_body(why),
+            ApiError::NotFound { path } => no_such_route(path),
+            ApiError::MethodNotAllowed { method, path } => wrong_method(method, path),
+            ApiError::NoModel => no_model(),
+            ApiError::Timeout(limit) => timeout(*limit),
+            ApiError::Overloaded { retry_after_s } => overloaded(*retry_after_s),
+            ApiError::Unauthorized(why) => unauthorized(*why),
+            ApiError::Internal(_) => internal(),
         }
     }
+}
+
+// Bad values: 422, each naming its field.
+
+fn too_many_optimizer_queries(got: usize, limit: usize) -> Problem {
+    Problem::validation(&ValidationError::single(
+        "/queries",
+        format!(
+            "holds {got} queries with \"planner\": \"optimizer\"; at most {limit} are allowed per batch (--batch-optimizer-limit): split it into several requests"
+        ),
+    ))
+}
+
+// The body as sent: 415, 413, 400.
+
+fn unsupported_media_type(got: Option<&str>) -> Problem {
+    Problem::other(
+        415,
+        "/problems/unsupported-media-type",
+        "The body must be JSON",
+        match got {
+            Some(ct) => format!(
+                "the body was sent as {ct:?}; send it with the header Content-Type: application/json"
+            ),
+            None => "the request has no Content-Type; send the body with the header Content-Type: application/json".to_string(),
+        },
+    )
+}
+
+fn unsupported_encoding(got: &str) -> Problem {
+    Problem::other(
+        415,
+        "/problems/unsupported-media-type",
+        "The body must be sent uncompressed",
+        format!(
+            "the body was sent with Content-Encoding: {got}, which this server does not decode; send it uncompressed, without a Content-Encoding header"
+        ),
+    )
+}
+
+fn payload_too_large(limit: Option<usize>) -> Problem {
+    Problem::other(
+        413,
+        "/problems/body-too-large",
+        "The body is too large",
+        match limit {
+            Some(n) => format!(
+                "the body is larger than this route's limit of {n} bytes; send less (split a batch into several requests) or raise the server's limit (--body-limit, --batch-body-limit)"
+            ),
+            None => "the body is larger than this route's limit; send less or raise the server's limit (--body-limit, --batch-body-limit)".to_string(),
+        },
+    )
+}
+
+fn unreadable_body(why: &str) -> Problem {
+    Problem::other(
+        400,
+        "/problems/unreadable-body",
+        "The body could not be read",
+        format!("{why}; send the whole body again"),
+    )
+}
+
+// Routing: 404, 405.
+
+fn no_such_route(path: &str) -> Problem {
+    Problem::other(
+        404,
+        "/problems/not-found",
+        "No such route",
+        format!("there is no route {path}; see GET /openapi.json or /docs for the API"),
+    )
+}
+
+fn wrong_method(method: &Method, path: &str) -> Problem {
+    Problem::other(
+        405,
+        "/problems/method-not-allowed",
+        "Method not allowed",
+        format!(
+            "{path} does not accept {method}; the Allow header lists the methods it does accept"
+        ),
+    )
+}
+
+// Not now: 503, the server cannot take the request at the moment.
+
+fn no_model() -> Problem {
+    Problem::other(
+        503,
+        "/problems/no-model",
+        "No policy model",
+        PolicyError::NoModel.to_string(),
+    )
+}
+
+fn timeout(limit: Duration) -> Problem {
+    Problem::other(
+        503,
+        "/problems/timeout",
+        "The request took too long",
+        format!(
+            "the request was not answered within the server's limit of {:.3} s; send fewer queries per request or use the faster policy planner",
+            limit.as_secs_f64()
+        ),
+    )
+}
+
+fn overloaded(retry_after_s: u64) -> Problem {
+    Problem::other(
+        503,
+        "/problems/overloaded",
+        "The server is at capacity",
+        format!(
+            "the server's planning capacity is in use; retry after {retry_after_s} s (the Retry-After header), or send smaller batches"
+        ),
+    )
+}
+
+// Access: 401.
+
+fn unauthorized(why: Unauthorized) -> Problem {
+    Problem::other(
+        401,
+        "/problems/unauthorized",
+        "An access key is required",
+        match why {
+            Unauthorized::Missing => {
+                "this server requires an access key: send the header Authorization: Bearer <key>"
+            }
+            Unauthorized::Malformed => {
+                "the Authorization header is not of the form Bearer <key>; send Authorization: Bearer <key>"
+            }
+            Unauthorized::Wrong => {
+                "the access key is not valid on this server; send one of its keys as Authorization: Bearer <key>"
+            }
+        },
+    )
+}
+
+// Server faults: 500, the cause logged, never sent.
+
+fn internal() -> Problem {
+    Problem::other(
+        500,
+        "/problems/internal",
+        "Internal server error",
+        "the server failed to answer this request; the cause is in its log under this request's x-request-id",
+    )
 }
 
 /// Why a request without a valid access key was refused.
@@ -276,114 +339,9 @@ pub async fn method_not_allowed(method: Method, uri: Uri) -> ApiError {
     }
 }
 
-/// A JSON body of at most the server's `--body-limit`, read with
-/// [`parse_json`]; its rejections are [`ApiError`]s.
-#[derive(Debug, Clone)]
-pub struct ApiJson<T>(pub T);
-
-fn is_json_content_type(ct: &str) -> bool {
-    let essence = ct.split(';').next().unwrap_or("").trim();
-    let (kind, subtype) = essence.split_once('/').unwrap_or((essence, ""));
-    kind.eq_ignore_ascii_case("application")
-        && (subtype.eq_ignore_ascii_case("json")
-            || subtype
-                .get(subtype.len().saturating_sub(5)..)
-                .is_some_and(|end| end.eq_ignore_ascii_case("+json")))
-}
-
-/// The raw bytes of a batch body declared as JSON, of at most the server's
-/// `--batch-body-limit`, not yet parsed: batches are parsed on the blocking
-/// pool.
-#[derive(Debug, Clone)]
-pub struct JsonBytes(pub Bytes);
-
-/// The body of `req`, declared as JSON, read up to `limit` bytes: a larger
-/// body is refused (413 naming the limit) as soon as the limit is passed,
-/// not after it has all arrived.
-async fn read_json_body(req: Request, limit: usize) -> Result<Bytes, ApiError> {
-    let content_type = req.headers().get(header::CONTENT_TYPE);
-    if !content_type
-        .and_then(|v| std::str::from_utf8(v.as_bytes()).ok())
-        .is_some_and(is_json_content_type)
-    {
-        return Err(ApiError::UnsupportedMediaType {
-            got: content_type.map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned()),
-        });
-    }
-    // Compressed bytes are not JSON: say so rather than "malformed JSON".
-    for coding in req.headers().get_all(header::CONTENT_ENCODING) {
-        let coding = String::from_utf8_lossy(coding.as_bytes());
-        if coding
-            .split(',')
-            .any(|c| !c.trim().is_empty() && !c.trim().eq_ignore_ascii_case("identity"))
-        {
-            return Err(ApiError::UnsupportedEncoding {
-                got: coding.into_owned(),
-            });
-        }
-    }
-    axum::body::to_bytes(req.into_body(), limit)
-        .await
-        .map_err(|e| {
-            let source = std::error::Error::source(&e);
-            if source.is_some_and(|s| s.is::<http_body_util::LengthLimitError>()) {
-                ApiError::PayloadTooLarge { limit: Some(limit) }
-            } else {
-                ApiError::UnreadableBody(format!(
-                    "Failed to buffer the request body: {}",
-                    source.map_or_else(|| e.to_string(), ToString::to_string)
-                ))
-            }
-        })
-}
-
-impl FromRequest<Arc<AppState>> for JsonBytes {
-    type Rejection = ApiError;
-
-    async fn from_request(req: Request, state: &Arc<AppState>) -> Result<Self, ApiError> {
-        read_json_body(req, state.batch_body_limit)
-            .await
-            .map(JsonBytes)
-    }
-}
-
-impl JsonBytes {
-    /// Parses the body as a `T`, naming the field of any error.
-    pub fn parse<T: DeserializeOwned>(&self) -> Result<T, ApiError> {
-        from_json_slice(&self.0).map_err(ApiError::Json)
-    }
-}
-
-impl<T> FromRequest<Arc<AppState>> for ApiJson<T>
-where
-    T: DeserializeOwned,
-{
-    type Rejection = ApiError;
-
-    async fn from_request(req: Request, state: &Arc<AppState>) -> Result<Self, ApiError> {
-        let bytes = read_json_body(req, state.body_limit).await?;
-        from_json_slice(&bytes).map(ApiJson).map_err(ApiError::Json)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn json_content_types_include_parameters_and_suffixes() {
-        assert!(is_json_content_type("application/json; charset=utf-8"));
-        assert!(is_json_content_type("Application/JSON"));
-        assert!(is_json_content_type("application/merge-patch+json"));
-        assert!(!is_json_content_type("text/plain"));
-        assert!(!is_json_content_type("application/x-www-form-urlencoded"));
-        assert!(is_json_content_type(" APPLICATION/Problem+JSON ;q=1"));
-        assert!(!is_json_content_type("application/json-seq"));
-        assert!(!is_json_content_type("application/+jsonx"));
-        assert!(!is_json_content_type("text/json"));
-        assert!(!is_json_content_type("json"));
-        assert!(!is_json_content_type(""));
-    }
 
     #[test]
     fn an_unknown_model_becomes_a_validation_error_on_the_model_field() {

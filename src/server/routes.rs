@@ -28,8 +28,9 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::admission::{batch_cost, parse_cost, query_cost};
+use super::extract::{ApiJson, JsonBytes};
 use super::metrics;
-use super::problem::{ApiError, ApiJson, JsonBytes, Problem};
+use super::problem::{ApiError, Problem};
 use super::state::{AppState, ModelsResponse};
 use crate::api::json::{PLAN_JSON_BYTES, plan_response_json, write_plan_response};
 use crate::api::with_batch_limit;

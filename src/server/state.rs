@@ -1,5 +1,6 @@
 //! What every handler shares: the policy planner (if any model is loaded), the
-//! listing of the loaded models, and the request limits.
+//! listing of the loaded models, the micro-batcher, the request limits and
+//! the admission control.
 //!
 //! The planner is a `dyn PolicyPlanner` behind an `Arc`, cloned into the
 //! blocking pool for each request; the runtime behind it shares its ONNX
