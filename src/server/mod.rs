@@ -20,6 +20,7 @@
 //!   the limits and the admission control.
 //! - [`routes`] — the handlers, each with its OpenAPI annotation.
 //! - [`batcher`] — micro-batching of lone policy plans into shared inferences.
+//! - [`batch`] — a batch's answer, planned chunk by chunk, sent whole or streamed.
 //! - [`problem`] — every error as `application/problem+json`.
 //! - [`metrics`] — Prometheus counters and histograms, planned queries among them.
 //! - [`openapi`] — the OpenAPI 3.1 document.
@@ -35,6 +36,7 @@
 
 pub mod admission;
 pub mod auth;
+pub mod batch;
 pub mod batcher;
 pub mod config;
 pub mod extract;

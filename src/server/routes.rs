@@ -2,7 +2,8 @@
 //!
 //! Handlers are thin: read the body with [`ApiJson`], parse it into a validated
 //! query (`api`), weigh it and admit it ([`admission`](super::admission)),
-//! hand the work to the planning core, answer with the core's DTO.
+//! hand the work to the planning core, answer with the core's DTO (a
+//! batch's answer is made and sent chunk by chunk by [`batch`](super::batch)).
 //!
 //! No planning or inference runs on the async workers: lone policy plans go
 //! to the micro-batching thread, everything else (the SFM, the optimiser,
@@ -20,7 +21,6 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use axum::Json;
-use axum::body::Bytes;
 use axum::extract::State;
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -28,11 +28,12 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use super::admission::{batch_cost, parse_cost, query_cost};
+use super::batch::BatchAnswer;
 use super::extract::{ApiJson, JsonBytes};
 use super::metrics;
 use super::problem::{ApiError, Problem};
 use super::state::{AppState, ModelsResponse};
-use crate::api::json::{PLAN_JSON_BYTES, plan_response_json, write_plan_response};
+use crate::api::json::plan_response_json;
 use crate::api::with_batch_limit;
 use crate::api::{
     BatchRequest, BatchResponse, EvaluateQuery, EvaluateRequest, EvaluateResponse,
@@ -196,12 +197,28 @@ pub async fn plan_batch_route(
 ) -> Result<Response, ApiError> {
     let cancel = Cancel::new();
     let cancel_on_drop = cancel.on_drop();
-    // A batch is up to megabytes of JSON each way: parsing, planning and
-    // serialising all run on the blocking pool. The parser refuses a batch
-    // at its first query beyond the limit.
-    // Parsing is admitted too (a unit per kilobyte, about what planning one
-    // policy query costs), so a flood of large bodies cannot queue parsing
-    // work without bound before the planning is weighed.
+    let queries = parse_batch_body(&state, body).await?;
+    let admitted = state.admission.try_admit(batch_cost(&queries))?;
+    metrics::record_batch_size(queries.len());
+    let answer = BatchAnswer::start(
+        queries,
+        admitted,
+        state.planner(),
+        cancel,
+        state.stream_stall_limit,
+    );
+    answer.respond(cancel_on_drop).await
+}
+
+/// The queries of a batch body, parsed and validated on the blocking pool
+/// (a batch is up to megabytes of JSON); the parser refuses a batch at its
+/// first query beyond the batch limit, and one with more optimiser queries
+/// than the optimiser limit is refused before anything is planned.
+///
+/// Parsing is admitted too (a unit per kilobyte, about what planning one
+/// policy query costs), so a flood of large bodies cannot queue parsing
+/// work without bound before the planning is weighed.
+async fn parse_batch_body(state: &AppState, body: JsonBytes) -> Result<Vec<PlanQuery>, ApiError> {
     let limit = state.batch_limit;
     let parsing = state.admission.try_admit(parse_cost(body.0.len()))?;
     let queries = blocking(move || -> Result<Vec<PlanQuery>, ApiError> {
@@ -221,138 +238,7 @@ pub async fn plan_batch_route(
             limit: state.batch_optimizer_limit,
         });
     }
-    let admitted = state.admission.try_admit(batch_cost(&queries))?;
-    metrics::record_batch_size(queries.len());
-
-    // The answer is made chunk by chunk on the blocking pool and handed
-    // over a short channel: a small answer is sent whole (and a timeout
-    // before its end is still a 503), a large one is streamed once more
-    // than `STREAM_AFTER_BYTES` are ready, so that no answer is ever held
-    // whole in memory.
-    let (chunks, mut ready) = tokio::sync::mpsc::channel::<Bytes>(2);
-    let planner = state.planner();
-    let stall_limit = state.stream_stall_limit;
-    let runtime = tokio::runtime::Handle::current();
-    let worker = tokio::task::spawn_blocking(move || -> Result<(), ApiError> {
-        let _admitted = admitted;
-        let started = Instant::now();
-        let prepared = prepare(&queries, planner.as_deref(), true)?;
-        let n = prepared.len();
-        let mut start = 0;
-        while start < n {
-            let end = (start + CHUNK_QUERIES).min(n);
-            let results = prepared.answer_with(start..end, &cancel, &metrics::record_planned)?;
-            let mut out = Vec::with_capacity(results.len() * PLAN_JSON_BYTES + 16);
-            out.extend_from_slice(if start == 0 { br#"{"results":["# } else { b"," });
-            write_results(&mut out, &results);
-            drop(results);
-            if end == n {
-                out.extend_from_slice(b"]}");
-            }
-            // Nobody reads the answer any more, or the client stopped
-            // reading it: either way the work ends and its capacity is freed.
-            if let Err(e) = runtime.block_on(chunks.send_timeout(Bytes::from(out), stall_limit)) {
-                return Err(ApiError::Internal(format!(
-                    "the client did not read the answer on: {e}"
-                )));
-            }
-            start = end;
-        }
-        metrics::record_planner("batch", "batch", started.elapsed());
-        Ok(())
-    });
-    let mut head: Vec<Bytes> = Vec::new();
-    let mut buffered = 0;
-    while buffered <= STREAM_AFTER_BYTES {
-        match ready.recv().await {
-            Some(chunk) => {
-                buffered += chunk.len();
-                head.push(chunk);
-            }
-            None => {
-                // The whole answer is here, or planning failed before it.
-                worker
-                    .await
-                    .map_err(|e| ApiError::Internal(format!("planning task failed: {e}")))??;
-                let mut body = Vec::with_capacity(buffered);
-                for chunk in head {
-                    body.extend_from_slice(&chunk);
-                }
-                return Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response());
-            }
-        }
-    }
-    // Stream the rest: the cancel guard travels with the body, so a client
-    // that stops reading stops the planning too. Should planning fail after
-    // the head was sent, the body ends in an error (hyper then cuts the
-    // connection) rather than in a silently truncated document.
-    let rest =
-        futures_util::stream::unfold(Some((ready, worker, cancel_on_drop)), |state| async move {
-            let (mut ready, worker, guard) = state?;
-            match ready.recv().await {
-                Some(chunk) => Some((Ok(chunk), Some((ready, worker, guard)))),
-                None => match worker.await {
-                    Ok(Ok(())) => None,
-                    Ok(Err(e)) => Some((Err(std::io::Error::other(format!("{e:?}"))), None)),
-                    Err(e) => Some((Err(std::io::Error::other(e.to_string())), None)),
-                },
-            }
-        });
-    let head = futures_util::stream::iter(head.into_iter().map(Ok::<_, std::io::Error>));
-    let body = axum::body::Body::from_stream(futures_util::StreamExt::chain(head, rest));
-    Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
-}
-
-/// Queries answered (and serialised) per chunk of a batch answer: with the
-/// SFM's trajectories a chunk is about 7 MB of JSON.
-const CHUNK_QUERIES: usize = 256;
-
-/// A batch answer larger than this is streamed rather than sent whole.
-const STREAM_AFTER_BYTES: usize = 8 << 20;
-
-/// Fewest results per rayon task when serialising.
-const RESULTS_PER_TASK: usize = 32;
-
-/// `results` as JSON array items (comma-separated, no brackets), written
-/// by [`write_plan_response`] on rayon's pool: a thousand plans are about a
-/// megabyte of numbers, which one core takes a millisecond to format.
-fn write_results(out: &mut Vec<u8>, results: &[PlanResponse]) {
-    use rayon::prelude::*;
-    let write = |out: &mut Vec<u8>, results: &[PlanResponse]| {
-        for (i, r) in results.iter().enumerate() {
-            if i > 0 {
-                out.push(b',');
-            }
-            write_plan_response(out, r);
-        }
-    };
-    if results.len() < 2 * RESULTS_PER_TASK {
-        return write(out, results);
-    }
-    let parts: Vec<Vec<u8>> = results
-        .par_chunks(RESULTS_PER_TASK)
-        .map(|chunk| {
-            let mut part = Vec::with_capacity(chunk.len() * PLAN_JSON_BYTES);
-            write(&mut part, chunk);
-            part
-        })
-        .collect();
-    for (i, part) in parts.iter().enumerate() {
-        if i > 0 {
-            out.push(b',');
-        }
-        out.extend_from_slice(part);
-    }
-}
-
-/// The JSON of `BatchResponse { results }`, byte for byte what serde_json
-/// writes (the batch route writes the same bytes chunk by chunk).
-pub fn batch_json(results: &[PlanResponse]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(results.len() * PLAN_JSON_BYTES + 16);
-    out.extend_from_slice(br#"{"results":["#);
-    write_results(&mut out, results);
-    out.extend_from_slice(b"]}");
-    out
+    Ok(queries)
 }
 
 /// Score a given path: the reward breakdown and metrics of any 12-point path.
@@ -464,38 +350,4 @@ pub async fn metrics_text() -> impl IntoResponse {
         )],
         metrics::handle().render(),
     )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::plan::respond;
-    use crate::scene::Scene;
-
-    #[test]
-    fn a_batch_serialised_in_parallel_is_byte_for_byte_what_serde_writes() {
-        let results: Vec<PlanResponse> = (0..700)
-            .map(|i| {
-                let x = -4.0 + 8.0 * i as f64 / 699.0;
-                let query = PlanQuery {
-                    scene: Scene::new(x, -x, &[]).unwrap(),
-                    personality: Default::default(),
-                    speed_mps: crate::personality::DEFAULT_SPEED_MPS,
-                    frame: None,
-                    planner: PlannerKind::Policy,
-                    sfm: false,
-                    sfm_trajectory: true,
-                    model: None,
-                };
-                respond(&query, &[x * 0.5; 10], None)
-            })
-            .collect();
-        for n in [0, 1, 255, 256, 513, 700] {
-            let want = serde_json::to_vec(&BatchResponse {
-                results: results[..n].to_vec(),
-            })
-            .unwrap();
-            assert_eq!(batch_json(&results[..n]), want, "{n} results");
-        }
-    }
 }
