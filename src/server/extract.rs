@@ -16,7 +16,7 @@ use serde::de::DeserializeOwned;
 
 use super::problem::ApiError;
 use super::state::AppState;
-use crate::error::from_json_slice;
+use crate::api::from_json_slice;
 
 /// A JSON body of at most the server's `--body-limit`, parsed into a `T`;
 /// its rejections are [`ApiError`]s.

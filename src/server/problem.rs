@@ -24,7 +24,6 @@ use std::time::Duration;
 use axum::http::{HeaderValue, Method, StatusCode, Uri, header};
 use axum::response::{IntoResponse, Response};
 
-use crate::api::from_json_slice;
 pub use crate::error::Problem;
 use crate::error::{JsonError, ValidationError};
 use crate::plan::{PlanError, PolicyError};
