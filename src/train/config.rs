@@ -7,6 +7,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::policy::observation::{RatioRange, WeightRanges};
 
+/// The most mixture components a policy may have (the bound of
+/// [`PpoConfig::action_modes`]).
+pub const MAX_MODES: usize = 8;
+
 /// The trainer's hyperparameters (cleanrl names). One episode is one step
 /// (observe, output ten nodes, receive the reward), so there is no discount
 /// factor and no GAE: the advantage is `R - V(obs)`.
@@ -68,10 +72,11 @@ pub struct PpoConfig {
     /// towards the left). Makes the mean commit to one side of an obstacle.
     pub initial_offset_m: f64,
     /// Components `K` of the policy's Gaussian mixture: 1 (one Gaussian), or
-    /// up to 8 (`K` means and a softmax gate). With `K ≥ 2` the model answers
-    /// all `K` means as candidate paths and the server keeps the best by the
-    /// exact reward, so the policy can commit to one of several ways around
-    /// the obstacles instead of averaging them into a path through one.
+    /// up to [`MAX_MODES`] (`K` means and a softmax gate). With `K ≥ 2` the
+    /// model answers all `K` means as candidate paths and the server keeps
+    /// the best by the exact reward, so the policy can commit to one of
+    /// several ways around the obstacles instead of averaging them into a
+    /// path through one.
     pub action_modes: usize,
     /// Probability that a scene has any obstacle.
     pub obstacle_probability: f64,
@@ -82,7 +87,7 @@ pub struct PpoConfig {
     /// Width of the training-only safety margin around the obstacle, metres
     /// (see [`super::env::SafetyMargin`]).
     pub safety_margin_m: f64,
-    /// Strength of the safety margin's penalty (0: off, the plain docs/model.mdreward).
+    /// Strength of the safety margin's penalty (0: off, the plain docs/model.md reward).
     pub safety_coef: f64,
     /// Keep a scene whose path entered the obstacle for another attempt (paper §4).
     pub reset_on_success: bool,
@@ -257,11 +262,8 @@ impl PpoConfig {
                 crate::policy::observation::OBS_SLOTS
             ));
         }
-        if !(1..=super::ppo::MAX_MODES).contains(&self.action_modes) {
-            bad.push(format!(
-                "action_modes must lie in 1..={}",
-                super::ppo::MAX_MODES
-            ));
+        if !(1..=MAX_MODES).contains(&self.action_modes) {
+            bad.push(format!("action_modes must lie in 1..={MAX_MODES}"));
         }
         if self.max_attempts == 0 {
             bad.push("max_attempts must be at least 1".into());

@@ -1,16 +1,19 @@
 //! The training environment (docs/model.md §1–§6, paper §4–§5) as a vectorised batch:
 //! `num_envs` scenes with personalities, each stepped once per episode
-//! (observe → ten node positions → reward), and the paper's reset mechanism.
+//! (observe → ten node positions → reward, scored on rayon's pool), with the
+//! paper's reset mechanism and the trainer's safety margin.
 //!
-//! Scenes are drawn as in the authors' code: start and goal `x` uniform in
-//! [-5, 5]; an obstacle with probability 0.5, centre `x` in [-5, 5], `y` in
-//! [-10, 8], radius in [0.5, 2], danger in [0, 1]. Personalities are keep-left
-//! (keep-right is served by mirroring) with weight ratios drawn from the
-//! declared ranges.
+//! Scenes and personalities are drawn from [`SceneDistribution`] (in
+//! `crate::distribution`, shared with the held-out set of `pedplan eval`):
+//! with probability `obstacle_probability` a scene holds `1..=max_obstacles`
+//! obstacles (the `default` config: 0.85 and up to 4; `paper`: the authors'
+//! 0.5 and one), and keep-left personalities with weight ratios drawn from
+//! the declared ranges.
 //!
-//! Reset mechanism (paper §4): a scene whose path entered the obstacle is kept
-//! for another attempt, up to `max_attempts`, before it is replaced; any
-//! other scene is replaced after its episode.
+//! Reset mechanism (paper §4): a scene where any of its `samples_per_scene`
+//! attempts of a step entered an obstacle is kept for another step, up to
+//! `max_attempts`, before it is replaced; any other scene is replaced after
+//! its episode.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -2,17 +2,22 @@
 //! `policy`, paper §3.2, §4, §7).
 //!
 //! Design note. The paper trains with Unity ML-Agents: one step per episode
-//! (observe the scene, output ten node positions, receive the reward of docs/model.md//! §4), so the task is a contextual bandit and PPO's machinery reduces to a
-//! clipped policy-gradient step on `R - V(obs)`. The pieces:
+//! (observe the scene, output ten node positions, receive the reward of
+//! docs/model.md §4), so the task is a contextual bandit and PPO's machinery
+//! reduces to a clipped policy-gradient step on `R - V(obs)`. The pieces:
 //!
 //! - [`config`] — every hyperparameter in one [`PpoConfig`], the named configs
 //!   `paper` and `default`, loaded from JSON and overridden by flags.
 //! - [`env`] — the vectorised batch of scenes and personalities, the paper's
 //!   reset mechanism, rewards computed on all cores.
-//! - [`ppo`] — the actor-critic on candle (automatic differentiation) and the
-//!   training loop in cleanrl's phases.
+//! - [`network`] — the actor-critic on candle (automatic differentiation):
+//!   MLPs, the path basis, the export of the deterministic policy as a graph.
+//! - [`mixture`] — the policy's action distribution (a Gaussian mixture), its
+//!   sampling and its log-density, in `f64` and on tensors.
+//! - [`ppo`] — the training loop in cleanrl's phases.
 //! - [`export`] — the trained actor as a `PolicyGraph`, written as
-//!   `models/<id>.onnx` + its card (docs/model.md §9), the reward curve as CSV and plot.
+//!   `models/<id>.onnx` + its card (docs/model.md §9); [`curve`], the reward
+//!   curve as a plot.
 //!
 //! The policy is conditioned on the personality (weight ratios are part of the
 //! observation) and only ever sees keep-left scenes; keep-right is served by
@@ -28,6 +33,8 @@ pub mod config;
 pub mod curve;
 pub mod env;
 pub mod export;
+pub mod mixture;
+pub mod network;
 pub mod ppo;
 
 use std::path::{Path as FsPath, PathBuf};
@@ -313,4 +320,38 @@ pub fn write_curve_csv(path: &FsPath, log: &[LogRow]) -> Result<()> {
         ));
     }
     std::fs::write(path, out).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        train: TrainArgs,
+    }
+
+    fn flags(args: &[&str]) -> TrainArgs {
+        Flags::parse_from(std::iter::once("train").chain(args.iter().copied())).train
+    }
+
+    #[test]
+    fn the_flags_override_the_named_config() {
+        let args = [
+            "--config",
+            "paper",
+            "--seed",
+            "9",
+            "--set",
+            "hidden=[8]",
+            "--no-reset",
+        ];
+        let job = flags(&args).job().unwrap();
+        assert_eq!(job.config.seed, 9);
+        assert_eq!(job.config.hidden, [8]);
+        assert!(!job.config.reset_on_success);
+        assert_eq!(job.config.learning_rate, PpoConfig::paper().learning_rate);
+    }
 }
