@@ -40,12 +40,19 @@ $(VENV)/.done: requirements-dev.txt
 	$(PY) -m pip install --quiet -r requirements-dev.txt
 	@touch $@
 
+## The release binary with every subcommand (target/release/pedplan).
 build: ort
 	$(CARGO) build --release
 
-## Run the service on the bundled model.
-run: build
-	./target/release/pedplan serve
+## Run the service on the bundled model. Built without the trainer (cargo
+## feature `train`: candle and its gemm kernels, which only `pedplan train`
+## needs), so a fresh clone serves in minutes; in a target folder of its own,
+## so it never replaces the full target/release/pedplan of `make build`.
+SERVE_TARGET := target/serve
+
+run: ort
+	$(CARGO) build --release --no-default-features --target-dir $(SERVE_TARGET)
+	$(SERVE_TARGET)/release/pedplan serve
 
 ## Everything CI checks.
 test: ort venv fmt clippy lint-deploy unit browser-test e2e

@@ -26,6 +26,10 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Train a policy with PPO and export it as models/<id>.onnx + models/<id>.json.
+    #[cfg_attr(
+        not(feature = "train"),
+        command(about = "Train a policy with PPO (not in this build: `make build` has it).")
+    )]
     Train(crate::train::TrainArgs),
     /// Evaluate a policy against the optimiser and the SFM; write docs/evaluation.md.
     Eval(crate::eval::EvalArgs),

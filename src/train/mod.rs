@@ -19,6 +19,13 @@
 //!   `models/<id>.onnx` + its card (docs/model.md §9); [`curve`], the reward
 //!   curve as a plot.
 //!
+//! Everything on candle (`network`, `mixture`, `ppo`, `export`, `curve`, [`run`])
+//! sits behind the cargo feature `train` (on by default): a build without it
+//! (`make run`) serves and evaluates without compiling candle, and its
+//! `pedplan train` says how to get the trainer. The config, the environment
+//! and the flags are always there (`pedplan train --print-config` works in
+//! either build).
+//!
 //! The policy is conditioned on the personality (weight ratios are part of the
 //! observation) and only ever sees keep-left scenes; keep-right is served by
 //! mirroring. The path is parameterised around the straight line S→G and
@@ -30,19 +37,28 @@
 //! draws the progress bar and writes the files.
 
 pub mod config;
+#[cfg(feature = "train")]
 pub mod curve;
 pub mod env;
+#[cfg(feature = "train")]
 pub mod export;
+#[cfg(feature = "train")]
 pub mod mixture;
+#[cfg(feature = "train")]
 pub mod network;
+#[cfg(feature = "train")]
 pub mod ppo;
 
-use std::path::{Path as FsPath, PathBuf};
+#[cfg(feature = "train")]
+use std::path::Path as FsPath;
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+#[cfg(feature = "train")]
 use indicatif::{ProgressBar, ProgressStyle};
 
 pub use config::PpoConfig;
+#[cfg(feature = "train")]
 pub use ppo::{LogRow, Trained, train};
 
 /// Flags of `pedplan train`; each overrides the config's value.
@@ -203,11 +219,27 @@ pub fn run_cli(args: &TrainArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&job.config)?);
         return Ok(());
     }
-    run(&job).map(|_| ())
+    train_and_export(&job)
+}
+
+#[cfg(feature = "train")]
+fn train_and_export(job: &TrainJob) -> Result<()> {
+    run(job).map(|_| ())
+}
+
+/// What `pedplan train` says in a build without the trainer.
+pub const TRAINER_LEFT_OUT: &str = "this pedplan was built without the trainer (cargo feature `train`, \
+     left out by `make run`); build it with `make build` or \
+     `cargo build --release --features train`, then run ./target/release/pedplan train";
+
+#[cfg(not(feature = "train"))]
+fn train_and_export(_job: &TrainJob) -> Result<()> {
+    bail!(TRAINER_LEFT_OUT)
 }
 
 /// Trains, then writes the model, its card (docs/model.md §9), its reward curve (CSV
 /// and plot, the paper's Figure 3); returns the training outcome.
+#[cfg(feature = "train")]
 pub fn run(job: &TrainJob) -> Result<Trained> {
     let derived = job.config.derive().map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(&job.out_dir)
@@ -288,11 +320,13 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
 }
 
 /// `<dir>/<id>.curve.<ext>`.
+#[cfg(feature = "train")]
 pub fn curve_path(dir: &FsPath, id: &str, ext: &str) -> PathBuf {
     dir.join(format!("{id}.curve.{ext}"))
 }
 
 /// Writes the training log as CSV, one row per update.
+#[cfg(feature = "train")]
 pub fn write_curve_csv(path: &FsPath, log: &[LogRow]) -> Result<()> {
     let mut out = String::from(
         "iteration,global_step,mean_reward,deterministic_reward,collision_rate,learning_rate,pg_loss,v_loss,entropy,approx_kl,clipfrac,explained_variance,action_std,steps_per_second,rollout_s,update_s,wall_time_s\n",
@@ -353,5 +387,15 @@ mod tests {
         assert_eq!(job.config.hidden, [8]);
         assert!(!job.config.reset_on_success);
         assert_eq!(job.config.learning_rate, PpoConfig::paper().learning_rate);
+    }
+
+    #[cfg(not(feature = "train"))]
+    #[test]
+    fn without_the_trainer_pedplan_train_says_how_to_get_it() {
+        let err = run_cli(&flags(&["--quiet"])).unwrap_err().to_string();
+        assert!(err.contains("make build"), "{err}");
+        assert!(err.contains("--features train"), "{err}");
+        // The config is still there to print.
+        assert!(run_cli(&flags(&["--print-config"])).is_ok());
     }
 }
