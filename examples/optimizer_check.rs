@@ -15,12 +15,9 @@
 //! `OPTIMIZER_POLISHED_STARTS` override those fields of the fast config, for
 //! tuning.
 
-#[path = "../tests/common/optimizer_cases.rs"]
-mod optimizer_cases;
-
 use std::time::Instant;
 
-use optimizer_cases::{reference, several_obstacle_problems, tolerance};
+use common::optimizer_cases::{reference, several_obstacle_problems, tolerance};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 
 fn main() {

@@ -1,29 +1,6 @@
 //! The `pedplan` binary's JSON subcommands, run as a user runs them.
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
-fn pedplan(args: &[&str], stdin: &str) -> (i32, String, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pedplan"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("pedplan runs");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8(out.stdout).unwrap(),
-        String::from_utf8(out.stderr).unwrap(),
-    )
-}
+use common::cli;
 
 #[test]
 fn evaluate_prints_the_breakdown_of_a_straight_centre_path() {
@@ -39,9 +16,9 @@ fn evaluate_prints_the_breakdown_of_a_straight_centre_path() {
         r#"{{"start":{{"x":0}},"goal":{{"x":0}},"path":[{}]}}"#,
         path.join(",")
     );
-    let (code, out, err) = pedplan(&["evaluate", "-"], &req);
-    assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let run = cli!().args(["evaluate", "-"]).stdin(&req).run();
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
     assert_eq!(v["reward"]["components"]["walking_side"]["raw"], -221.0);
     assert_eq!(v["reward"]["components"]["shortest_path"]["raw"], -4.0);
     let total = v["reward"]["total"].as_f64().unwrap();
@@ -52,9 +29,9 @@ fn evaluate_prints_the_breakdown_of_a_straight_centre_path() {
 #[test]
 fn plan_with_the_optimizer_and_sfm_returns_both_paths_around_a_dangerous_obstacle() {
     let req = r#"{"start":{"x":-1},"goal":{"x":-1},"obstacle":{"x":-1,"y":0,"radius":1,"danger":1},"planner":"optimizer","sfm":true}"#;
-    let (code, out, err) = pedplan(&["plan", "-", "--compact"], req);
-    assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let run = cli!().args(["plan", "-", "--compact"]).stdin(req).run();
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
     assert_eq!(v["planner"], "optimizer");
     assert_eq!(v["path"].as_array().unwrap().len(), 12);
     assert!(v["metrics"]["min_clearance_m"].as_f64().unwrap() >= 0.0);
@@ -67,10 +44,10 @@ fn plan_with_the_optimizer_and_sfm_returns_both_paths_around_a_dangerous_obstacl
 fn a_bad_request_exits_non_zero_with_a_problem_naming_each_field() {
     let req =
         r#"{"start":{"x":7},"goal":{"x":0},"obstacle":{"x":0,"y":0,"radius":5,"danger":0.5}}"#;
-    let (code, out, err) = pedplan(&["plan", "-"], req);
-    assert_eq!(code, 2);
-    assert!(out.is_empty());
-    let p: serde_json::Value = serde_json::from_str(&err).unwrap();
+    let run = cli!().args(["plan", "-"]).stdin(req).run();
+    assert_eq!(run.code, 2);
+    assert!(run.stdout.is_empty());
+    let p: serde_json::Value = serde_json::from_str(&run.stderr).unwrap();
     assert_eq!(p["status"], 422);
     let pointers: Vec<&str> = p["errors"]
         .as_array()
@@ -83,9 +60,9 @@ fn a_bad_request_exits_non_zero_with_a_problem_naming_each_field() {
 
 #[test]
 fn malformed_json_is_a_400_problem() {
-    let (code, _, err) = pedplan(&["evaluate", "-"], "{\"start\":");
-    assert_eq!(code, 2);
-    let p: serde_json::Value = serde_json::from_str(&err).unwrap();
+    let run = cli!().args(["evaluate", "-"]).stdin("{\"start\":").run();
+    assert_eq!(run.code, 2);
+    let p: serde_json::Value = serde_json::from_str(&run.stderr).unwrap();
     assert_eq!(p["status"], 400);
 }
 
@@ -95,8 +72,11 @@ fn plot_draws_an_svg_of_the_scene_and_its_paths() {
     let out = dir.path().join("plan.svg");
     let req =
         r#"{"start":{"x":2},"goal":{"x":-3},"obstacle":{"x":0,"y":-1,"radius":1.5,"danger":0.7}}"#;
-    let (code, _, err) = pedplan(&["plot", "-", "-o", out.to_str().unwrap()], req);
-    assert_eq!(code, 0, "{err}");
+    let run = cli!()
+        .args(["plot", "-", "-o", out.to_str().unwrap()])
+        .stdin(req)
+        .run();
+    assert_eq!(run.code, 0, "{}", run.stderr);
     let svg = std::fs::read_to_string(&out).unwrap();
     assert!(svg.starts_with("<svg"));
     assert!(svg.contains("optimiser (R = "));
@@ -107,9 +87,9 @@ fn plot_draws_an_svg_of_the_scene_and_its_paths() {
 #[test]
 fn plan_with_several_obstacles_lists_a_clearance_for_each_in_order() {
     let req = r#"{"start":{"x":-1},"goal":{"x":-1},"obstacles":[{"x":3.5,"y":-6,"radius":0.8,"danger":0.4},{"x":-1,"y":0,"radius":1,"danger":1},{"x":-3,"y":5,"radius":1.5,"danger":0.6}],"planner":"optimizer","sfm":true}"#;
-    let (code, out, err) = pedplan(&["plan", "-", "--compact"], req);
-    assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let run = cli!().args(["plan", "-", "--compact"]).stdin(req).run();
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
     let c: Vec<f64> = v["metrics"]["obstacle_clearances_m"]
         .as_array()
         .unwrap()
@@ -146,10 +126,10 @@ fn a_bad_several_obstacle_request_exits_non_zero_naming_each_field() {
             vec!["/obstacles/1"],
         ),
     ] {
-        let (code, out, err) = pedplan(&["plan", "-"], req);
-        assert_eq!(code, 2, "{req}");
-        assert!(out.is_empty());
-        let p: serde_json::Value = serde_json::from_str(&err).unwrap();
+        let run = cli!().args(["plan", "-"]).stdin(req).run();
+        assert_eq!(run.code, 2, "{req}");
+        assert!(run.stdout.is_empty());
+        let p: serde_json::Value = serde_json::from_str(&run.stderr).unwrap();
         assert_eq!(p["status"], 422);
         let pointers: Vec<&str> = p["errors"]
             .as_array()
@@ -166,8 +146,11 @@ fn plot_draws_every_obstacle_of_the_scene() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("plan.svg");
     let req = r#"{"start":{"x":2},"goal":{"x":-3},"obstacles":[{"x":0,"y":-1,"radius":1.5,"danger":0.7},{"x":-3,"y":5,"radius":1,"danger":0.35},{"x":3,"y":-7,"radius":0.6,"danger":0.95}]}"#;
-    let (code, _, err) = pedplan(&["plot", "-", "-o", out.to_str().unwrap()], req);
-    assert_eq!(code, 0, "{err}");
+    let run = cli!()
+        .args(["plot", "-", "-o", out.to_str().unwrap()])
+        .stdin(req)
+        .run();
+    assert_eq!(run.code, 0, "{}", run.stderr);
     let svg = std::fs::read_to_string(&out).unwrap();
     for d in ["danger=0.7", "danger=0.35", "danger=0.95"] {
         assert!(svg.contains(d), "{d} missing from the plot");

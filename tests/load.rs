@@ -10,18 +10,13 @@
 //! release build with the default limits, batches of 256 and the bounds of
 //! docs/model.md §11.6 (`FLOOD_P99_MS=10`, `FLOOD_REFUSAL_MS=10`) and prints its figures.
 
-#[path = "api/helpers.rs"]
-#[allow(dead_code)]
-mod helpers;
-
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
+use common::{FIXTURE_SEED, assert_problem, cli, models_dir, pointers, spawn_app_with};
 use serde_json::{Value, json};
-
-use helpers::{assert_problem, models_dir, pointers, spawn_app_with};
 
 /// One test at a time: they share the metrics recorder and the CPU.
 async fn serial() -> tokio::sync::MutexGuard<'static, ()> {
@@ -428,8 +423,8 @@ impl Drop for Server {
 }
 
 fn start_binary(extra: &[&str]) -> Server {
-    let models = models_dir(&[("default", helpers::FIXTURE_SEED)]);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pedplan"))
+    let models = models_dir(&[("default", FIXTURE_SEED)]);
+    let mut child = cli!()
         .args([
             "serve",
             "--addr",
@@ -440,6 +435,7 @@ fn start_binary(extra: &[&str]) -> Server {
         ])
         .arg(models.path())
         .args(extra)
+        .command()
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

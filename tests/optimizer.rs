@@ -5,10 +5,7 @@
 //! 200-problem check is `examples/optimizer_check.rs` (see
 //! docs/benchmarks.md); this is its fast CI form.
 
-#[path = "common/optimizer_cases.rs"]
-mod optimizer_cases;
-
-use optimizer_cases::{problems, reference, several_obstacle_problems, tolerance};
+use common::optimizer_cases::{problems, reference, several_obstacle_problems, tolerance};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 use pedplan::personality::{Personality, Weights};
 use pedplan::reward::total_reward;

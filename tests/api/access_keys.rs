@@ -5,7 +5,7 @@ use std::io::Write;
 
 use serde_json::json;
 
-use crate::helpers::{assert_problem, build_app, models_dir, spawn_app_with};
+use common::{assert_problem, build_app, models_dir, spawn_app_with};
 use pedplan::server::config::ServeArgs;
 
 fn keys_file(text: &str) -> tempfile::NamedTempFile {

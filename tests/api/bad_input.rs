@@ -3,7 +3,7 @@
 
 use serde_json::{Value, json};
 
-use crate::helpers::{
+use common::{
     TestApp, assert_problem, path_json, pointers, spawn_app, spawn_app_with,
     spawn_app_without_models,
 };

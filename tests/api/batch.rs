@@ -2,7 +2,7 @@
 
 use serde_json::json;
 
-use crate::helpers::{assert_problem, pointers, spawn_app};
+use common::{assert_problem, pointers, spawn_app};
 
 #[tokio::test]
 async fn a_batch_answers_each_query_in_order_as_a_single_plan_would() {

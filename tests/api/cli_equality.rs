@@ -1,35 +1,11 @@
 //! The CLI and the server give the same JSON for the same request, errors included.
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
+use common::{Cli, Run, TestApp, cli, path_json, spawn_app, spawn_app_without_models};
 use serde_json::{Value, json};
 
-use crate::helpers::{TestApp, path_json, spawn_app, spawn_app_without_models};
-
-/// Runs `pedplan <args>` on the models of `app` with `stdin`; returns (exit
-/// code, stdout, stderr).
-fn pedplan(app: &TestApp, args: &[&str], stdin: &str) -> (i32, String, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pedplan"))
-        .args(args)
-        .env("PEDPLAN_MODELS", app.models_dir())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("pedplan runs");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8(out.stdout).unwrap(),
-        String::from_utf8(out.stderr).unwrap(),
-    )
+/// `pedplan <args>` on the models of `app` (the server's own folder).
+fn pedplan(app: &TestApp, args: &[&str]) -> Cli {
+    cli!().args(args).env("PEDPLAN_MODELS", app.models_dir())
 }
 
 /// Runs the CLI subcommand `args` on `request` and posts the same request to
@@ -40,9 +16,9 @@ async fn assert_cli_matches_server(
     route: &str,
     request: &Value,
 ) -> Value {
-    let (code, out, err) = pedplan(app, args, &request.to_string());
-    assert_eq!(code, 0, "{err}");
-    let cli: Value = serde_json::from_str(&out).unwrap();
+    let run = pedplan(app, args).stdin(request.to_string()).run();
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let cli: Value = serde_json::from_str(&run.stdout).unwrap();
     let server: Value = app.post_json(route, request).await.json().await.unwrap();
     assert_eq!(cli, server);
     cli
@@ -56,9 +32,11 @@ async fn a_policy_plan_gives_the_same_json_from_the_cli_and_the_server() {
         "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
         "sfm": true
     });
-    let (code, out, err) = pedplan(&app, &["plan", "-", "--compact"], &request.to_string());
-    assert_eq!(code, 0, "{err}");
-    let cli: Value = serde_json::from_str(&out).unwrap();
+    let run = pedplan(&app, &["plan", "-", "--compact"])
+        .stdin(request.to_string())
+        .run();
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let cli: Value = serde_json::from_str(&run.stdout).unwrap();
     let server: Value = app
         .post_json("/v1/plan", &request)
         .await
@@ -123,7 +101,9 @@ async fn a_bad_request_gives_the_same_problem_from_the_cli_and_the_server() {
         r#"{"start":{"x":0},"goal":{"x":0},"model":"no-such-model"}"#,
         r#"{"start":{"x":0},"goal":{"x":0},"personality":{"weights":{"obstacle":50}}}"#,
     ] {
-        let (code, _, err) = pedplan(&app, &["plan", "-"], body);
+        let Run {
+            code, stderr: err, ..
+        } = pedplan(&app, &["plan", "-"]).stdin(body).run();
         assert_ne!(code, 0);
         let cli: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("{e}: {err}"));
         let r = app
@@ -243,7 +223,9 @@ async fn bad_several_obstacle_requests_give_the_same_problem_from_the_cli_and_th
             r#"{"start":{"x":0},"goal":{"x":0},"obstacles":[{"x":4,"y":0,"radius":0.5,"danger":0.5},{"x":4,"y":0,"radius":0.5,"danger":0.5},{"x":0,"y":-11.5,"radius":1,"danger":0.5}]}"#.to_string(),
         ),
     ] {
-        let (code, _, err) = pedplan(&app, args, &body);
+        let Run {
+            code, stderr: err, ..
+        } = pedplan(&app, args).stdin(&body).run();
         assert_eq!(code, 2, "{body}: {err}");
         let cli: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("{e}: {err}"));
         let r = app.post_raw(route, body.clone(), Some("application/json")).await;

@@ -2,7 +2,7 @@
 
 use serde_json::{Value, json};
 
-use crate::helpers::{assert_problem, path_json, spawn_app, spawn_app_without_models};
+use common::{assert_problem, cli, path_json, spawn_app, spawn_app_without_models};
 
 #[tokio::test]
 async fn healthz_answers_200_with_a_generated_request_id() {
@@ -212,22 +212,13 @@ async fn docs_serve_the_swagger_ui_and_openapi_json_the_document() {
 async fn pedplan_healthcheck_succeeds_against_a_running_server_and_fails_without_one() {
     let app = spawn_app().await;
     let addr = app.address.trim_start_matches("http://").to_string();
-    let run = |addr: String| {
-        tokio::task::spawn_blocking(move || {
-            std::process::Command::new(env!("CARGO_BIN_EXE_pedplan"))
-                .args(["healthcheck", "--addr", &addr])
-                .output()
-                .expect("pedplan runs")
-        })
+    let healthcheck = |addr: String| {
+        tokio::task::spawn_blocking(move || cli!().args(["healthcheck", "--addr", &addr]).run())
     };
-    let ok = run(addr.clone()).await.unwrap();
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
+    let ok = healthcheck(addr.clone()).await.unwrap();
+    assert!(ok.success(), "{}", ok.stderr);
     app.stop().await;
-    let down = run(addr).await.unwrap();
-    assert!(!down.status.success());
-    assert!(String::from_utf8_lossy(&down.stderr).contains("cannot connect"));
+    let down = healthcheck(addr).await.unwrap();
+    assert!(!down.success());
+    assert!(down.stderr.contains("cannot connect"));
 }

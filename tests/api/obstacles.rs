@@ -5,9 +5,7 @@
 
 use serde_json::{Value, json};
 
-use crate::helpers::{
-    TestApp, assert_problem, path_json, pointers, spawn_app, spawn_app_without_models,
-};
+use common::{TestApp, assert_problem, path_json, pointers, spawn_app, spawn_app_without_models};
 
 fn o(x: f64, y: f64, radius: f64, danger: f64) -> Value {
     json!({"x": x, "y": y, "radius": radius, "danger": danger})

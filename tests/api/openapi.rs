@@ -4,7 +4,7 @@ use serde_json::Value;
 
 use std::io::Write;
 
-use crate::helpers::{spawn_app, spawn_app_with, spawn_app_without_models};
+use common::{spawn_app, spawn_app_with, spawn_app_without_models};
 
 const COMMITTED: &str = include_str!("../../openapi/openapi.json");
 

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 use serde_json::{Value, json};
 use tokio::task::JoinSet;
 
-use crate::helpers::{assert_problem, path_json, spawn_app, spawn_app_with};
+use common::{assert_problem, path_json, spawn_app, spawn_app_with};
 
 /// A mix of requests with distinct answers: policy and optimiser plans, evaluations.
 fn mixed_requests(n: usize) -> Vec<(&'static str, Value)> {

@@ -1,15 +1,14 @@
 //! The policy planner through ONNX Runtime: models, readiness, picking a
 //! model, range checks, batches, and startup refusals (docs/model.md §7, §9).
 
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use pedplan::server::config::ServeArgs;
 use serde_json::{Value, json};
 use sha2::{Digest, Sha256};
 
-use crate::helpers::{
-    assert_problem, build_app, models_dir, pointers, spawn_app, spawn_app_with_models,
+use common::{
+    assert_problem, build_app, cli, models_dir, pointers, spawn_app, spawn_app_with_models,
 };
 
 #[tokio::test]
@@ -212,15 +211,14 @@ fn serve_exits_at_once_naming_the_fix_when_onnx_runtime_cannot_be_found() {
     // In a fresh process: this one already has ONNX Runtime loaded.
     let dir = models_dir(&[("default", 7)]);
     let started = Instant::now();
-    let out = Command::new(env!("CARGO_BIN_EXE_pedplan"))
+    let run = cli!()
         .args(["serve", "--addr", "127.0.0.1:0", "--models"])
         .arg(dir.path())
         .env("ORT_DYLIB_PATH", "/nonexistent/libonnxruntime.so.1.31.1")
-        .output()
-        .expect("pedplan runs");
-    assert!(!out.status.success());
+        .run();
+    assert!(!run.success());
     assert!(started.elapsed() < Duration::from_secs(20));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = run.stderr;
     assert!(
         err.contains("/nonexistent/libonnxruntime.so.1.31.1"),
         "{err}"

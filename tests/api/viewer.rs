@@ -1,7 +1,7 @@
 //! `GET /`: the built-in path viewer page (its behaviour in a browser is
 //! tested by `make browser-test`, tests/browser/viewer.test.mjs).
 
-use crate::helpers::spawn_app;
+use common::spawn_app;
 
 #[tokio::test]
 async fn the_viewer_is_served_at_the_root_as_html_with_a_hash_based_content_security_policy() {

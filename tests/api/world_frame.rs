@@ -3,7 +3,7 @@
 
 use serde_json::{Value, json};
 
-use crate::helpers::{TestApp, assert_problem, pointers, spawn_app};
+use common::{TestApp, assert_problem, pointers, spawn_app};
 
 /// The corridor placed at 30° with the centre of its start line at (100, 50).
 const ORIGIN: (f64, f64) = (100.0, 50.0);

@@ -5,8 +5,6 @@
 //! [`several_obstacle_problems`]: problem `i` holds `i mod (max + 1)` of them);
 //! a random preset with random weight overrides.
 
-#![allow(dead_code)]
-
 use pedplan::optimizer::{OptimizerConfig, Optimum, optimize};
 use pedplan::personality::{Personality, Preset, Weights};
 use pedplan::scene::{Obstacle, Scene};

@@ -1,4 +1,6 @@
-//! Starting the real server on `127.0.0.1:0` and talking to it with reqwest.
+//! The real server on `127.0.0.1:0` and a reqwest client for it: production
+//! and tests start it the same way (`Application::build`), on random-weights
+//! fixture models loaded through ONNX Runtime.
 
 use std::time::Duration;
 
@@ -11,7 +13,9 @@ use tokio::task::JoinHandle;
 
 /// A running server and a client for it.
 pub struct TestApp {
+    /// `http://127.0.0.1:<port>`.
     pub address: String,
+    /// A client with a 120 s timeout.
     pub client: reqwest::Client,
     shutdown: Option<oneshot::Sender<()>>,
     server: Option<JoinHandle<std::io::Result<()>>>,
@@ -91,10 +95,12 @@ impl TestApp {
         self._models.path()
     }
 
+    /// The address of `path` on this server.
     pub fn url(&self, path: &str) -> String {
         format!("{}{path}", self.address)
     }
 
+    /// `GET path`.
     pub async fn get(&self, path: &str) -> reqwest::Response {
         self.client
             .get(self.url(path))
@@ -103,6 +109,7 @@ impl TestApp {
             .expect("request sent")
     }
 
+    /// `POST path` with `body` as JSON.
     pub async fn post_json(&self, path: &str, body: &Value) -> reqwest::Response {
         self.client
             .post(self.url(path))
@@ -154,47 +161,4 @@ impl TestApp {
                 .expect("the server stops cleanly");
         }
     }
-}
-
-/// Checks that `response` is an RFC 9457 problem with `status`, and returns it.
-pub async fn assert_problem(response: reqwest::Response, status: u16) -> Value {
-    assert_eq!(
-        response.status().as_u16(),
-        status,
-        "status of {:?}",
-        response.url()
-    );
-    let ct = response
-        .headers()
-        .get("content-type")
-        .map(|v| v.to_str().unwrap().to_string());
-    assert_eq!(ct.as_deref(), Some("application/problem+json"));
-    let body: Value = response.json().await.expect("a JSON problem body");
-    assert_eq!(body["status"], status, "{body}");
-    for key in ["type", "title", "detail"] {
-        assert!(body[key].is_string(), "problem without {key}: {body}");
-    }
-    body
-}
-
-/// The pointers of a problem's `errors`.
-pub fn pointers(problem: &Value) -> Vec<String> {
-    problem["errors"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .map(|e| e["pointer"].as_str().unwrap_or("").to_string())
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
-/// A 12-point path from ten node positions.
-pub fn path_json(start_x: f64, nodes: [f64; 10], goal_x: f64) -> Value {
-    let mut pts = vec![serde_json::json!({"x": start_x, "y": -12.0})];
-    for (k, x) in nodes.iter().enumerate() {
-        pts.push(serde_json::json!({"x": x, "y": -10.0 + 2.0 * k as f64}));
-    }
-    pts.push(serde_json::json!({"x": goal_x, "y": 10.0}));
-    Value::Array(pts)
 }
