@@ -29,7 +29,7 @@ fn plan(
 }
 
 #[test]
-fn every_spec_7_behaviour_holds_for_the_bundled_policy() {
+fn the_bundled_policy_passes_every_behaviour_check_of_the_evaluation() {
     let rt = bundled();
     let checks = behaviours(&|q: &[(Scene, Personality)]| plan(&rt, q)).unwrap();
     let failed: Vec<String> = checks

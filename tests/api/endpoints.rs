@@ -59,7 +59,7 @@ async fn models_lists_no_model_when_the_folder_is_empty() {
 }
 
 #[tokio::test]
-async fn personalities_lists_every_preset_with_the_numbers_of_spec_section_5() {
+async fn personalities_lists_every_preset_with_the_default_weights_bias_and_walking_side() {
     let app = spawn_app().await;
     let v: Value = app.get("/v1/personalities").await.json().await.unwrap();
     let presets = v["presets"].as_array().unwrap();
@@ -129,7 +129,7 @@ async fn plan_with_the_optimizer_and_sfm_goes_around_a_dangerous_obstacle() {
 }
 
 #[tokio::test]
-async fn evaluate_scores_a_straight_centre_line_as_spec_section_4_says() {
+async fn evaluate_gives_a_straight_centre_line_its_hand_computed_rewards_and_metrics() {
     let app = spawn_app().await;
     let r = app
         .post_json(

@@ -25,7 +25,7 @@ async fn the_served_document_is_the_committed_one() {
 }
 
 #[test]
-fn every_endpoint_of_spec_section_9_is_documented_with_its_error_responses() {
+fn every_endpoint_is_documented_with_its_error_responses_request_examples_and_schemas() {
     let doc: Value = serde_json::from_str(COMMITTED).unwrap();
     assert!(doc["openapi"].as_str().unwrap().starts_with("3.1"));
     for (path, method) in [
