@@ -62,6 +62,7 @@ fmt:
 
 clippy:
 	$(CARGO) clippy --all-targets -- -D warnings
+	$(CARGO) clippy --no-default-features --lib --bins -- -D warnings
 
 unit:
 	PEDPLAN_REQUIRE_ONNX_CHECKER=1 PATH="$(abspath $(VENV))/bin:$$PATH" $(CARGO) test

@@ -368,7 +368,7 @@ mod tests {
     use crate::reward::total_reward;
 
     #[test]
-    fn the_chain_form_equals_the_reward_of_spec_section_4() {
+    fn the_chain_form_equals_the_total_reward() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for scene in scenes() {
             for preset in Preset::ALL {

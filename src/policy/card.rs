@@ -15,6 +15,12 @@ use utoipa::ToSchema;
 use super::observation::{OBS_DIM, OBS_SLOTS, OBS_VERSION, WeightRanges, obs_layout};
 use crate::path::FREE_NODES;
 
+/// Name of the graph's only input, `float32[batch, D]`: part of the card's
+/// contract with every runtime that loads the model.
+pub const INPUT_NAME: &str = "obs";
+/// Name of the graph's only output, `float32[batch, 10]`, node positions in metres.
+pub const OUTPUT_NAME: &str = "action";
+
 /// The card of one policy model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ModelCard {
@@ -95,7 +101,7 @@ fn one() -> usize {
 impl Default for ActionSpec {
     fn default() -> Self {
         Self {
-            name: super::onnx::OUTPUT_NAME.into(),
+            name: OUTPUT_NAME.into(),
             dim: FREE_NODES,
             candidates: 1,
             repair: false,

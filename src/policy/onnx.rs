@@ -44,10 +44,8 @@ use super::observation::OBS_VERSION;
 use crate::path::FREE_NODES;
 use crate::scene::WALL_X_M;
 
-/// Name of the graph's only input, `float32[batch, D]`.
-pub const INPUT_NAME: &str = "obs";
-/// Name of the graph's only output, `float32[batch, 10]`, node positions in metres.
-pub const OUTPUT_NAME: &str = "action";
+/// The graph's I/O names are the card's contract (see [`super::card`]).
+pub use super::card::{INPUT_NAME, OUTPUT_NAME};
 /// Name of the symbolic batch dimension.
 pub const BATCH_DIM: &str = "batch";
 /// The ONNX operator set the graph is written against.
