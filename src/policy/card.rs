@@ -6,6 +6,10 @@
 //! The trainer fills the card; the runtime refuses a model whose card is
 //! missing, whose hash differs, or whose observation it does not understand
 //! ([`ModelCard::check_observation`]).
+//!
+//! The names of the graph's input and output ([`INPUT_NAME`],
+//! [`OUTPUT_NAME`], [`BATCH_DIM`]) are part of the card's contract: the
+//! exporter (`policy::onnx`) writes them, the runtime asks for them.
 
 use std::path::Path;
 
@@ -14,6 +18,15 @@ use utoipa::ToSchema;
 
 use super::observation::{OBS_DIM, OBS_SLOTS, OBS_VERSION, WeightRanges, obs_layout};
 use crate::path::FREE_NODES;
+
+/// Name of the graph's only input, `float32[batch, D]` (the card's
+/// [`ObservationSpec`]).
+pub const INPUT_NAME: &str = "obs";
+/// Name of the graph's only output, `float32[batch, 10]`, node positions in metres
+/// (the card's [`ActionSpec`]; `float32[batch, K, 10]` for `K` candidates).
+pub const OUTPUT_NAME: &str = "action";
+/// Name of the symbolic batch dimension.
+pub const BATCH_DIM: &str = "batch";
 
 /// The card of one policy model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -95,7 +108,7 @@ fn one() -> usize {
 impl Default for ActionSpec {
     fn default() -> Self {
         Self {
-            name: super::onnx::OUTPUT_NAME.into(),
+            name: OUTPUT_NAME.into(),
             dim: FREE_NODES,
             candidates: 1,
             repair: false,

@@ -26,6 +26,11 @@
 //! `A` (D×10) and `c` let the action be parameterised around a prior path
 //! computed from the observation (e.g. the straight line S→G), and `s` scales
 //! the squashed offset. Keep-right mirroring happens outside the graph.
+//!
+//! [`check_graph`] says whether a graph's dimensions fit together: the
+//! exporter refuses one that does not, the importer checks what it read.
+
+use crate::path::FREE_NODES;
 
 /// One dense layer, `y = x · Wᵀ + b`, with `W` row-major `[out][in]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -135,4 +140,107 @@ impl PolicyGraph {
             })
             .collect()
     }
+}
+
+/// Checks that the graph's dimensions fit together, as the exporter and
+/// [`PolicyGraph::forward`] assume.
+pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
+    if g.obs_dim == 0 {
+        return Err("obs_dim is 0".into());
+    }
+    if g.layers.is_empty() {
+        return Err("the graph has no layers".into());
+    }
+    let mut width = g.obs_dim;
+    for (l, d) in g.layers.iter().enumerate() {
+        if d.in_dim != width {
+            return Err(format!(
+                "layer {l} takes {} inputs, but the previous width is {width}",
+                d.in_dim
+            ));
+        }
+        if d.weight.len() != d.in_dim * d.out_dim {
+            return Err(format!(
+                "layer {l}: weight has {} numbers, expected {}×{}",
+                d.weight.len(),
+                d.out_dim,
+                d.in_dim
+            ));
+        }
+        if d.bias.len() != d.out_dim {
+            return Err(format!(
+                "layer {l}: bias has {} numbers, expected {}",
+                d.bias.len(),
+                d.out_dim
+            ));
+        }
+        width = d.out_dim;
+    }
+    if width != FREE_NODES {
+        return Err(format!(
+            "the last layer has {width} outputs, expected {FREE_NODES}"
+        ));
+    }
+    if let Some(alt) = &g.alternative {
+        let in_dim = g.layers.last().map_or(0, |d| d.in_dim);
+        for (name, d, out) in [("mean", &alt.mean, FREE_NODES), ("gate", &alt.gate, 1)] {
+            if d.in_dim != in_dim
+                || d.out_dim != out
+                || d.weight.len() != in_dim * out
+                || d.bias.len() != out
+            {
+                return Err(format!(
+                    "the alternative mode's {name} must map {in_dim} inputs to {out} outputs"
+                ));
+            }
+        }
+    }
+    if !g.candidate_means.is_empty() && g.alternative.is_some() {
+        return Err("a graph has either an alternative mode or candidate means, not both".into());
+    }
+    let last_in = g.layers.last().map_or(0, |d| d.in_dim);
+    for (j, d) in g.candidate_means.iter().enumerate() {
+        if d.in_dim != last_in
+            || d.out_dim != FREE_NODES
+            || d.weight.len() != last_in * FREE_NODES
+            || d.bias.len() != FREE_NODES
+            || d.weight.iter().chain(&d.bias).any(|v| !v.is_finite())
+        {
+            return Err(format!(
+                "candidate mean {} must map {last_in} inputs to {FREE_NODES} finite outputs",
+                j + 2
+            ));
+        }
+    }
+    if g.prior_matrix.len() != g.obs_dim * FREE_NODES {
+        return Err(format!(
+            "prior_matrix has {} numbers, expected {}×{FREE_NODES}",
+            g.prior_matrix.len(),
+            g.obs_dim
+        ));
+    }
+    if g.prior_offset.len() != FREE_NODES || g.offset_scale.len() != FREE_NODES {
+        return Err(format!(
+            "prior_offset and offset_scale must have {FREE_NODES} numbers each"
+        ));
+    }
+    let all = g
+        .layers
+        .iter()
+        .flat_map(|d| d.weight.iter().chain(&d.bias))
+        .chain(g.alternative.iter().flat_map(|a| {
+            a.mean
+                .weight
+                .iter()
+                .chain(&a.mean.bias)
+                .chain(&a.gate.weight)
+                .chain(&a.gate.bias)
+        }))
+        .chain(&g.prior_matrix)
+        .chain(&g.prior_offset)
+        .chain(&g.offset_scale);
+    if let Some(bad) = all.into_iter().find(|v| !v.is_finite()) {
+        return Err(format!("the graph holds a non-finite number ({bad})"));
+    }
+    Ok(())
 }
