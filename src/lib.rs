@@ -22,6 +22,7 @@
 //! The planning core (everything above) is pure, synchronous and does no IO.
 
 pub mod api;
+pub mod candidates;
 pub mod cli;
 pub mod distribution;
 pub mod error;

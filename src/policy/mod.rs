@@ -2,13 +2,18 @@
 //!
 //! - [`observation`] — what the network reads (layout `pedplan-obs-v1`), keep-right
 //!   mirroring, the weight-ratio ranges, and the mapping of its output to nodes.
-//! - [`graph`] — the network as plain numbers with a plain-Rust `forward`.
-//! - [`onnx`] — export of a graph to ONNX (hand-written protobuf messages, no
-//!   `protoc`) and writing `models/<id>.onnx` with its card.
-//! - [`card`] — the model card `models/<id>.json`.
+//! - [`graph`] — the network as plain numbers with a plain-Rust `forward`,
+//!   and the check that its dimensions fit.
+//! - [`card`] — the model card `models/<id>.json`, and the graph's input and
+//!   output names it promises.
+//! - [`onnx`] — ONNX model files: the protobuf schema (hand-written, no
+//!   `protoc`), export of a graph, import back, and writing
+//!   `models/<id>.onnx` with its card.
 //! - [`runtime`] — finding and loading ONNX Runtime, loading a models folder
 //!   (refusing what docs/model.md §9 refuses), and serving it as a
-//!   [`PolicyPlanner`](crate::plan::PolicyPlanner) with batched inference.
+//!   [`PolicyPlanner`](crate::plan::PolicyPlanner) with batched inference;
+//!   the choice among a query's candidates is the planning layer's
+//!   ([`crate::candidates`]).
 //! - [`testing`] — seeded random models for tests and benchmarks.
 
 pub mod card;

@@ -1,0 +1,91 @@
+//! Choosing among candidate paths: the one with the best exact reward.
+//!
+//! A policy with `K` candidate paths per query (docs/model.md §9) leaves the
+//! choice among the ways around the obstacles to the reward itself: every
+//! candidate is scored, and with repair the repairs of the best of them
+//! ([`crate::repair::repairs`]) are scored beside them. This is planning, not
+//! inference: it knows paths, scenes, personalities and the reward, and
+//! nothing of the network that proposed the candidates.
+
+use crate::path::FREE_NODES;
+use crate::personality::Personality;
+use crate::repair::repairs;
+use crate::reward::{ranking_reward, total_reward};
+use crate::scene::Scene;
+
+/// Of the candidate `paths` (the free nodes' x in `scene`'s frame), the one
+/// with the best exact reward; the first of equals. With `repair`, the
+/// repairs of the best of them are scored too, after the candidates. One
+/// candidate without repair is answered as it is, unscored.
+///
+/// The paths are ranked by [`ranking_reward`] (the exact reward up to
+/// about 1e-15 relative, several times faster with obstacles); when other
+/// paths come within 1e-9 of the best, those and the best are scored again
+/// with [`total_reward`] and the exact best is kept, so the answer is always
+/// the one the exact reward picks.
+///
+/// # Panics
+/// When `paths` is empty.
+pub fn best_path(
+    mut paths: Vec<[f64; FREE_NODES]>,
+    scene: &Scene,
+    personality: &Personality,
+    repair: bool,
+) -> [f64; FREE_NODES] {
+    assert!(!paths.is_empty(), "best_path: no candidate");
+    if paths.len() == 1 && !repair {
+        return paths[0];
+    }
+    let mut fast: Vec<f64> = paths
+        .iter()
+        .map(|u| ranking_reward(scene, personality, u))
+        .collect();
+    if repair {
+        let best = first_best(&fast);
+        for u in repairs(scene, personality, &paths[best]) {
+            fast.push(ranking_reward(scene, personality, &u));
+            paths.push(u);
+        }
+    }
+    let best = first_best(&fast);
+    let tol = 1e-9 * fast[best].abs().max(1.0);
+    let close: Vec<usize> = (0..paths.len())
+        .filter(|&i| fast[best] - fast[i] <= tol)
+        .collect();
+    if close.len() == 1 {
+        return paths[best];
+    }
+    // Only paths within the ranking's rounding of the best can be the
+    // exact best: those are scored exactly, the first of equals kept.
+    let mut pick = (close[0], total_reward(scene, personality, &paths[close[0]]));
+    for &i in &close[1..] {
+        let r = total_reward(scene, personality, &paths[i]);
+        if r > pick.1 {
+            pick = (i, r);
+        }
+    }
+    paths[pick.0]
+}
+
+/// The index of the largest value, the first of equals.
+fn first_best(values: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, v) in values.iter().enumerate().skip(1) {
+        if *v > values[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_of_equal_values_is_the_best() {
+        assert_eq!(first_best(&[1.0, 3.0, 2.0, 3.0]), 1);
+        assert_eq!(first_best(&[-1.0]), 0);
+        assert_eq!(first_best(&[2.0, 2.0]), 0);
+    }
+}

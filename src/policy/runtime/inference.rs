@@ -1,0 +1,205 @@
+//! Inference: a batch of queries through one model in one ONNX Runtime
+//! run — encoded (keep-right mirrored), inferred, decoded, and the best
+//! candidate of each chosen by the reward ([`crate::candidates`]). This is
+//! [`PolicyRuntime`] as a [`PolicyPlanner`].
+//!
+//! Inference is synchronous and CPU-bound; an async server calls it from
+//! `spawn_blocking`.
+
+use ort::value::TensorRef;
+use rayon::prelude::*;
+
+use super::loading::{ModelEntry, PolicyRuntime};
+use crate::api::ModelRef;
+use crate::candidates::best_path;
+use crate::error::ValidationError;
+use crate::path::FREE_NODES;
+use crate::personality::Personality;
+use crate::plan::{PolicyError, PolicyPlanner};
+use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
+use crate::policy::observation::{Encoded, OBS_DIM, counting_obstacle_count, decode, encode};
+use crate::scene::Scene;
+
+impl PolicyRuntime {
+    /// The graph's raw output for `n` observations (`obs` row-major `n × D`):
+    /// `n × K × 10` numbers, row-major (`K` the card's candidates, 1 for most
+    /// models). For parity tests and the trainer's
+    /// evaluation; planning goes through [`PolicyPlanner::plan`].
+    pub fn infer(
+        &self,
+        model: Option<&str>,
+        obs: &[f32],
+        n: usize,
+    ) -> Result<Vec<f32>, PolicyError> {
+        let entry = self.entry(model)?;
+        let dim = entry.loaded.card.observation.dim;
+        if obs.len() != n * dim {
+            return Err(PolicyError::Runtime(format!(
+                "infer: {} numbers given for {n} observations of width {dim}",
+                obs.len()
+            )));
+        }
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        let rt = |e: ort::Error| PolicyError::Runtime(format!("model {:?}: {e}", entry.loaded.id));
+        let input = TensorRef::from_array_view(([n, dim], obs)).map_err(rt)?;
+        entry.pool.run(|session| {
+            let outputs = session.run(ort::inputs![INPUT_NAME => input]).map_err(rt)?;
+            let (shape, data) = outputs[OUTPUT_NAME]
+                .try_extract_tensor::<f32>()
+                .map_err(rt)?;
+            let k = entry.loaded.card.action.candidates;
+            let want: &[i64] = if k > 1 {
+                &[n as i64, k as i64, FREE_NODES as i64]
+            } else {
+                &[n as i64, FREE_NODES as i64]
+            };
+            if **shape != *want {
+                return Err(PolicyError::Runtime(format!(
+                    "model {:?} returned shape {shape}, expected {want:?}",
+                    entry.loaded.id
+                )));
+            }
+            Ok(data.to_vec())
+        })
+    }
+}
+
+/// Queries per rayon task when a batch's candidates are scored in parallel.
+const CANDIDATE_QUERIES_PER_TASK: usize = 32;
+
+/// The fewest queries whose candidates [`PolicyPlanner::plan`] scores in
+/// parallel on rayon's global pool; a smaller batch is scored on the
+/// caller's thread alone.
+pub const PARALLEL_SCORING_QUERIES: usize = 2 * CANDIDATE_QUERIES_PER_TASK;
+
+/// The best of the `K` candidates in `rows` (the graph's output for one
+/// query, each candidate 10 wide, in the encoded frame), decoded: see
+/// [`best_path`], which scores them (and with `repair` the repairs of the
+/// best) with the exact reward. One candidate without repair is decoded and
+/// answered as it is.
+pub fn best_candidate(
+    e: &Encoded,
+    rows: &[f32],
+    scene: &Scene,
+    personality: &Personality,
+    repair: bool,
+) -> [f64; FREE_NODES] {
+    if rows.len() <= FREE_NODES && !repair {
+        return decode(e, &rows[..FREE_NODES]);
+    }
+    let paths = rows
+        .chunks_exact(FREE_NODES)
+        .map(|row| decode(e, row))
+        .collect();
+    best_path(paths, scene, personality, repair)
+}
+
+/// Refuses a query with more obstacles that can change the reward than the
+/// model takes (its card's `max_obstacles`), pointing at the optimiser.
+pub fn check_obstacle_count(
+    model_id: &str,
+    max_obstacles: usize,
+    scene: &Scene,
+    personality: &Personality,
+) -> Result<(), ValidationError> {
+    let n = counting_obstacle_count(scene, personality);
+    if n > max_obstacles {
+        return Err(ValidationError::single(
+            "/obstacles",
+            format!(
+                "model {model_id:?} takes at most {max_obstacles} obstacles that can change the reward; this scene has {n}. Use \"planner\": \"optimizer\", which plans any number of obstacles (obstacles of danger 0, and all obstacles when the obstacle weight is 0, do not count)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Queries per chunk of a large batch in [`PolicyPlanner::plan`].
+const PLAN_CHUNK_QUERIES: usize = 128;
+
+impl PolicyRuntime {
+    /// Encodes, infers and scores `queries` with one ONNX run; the scoring
+    /// in parallel when `parallel` and the batch is large enough.
+    fn plan_chunk(
+        &self,
+        entry: &ModelEntry,
+        queries: &[(Scene, Personality)],
+        parallel: bool,
+    ) -> Result<Vec<[f64; FREE_NODES]>, PolicyError> {
+        let mut encoded = Vec::with_capacity(queries.len());
+        let mut obs = Vec::with_capacity(queries.len() * OBS_DIM);
+        for (scene, personality) in queries {
+            let e = encode(scene, personality).ok_or_else(|| {
+                PolicyError::OutOfRange(ValidationError::single(
+                    "/personality/weights/shortest_path",
+                    "the policy needs shortest_path > 0; use \"planner\": \"optimizer\" for this personality",
+                ))
+            })?;
+            obs.extend_from_slice(&e.obs);
+            encoded.push(e);
+        }
+        let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
+        let k = entry.loaded.card.action.candidates;
+        let repair = entry.loaded.card.action.repair;
+        let pick = |i: usize| {
+            let (scene, personality) = &queries[i];
+            let rows = &out[i * k * FREE_NODES..(i + 1) * k * FREE_NODES];
+            best_candidate(&encoded[i], rows, scene, personality, repair)
+        };
+        Ok(
+            if parallel && (k > 1 || repair) && queries.len() >= PARALLEL_SCORING_QUERIES {
+                (0..queries.len())
+                    .into_par_iter()
+                    .with_min_len(CANDIDATE_QUERIES_PER_TASK)
+                    .map(pick)
+                    .collect()
+            } else {
+                (0..queries.len()).map(pick).collect()
+            },
+        )
+    }
+}
+
+impl PolicyPlanner for PolicyRuntime {
+    fn check(
+        &self,
+        model: Option<&str>,
+        scene: &Scene,
+        personality: &Personality,
+    ) -> Result<ModelRef, PolicyError> {
+        let entry = self.entry(model)?;
+        let card = &entry.loaded.card;
+        card.weight_ranges
+            .check(&entry.loaded.id, personality)
+            .map_err(PolicyError::OutOfRange)?;
+        check_obstacle_count(&entry.loaded.id, card.max_obstacles, scene, personality)
+            .map_err(PolicyError::OutOfRange)?;
+        Ok(entry.model_ref.clone())
+    }
+
+    /// Expects queries that passed [`PolicyPlanner::check`]; a personality
+    /// without weight ratios (`shortest_path = 0`) is still refused here.
+    fn plan(
+        &self,
+        model: Option<&str>,
+        queries: &[(Scene, Personality)],
+    ) -> Result<(ModelRef, Vec<[f64; FREE_NODES]>), PolicyError> {
+        let entry = self.entry(model)?;
+        // A large batch goes in chunks over rayon's global pool (the
+        // policy's; the optimiser has its own), each inferred and scored
+        // on its own, so one core's inference overlaps the other's scoring.
+        // A smaller one is inferred at once and scored in parallel.
+        let paths = if queries.len() >= 2 * PLAN_CHUNK_QUERIES {
+            let chunks: Vec<Vec<[f64; FREE_NODES]>> = queries
+                .par_chunks(PLAN_CHUNK_QUERIES)
+                .map(|chunk| self.plan_chunk(entry, chunk, false))
+                .collect::<Result<_, _>>()?;
+            chunks.concat()
+        } else {
+            self.plan_chunk(entry, queries, true)?
+        };
+        Ok((entry.model_ref.clone(), paths))
+    }
+}
