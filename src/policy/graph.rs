@@ -143,11 +143,19 @@ impl PolicyGraph {
 }
 
 /// Checks that the graph's dimensions fit together, as the exporter and
-/// [`PolicyGraph::forward`] assume.
+/// [`PolicyGraph::forward`] assume, and that it holds finite numbers.
 pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
     if g.obs_dim == 0 {
         return Err("obs_dim is 0".into());
     }
+    check_layers(g)?;
+    check_heads(g)?;
+    check_prior(g)?;
+    check_finite(g)
+}
+
+/// The layers chain from `obs_dim` to the 10 outputs.
+fn check_layers(g: &PolicyGraph) -> Result<(), String> {
     if g.layers.is_empty() {
         return Err("the graph has no layers".into());
     }
@@ -181,16 +189,22 @@ pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
             "the last layer has {width} outputs, expected {FREE_NODES}"
         ));
     }
+    Ok(())
+}
+
+/// The alternative mode or the candidate means (not both) sit on the last
+/// hidden layer beside the output layer; the candidate means are finite.
+fn check_heads(g: &PolicyGraph) -> Result<(), String> {
+    let last_in = g.layers.last().map_or(0, |d| d.in_dim);
     if let Some(alt) = &g.alternative {
-        let in_dim = g.layers.last().map_or(0, |d| d.in_dim);
         for (name, d, out) in [("mean", &alt.mean, FREE_NODES), ("gate", &alt.gate, 1)] {
-            if d.in_dim != in_dim
+            if d.in_dim != last_in
                 || d.out_dim != out
-                || d.weight.len() != in_dim * out
+                || d.weight.len() != last_in * out
                 || d.bias.len() != out
             {
                 return Err(format!(
-                    "the alternative mode's {name} must map {in_dim} inputs to {out} outputs"
+                    "the alternative mode's {name} must map {last_in} inputs to {out} outputs"
                 ));
             }
         }
@@ -198,7 +212,6 @@ pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
     if !g.candidate_means.is_empty() && g.alternative.is_some() {
         return Err("a graph has either an alternative mode or candidate means, not both".into());
     }
-    let last_in = g.layers.last().map_or(0, |d| d.in_dim);
     for (j, d) in g.candidate_means.iter().enumerate() {
         if d.in_dim != last_in
             || d.out_dim != FREE_NODES
@@ -212,6 +225,11 @@ pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
             ));
         }
     }
+    Ok(())
+}
+
+/// The prior matrix is `obs_dim × 10`, its offset and the scale 10 long.
+fn check_prior(g: &PolicyGraph) -> Result<(), String> {
     if g.prior_matrix.len() != g.obs_dim * FREE_NODES {
         return Err(format!(
             "prior_matrix has {} numbers, expected {}×{FREE_NODES}",
@@ -224,6 +242,12 @@ pub fn check_graph(g: &PolicyGraph) -> Result<(), String> {
             "prior_offset and offset_scale must have {FREE_NODES} numbers each"
         ));
     }
+    Ok(())
+}
+
+/// Every number of the layers, the alternative mode and the prior is finite
+/// (the candidate means are checked with their shapes).
+fn check_finite(g: &PolicyGraph) -> Result<(), String> {
     let all = g
         .layers
         .iter()
