@@ -20,6 +20,7 @@
 //! - [`optimizer`] — the per-request reward optimiser, the reference optimum (docs/model.md §7.2).
 //! - [`repair`] — a policy path pushed out of the obstacles it enters and snapped onto lines (§7.1).
 //! - [`api`] — the JSON of docs/model.md §11 and its parsing into the types above.
+//! - [`candidates`] — the best of a policy's candidate paths and their repairs, by the exact reward.
 //! - [`plan`] — requests to answers for every planner; the policy behind a trait.
 //!
 //! Around it:
@@ -32,6 +33,7 @@
 //! - [`cli`] — the command line: one subcommand, one library call.
 
 pub mod api;
+pub mod candidates;
 pub mod cli;
 pub mod components;
 pub mod distribution;

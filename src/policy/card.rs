@@ -6,6 +6,10 @@
 //! The trainer fills the card; the runtime refuses a model whose card is
 //! missing, whose hash differs, or whose observation it does not understand
 //! ([`ModelCard::check_observation`]).
+//!
+//! The names of the graph's input and output ([`INPUT_NAME`],
+//! [`OUTPUT_NAME`], [`BATCH_DIM`]) are part of the card's contract: the
+//! exporter (`policy::onnx`) writes them, the runtime asks for them.
 
 use std::path::Path;
 
@@ -15,11 +19,14 @@ use utoipa::ToSchema;
 use super::observation::{OBS_DIM, OBS_SLOTS, OBS_VERSION, WeightRanges, obs_layout};
 use crate::path::FREE_NODES;
 
-/// Name of the graph's only input, `float32[batch, D]`: part of the card's
-/// contract with every runtime that loads the model.
+/// Name of the graph's only input, `float32[batch, D]` (the card's
+/// [`ObservationSpec`]).
 pub const INPUT_NAME: &str = "obs";
-/// Name of the graph's only output, `float32[batch, 10]`, node positions in metres.
+/// Name of the graph's only output, `float32[batch, 10]`, node positions in metres
+/// (the card's [`ActionSpec`]; `float32[batch, K, 10]` for `K` candidates).
 pub const OUTPUT_NAME: &str = "action";
+/// Name of the symbolic batch dimension.
+pub const BATCH_DIM: &str = "batch";
 
 /// The card of one policy model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -213,7 +220,10 @@ impl ModelCard {
                 self.max_obstacles, now.version
             ));
         }
-        for (key, r) in self.weight_ranges.iter() {
+        for (key, r) in crate::personality::COMPONENT_KEYS[1..]
+            .iter()
+            .zip(self.weight_ranges.as_array())
+        {
             if !(r.min.is_finite() && r.max.is_finite() && 0.0 <= r.min && r.min <= r.max) {
                 return Err(format!(
                     "weight_ranges.{key} must satisfy 0 <= min <= max; got {}..{}",
