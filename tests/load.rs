@@ -73,6 +73,8 @@ async fn past_capacity_a_batch_is_refused_at_once_with_retry_after() {
         a.batch_optimizer_limit = 64;
     })
     .await;
+    // The counter is the process's: earlier tests in this binary count too.
+    let baseline = planned(&app.client, &app.address, "optimizer").await;
     let first = {
         let (client, url) = (app.client.clone(), app.url("/v1/plan/batch"));
         tokio::spawn(async move {
@@ -86,7 +88,7 @@ async fn past_capacity_a_batch_is_refused_at_once_with_retry_after() {
     };
     let before = Instant::now();
     loop {
-        if planned(&app.client, &app.address, "optimizer").await > 0 {
+        if planned(&app.client, &app.address, "optimizer").await > baseline {
             break;
         }
         assert!(
