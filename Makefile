@@ -15,7 +15,7 @@ PY := $(VENV)/bin/python
 
 .PHONY: run test ort build lint fmt clippy unit browser-test bench clean-ort venv \
 	openapi lint-openapi lint-docker lint-k8s lint-deploy bench-http \
-	e2e e2e-venv e2e-build sdk-test schemathesis soak-short soak flood \
+	e2e e2e-venv e2e-build sdk-test ts-client ts-test schemathesis soak-short soak flood \
 	jupedsim jupedsim-venv
 
 ## The ONNX Runtime shared library, from the PyPI wheel (no other download).
@@ -99,8 +99,19 @@ e2e-build: ort
 e2e: e2e-build e2e-venv jupedsim-venv
 	scripts/e2e.sh all
 
+## Both SDK round trips (Python, then TypeScript) against one keyed server.
 sdk-test: e2e-build e2e-venv
 	scripts/e2e.sh sdk
+
+## The TypeScript client (clients/typescript/README.md): npm ci, generated from
+## openapi/openapi.json into clients/typescript/generated/ by @hey-api/openapi-ts,
+## tsc --strict, compiled to clients/typescript/dist/ (no server, no cargo).
+ts-client:
+	clients/typescript/build.sh
+
+## The TypeScript client's round trip alone against a keyed server.
+ts-test: e2e-build
+	scripts/e2e.sh ts
 
 schemathesis: e2e-build e2e-venv
 	scripts/e2e.sh schemathesis

@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
 # End-to-end checks against a live `pedplan serve` on loopback:
-#   sdk           generate the Python SDK from openapi/openapi.json, install it
-#                 in a throwaway venv, run scripts/sdk_roundtrip.py against a
-#                 server started with an access key (--api-keys-file)
+#   sdk           the SDK round trips against one server started with an access
+#                 key (--api-keys-file): the Python SDK generated from
+#                 openapi/openapi.json, installed in a throwaway venv, running
+#                 scripts/sdk_roundtrip.py, then the TypeScript one (ts)
+#   ts            the TypeScript client generated from openapi/openapi.json
+#                 (clients/typescript/build.sh: npm ci, @hey-api/openapi-ts,
+#                 tsc --strict) running clients/typescript/roundtrip.ts and the
+#                 README's example.ts against a server started with an access key
 #   schemathesis  every schemathesis check, fixed seed (printed)
 #   soak          examples/soak.rs: mixed load, RSS, SIGTERM under load
 #   jupedsim      examples/jupedsim/crowd.py on the same generated SDK: a crowd
@@ -10,10 +15,11 @@
 #                 against JuPedSim's own routing (JUPEDSIM_AGENTS, default 30,
 #                 with --check unless JUPEDSIM_CHECK=0)
 #   all           sdk, schemathesis, jupedsim, soak (the default)
-# Usage: scripts/e2e.sh [sdk|schemathesis|soak|jupedsim|all]
+# Usage: scripts/e2e.sh [sdk|ts|schemathesis|soak|jupedsim|all]
 # Environment: PEDPLAN_BIN (default target/debug/pedplan), E2E_VENV (.venv-e2e),
 # JUPEDSIM_VENV (.venv-jupedsim), JUPEDSIM_OUT (target/jupedsim),
-# SCHEMATHESIS_SEED, SCHEMATHESIS_MAX_EXAMPLES, SOAK_SECONDS, SOAK_CONCURRENCY.
+# SCHEMATHESIS_SEED, SCHEMATHESIS_MAX_EXAMPLES, SOAK_SECONDS, SOAK_CONCURRENCY,
+# OPENAPI_DOCUMENT (the TypeScript client only: another document to generate from).
 # The models are models/ when its default.onnx loads, else a random-weights
 # fixture model (examples/fixture_model.rs, seed 7) written to a temp folder.
 # The server is always stopped.
@@ -96,6 +102,31 @@ run_sdk() {
     python3 -m venv "$tmp/sdk-venv"
     "$tmp/sdk-venv/bin/pip" install --quiet "$tmp/sdk"
     "$tmp/sdk-venv/bin/python" scripts/sdk_roundtrip.py "$BASE" "$API_KEY"
+    "$tmp/sdk-venv/bin/python" examples/python_client.py "$BASE" "$API_KEY" >"$tmp/example-py.log" || {
+        cat "$tmp/example-py.log" >&2
+        echo "e2e: examples/python_client.py (the README's snippet) failed" >&2
+        exit 1
+    }
+    echo "ok  the README's examples/python_client.py runs"
+    key_not_logged
+}
+
+# The TypeScript client generated from openapi/openapi.json and compiled by
+# clients/typescript/build.sh, then its round trip and the README's example.
+run_ts() {
+    echo "== SDK round trip (TypeScript, @hey-api/openapi-ts) =="
+    clients/typescript/build.sh
+    node clients/typescript/dist/roundtrip.js "$BASE" "$API_KEY"
+    node clients/typescript/dist/example.js "$BASE" "$API_KEY" >"$tmp/example-ts.log" || {
+        cat "$tmp/example-ts.log" >&2
+        echo "e2e: clients/typescript/example.ts (the README's snippet) failed" >&2
+        exit 1
+    }
+    echo "ok  the README's example.ts runs"
+    key_not_logged
+}
+
+key_not_logged() {
     if grep -qF "$API_KEY" "$tmp/server.log"; then
         echo "e2e: the access key appears in the server log" >&2
         exit 1
@@ -137,6 +168,12 @@ case "$what" in
     sdk)
         start_keyed_server
         run_sdk
+        run_ts
+        stop_server
+        ;;
+    ts)
+        start_keyed_server
+        run_ts
         stop_server
         ;;
     schemathesis|jupedsim)
@@ -148,6 +185,7 @@ case "$what" in
     all)
         start_keyed_server
         run_sdk
+        run_ts
         stop_server
         start_server
         run_schemathesis
@@ -155,6 +193,6 @@ case "$what" in
         stop_server
         run_soak
         ;;
-    *) echo "usage: $0 [sdk|schemathesis|soak|jupedsim|all]" >&2; exit 2 ;;
+    *) echo "usage: $0 [sdk|ts|schemathesis|soak|jupedsim|all]" >&2; exit 2 ;;
 esac
 echo "e2e: $what passed"

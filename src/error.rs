@@ -123,6 +123,7 @@ pub struct Problem {
 
 /// A field error as it appears in a problem document.
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, ToSchema)]
+#[schema(as = FieldError)]
 pub struct FieldErrorDto {
     #[schema(example = "/obstacle/radius")]
     pub pointer: String,

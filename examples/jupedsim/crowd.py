@@ -51,21 +51,21 @@ import shapely  # noqa: E402
 from shapely.geometry import Point, Polygon  # noqa: E402
 
 from pedplan_client import Client  # noqa: E402
-from pedplan_client.api.planning import plan_batch_route  # noqa: E402
-from pedplan_client.api.reference import models, personalities  # noqa: E402
+from pedplan_client.api.planning import plan_batch  # noqa: E402
+from pedplan_client.api.reference import list_models, list_personalities  # noqa: E402
 from pedplan_client.models import (  # noqa: E402
     BatchRequest,
     BatchResponse,
-    FrameDto,
-    ObstacleDto,
-    PersonalityDto,
+    Frame,
+    Goal,
+    Obstacle,
+    Personality,
     PlannerKind,
     PlanRequest,
-    PlanRequestGoal,
-    PlanRequestStart,
     Problem,
+    Start,
     WalkingSide,
-    WorldPointDto,
+    WorldPoint,
 )
 
 # --- The world ---------------------------------------------------------------
@@ -163,11 +163,11 @@ def make_crowd(n: int, seed: int, speeds: dict[str, float]) -> list[dict]:
 
 def plan_crowd(client: Client, crowd: list[dict], planner: PlannerKind) -> list:
     """One batch in the world frame; returns each pedestrian's world path (with `t`)."""
-    frame = FrameDto(origin=WorldPointDto(x=ORIGIN[0], y=ORIGIN[1]), heading_deg=HEADING_DEG)
+    frame = Frame(origin=WorldPoint(x=ORIGIN[0], y=ORIGIN[1]), heading_deg=HEADING_DEG)
     obstacles = []
     for o in OBSTACLES:
         wx, wy = to_world(o["x"], o["y"])
-        obstacles.append(ObstacleDto(x=wx, y=wy, radius=o["radius"], danger=o["danger"]))
+        obstacles.append(Obstacle(x=wx, y=wy, radius=o["radius"], danger=o["danger"]))
     queries = []
     for p in crowd:
         sx, sy = to_world(p["start_x"], -12.0)
@@ -175,17 +175,17 @@ def plan_crowd(client: Client, crowd: list[dict], planner: PlannerKind) -> list:
         queries.append(
             PlanRequest(
                 frame=frame,
-                start=PlanRequestStart(x=sx, y=sy),
-                goal=PlanRequestGoal(x=gx, y=gy),
+                start=Start(x=sx, y=sy),
+                goal=Goal(x=gx, y=gy),
                 obstacles=obstacles,
-                personality=PersonalityDto(
+                personality=Personality(
                     preset=p["preset"], walking_side=WalkingSide(p["side"])
                 ),
                 planner=planner,
             )
         )
     started = time.perf_counter()
-    answer = plan_batch_route.sync(client=client, body=BatchRequest(queries=queries))
+    answer = plan_batch.sync(client=client, body=BatchRequest(queries=queries))
     took = time.perf_counter() - started
     if isinstance(answer, Problem):
         raise SystemExit(f"pedplan refused the batch: {answer.detail} {answer.errors}")
@@ -390,10 +390,10 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
 
     client = Client(base_url=args.base_url, raise_on_unexpected_status=True, timeout=120.0)
-    speeds = {p.name: p.speed_mps for p in personalities.sync(client=client).presets}
+    speeds = {p.name: p.speed_mps for p in list_personalities.sync(client=client).presets}
     planner = args.planner
     if planner == "auto":
-        listing = models.sync(client=client)
+        listing = list_models.sync(client=client)
         default = next((m for m in listing.models if m.id == listing.default_model), None)
         trained = default is not None and default.card.training.steps > 0
         planner = "policy" if trained else "optimizer"

@@ -30,6 +30,7 @@ scene_request! {
 pub struct EvaluateResponse {
     /// The evaluated points in the query's frame, with the time the walker
     /// reaches each at its personality's `speed_mps`.
+    #[schema(min_items = 12, max_items = 12)]
     pub path: Vec<TimedPoint>,
     pub reward: Reward,
     pub metrics: Metrics,

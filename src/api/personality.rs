@@ -49,6 +49,7 @@ impl WeightsPatch {
 /// A personality: a preset (default `default`) with optional overrides.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Personality)]
 pub struct PersonalityDto {
     /// One of the presets of `GET /v1/personalities`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -93,6 +94,7 @@ fn preset_schema() -> utoipa::openapi::schema::Schema {
 
 /// One preset as served at `GET /v1/personalities`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = Preset)]
 pub struct PresetDto {
     #[schema(example = "default")]
     pub name: String,

@@ -65,6 +65,7 @@ pub struct ModelRef {
 
 /// The SFM baseline's result.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = SfmResult)]
 pub struct SfmResultDto {
     /// The simulated trajectory, one point per step of 0.05 s; left out when the query says `"sfm_trajectory": false`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -88,6 +89,7 @@ pub struct PlanResponse {
     pub model: Option<ModelRef>,
     /// 12 points: start, ten nodes, goal, each with the time the walker
     /// reaches it at its personality's `speed_mps`.
+    #[schema(min_items = 12, max_items = 12)]
     pub path: Vec<TimedPoint>,
     pub reward: Reward,
     pub metrics: Metrics,

@@ -30,6 +30,7 @@ pub struct EndPoint {
 /// A point of a path sent in, metres: corridor frame, or world with a `frame`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Point)]
 pub struct PointDto {
     #[schema(example = -1.0)]
     pub x: f64,
@@ -54,6 +55,7 @@ impl From<Point> for PointDto {
 /// A world point, metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = WorldPoint)]
 pub struct WorldPointDto {
     #[schema(example = 120.0)]
     pub x: f64,
@@ -70,6 +72,7 @@ pub struct WorldPointDto {
 /// the corridor and checks them there (422 naming the point).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Frame)]
 pub struct FrameDto {
     /// The world coordinates of the centre of the corridor's start line, metres
     /// (each of magnitude ≤ 1e7).
@@ -88,6 +91,7 @@ pub struct FrameDto {
 /// lie strictly inside one (on its edge is allowed).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
+#[schema(as = Obstacle)]
 pub struct ObstacleDto {
     /// Centre, metres across the corridor (0 is the centre line, positive
     /// to the walker's right), in `[-5, 5]`; with a frame the world `x` (the
@@ -150,12 +154,35 @@ fn end_point_schema(what: &str, y: f64) -> utoipa::openapi::schema::Object {
         .build()
 }
 
-pub(super) fn start_schema() -> utoipa::openapi::schema::Object {
-    end_point_schema("start", START_Y_M)
+/// The OpenAPI schema `Start`: an [`EndPoint`] at the start line (its own
+/// named schema, so that a generated client names it too).
+pub struct StartSchema;
+
+/// The OpenAPI schema `Goal`: an [`EndPoint`] at the goal line.
+pub struct GoalSchema;
+
+impl utoipa::PartialSchema for StartSchema {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        end_point_schema("start", START_Y_M).into()
+    }
 }
 
-pub(super) fn goal_schema() -> utoipa::openapi::schema::Object {
-    end_point_schema("goal", GOAL_Y_M)
+impl utoipa::ToSchema for StartSchema {
+    fn name() -> std::borrow::Cow<'static, str> {
+        "Start".into()
+    }
+}
+
+impl utoipa::PartialSchema for GoalSchema {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        end_point_schema("goal", GOAL_Y_M).into()
+    }
+}
+
+impl utoipa::ToSchema for GoalSchema {
+    fn name() -> std::borrow::Cow<'static, str> {
+        "Goal".into()
+    }
 }
 
 /// Declares a request type whose body opens with the six fields of its scene
@@ -188,10 +215,10 @@ macro_rules! scene_request {
             )]
             pub frame: Option<crate::api::FrameDto>,
             #[serde(deserialize_with = "crate::api::object_only::object")]
-            #[schema(schema_with = crate::api::scene::start_schema)]
+            #[schema(value_type = crate::api::scene::StartSchema)]
             pub start: crate::api::EndPoint,
             #[serde(deserialize_with = "crate::api::object_only::object")]
-            #[schema(schema_with = crate::api::scene::goal_schema)]
+            #[schema(value_type = crate::api::scene::GoalSchema)]
             pub goal: crate::api::EndPoint,
             /// A single obstacle: the one-element form of `obstacles`. Give one form
             /// or the other; a request with both is refused (422 naming `/obstacle`).

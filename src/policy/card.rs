@@ -50,7 +50,7 @@ pub struct ModelCard {
     /// `null` for an untrained model (e.g. a test fixture).
     pub final_mean_reward: Option<f64>,
     pub reward_curve: RewardCurve,
-    /// Version of the trainer that wrote the model (e.g. `pedplan 0.1.0`).
+    /// Version of the trainer that wrote the model (e.g. `pedplan 0.2.0`).
     pub trainer_version: String,
     /// Who or what made the model (a command line, a person, a CI job).
     pub created_by: String,
@@ -120,11 +120,30 @@ impl Default for ActionSpec {
     }
 }
 
+/// The OpenAPI schema `TrainingConfig`: the trainer's configuration as it
+/// wrote it, a free-form object (`train::PpoConfig`, as in the model card).
+pub struct TrainingConfig;
+
+impl utoipa::PartialSchema for TrainingConfig {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{AdditionalProperties, ObjectBuilder, Type};
+        ObjectBuilder::new()
+            .schema_type(Type::Object)
+            .description(Some(
+                "The training configuration as the trainer wrote it: a free-form object (`PpoConfig`: steps, learning rate, scene mix, …).",
+            ))
+            .additional_properties(Some(AdditionalProperties::FreeForm(true)))
+            .into()
+    }
+}
+
+impl utoipa::ToSchema for TrainingConfig {}
+
 /// How the model was trained (filled by the trainer).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct TrainingInfo {
     /// The training configuration as the trainer wrote it (free-form).
-    #[schema(value_type = Object)]
+    #[schema(value_type = TrainingConfig)]
     pub config: serde_json::Value,
     /// Seed of the training run.
     pub seed: u64,

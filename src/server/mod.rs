@@ -67,7 +67,6 @@ use tower_http::cors::{AllowOrigin, Any, CorsLayer};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::{DefaultOnFailure, DefaultOnResponse, TraceLayer};
 use tracing::Level;
-use utoipa::OpenApi;
 use utoipa_swagger_ui::SwaggerUi;
 
 use self::config::{HealthcheckArgs, LogFormat, ServeArgs};
@@ -221,7 +220,7 @@ pub fn router(state: AppState, settings: &RouterSettings) -> anyhow::Result<Rout
         .route("/healthz", get(routes::healthz))
         .route("/readyz", get(routes::readyz))
         .route("/metrics", get(routes::metrics_text))
-        .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi::ApiDoc::openapi()))
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi::document().clone()))
         .route_layer(middleware::from_fn(metrics::tag_route))
         .method_not_allowed_fallback(problem::method_not_allowed)
         .fallback(problem::not_found)

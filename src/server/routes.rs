@@ -89,22 +89,11 @@ fn planner_label(q: &PlanQuery) -> &'static str {
 #[utoipa::path(
     post,
     path = "/v1/plan",
+    operation_id = "plan",
     tag = "planning",
     request_body(
         content = PlanRequest,
-        description = "The scene and the walker. Only `start` and `goal` are required. Obstacles come as a list, `obstacles` (up to 16), or one as `obstacle`.",
-        example = json!({
-            "start": {"x": -1.0, "y": -12.0},
-            "goal": {"x": -2.0, "y": 10.0},
-            "obstacles": [
-                {"x": 2.5, "y": -6.0, "radius": 0.8, "danger": 0.3},
-                {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
-                {"x": -3.5, "y": 5.0, "radius": 1.5, "danger": 0.5}
-            ],
-            "personality": {"preset": "default", "weights": {"obstacle": 0.2}, "bias": 40.0, "walking_side": "left"},
-            "planner": "policy",
-            "sfm": false
-        })
+        description = "The scene and the walker. Only `start` and `goal` are required. Obstacles come as a list, `obstacles` (up to 16), or one as `obstacle`."
     ),
     responses(
         (status = 200, description = "The path, its reward breakdown and metrics", body = PlanResponse),
@@ -168,18 +157,11 @@ pub async fn plan(
 #[utoipa::path(
     post,
     path = "/v1/plan/batch",
+    operation_id = "plan_batch",
     tag = "planning",
     request_body(
         content = BatchRequest,
-        description = "Up to the batch limit (10 000 by default) plan requests.",
-        example = json!({"queries": [
-            {"start": {"x": -1.0}, "goal": {"x": -2.0}},
-            {"start": {"x": -1.0}, "goal": {"x": -2.0}, "obstacle": {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8}},
-            {"start": {"x": -1.0}, "goal": {"x": -2.0}, "obstacles": [
-                {"x": -1.2, "y": -4.0, "radius": 1.0, "danger": 0.8},
-                {"x": 1.5, "y": 3.0, "radius": 1.2, "danger": 0.4}
-            ]}
-        ]})
+        description = "Up to the batch limit (10 000 by default) plan requests."
     ),
     responses(
         (status = 200, description = "One result per query, in order", body = BatchResponse),
@@ -242,26 +224,18 @@ async fn parse_batch_body(state: &AppState, body: JsonBytes) -> Result<Vec<PlanQ
 }
 
 /// Score a given path: the reward breakdown and metrics of any 12-point path.
+///
+/// The path is scored exactly as a plan is (the same reward, samples and
+/// metrics), so a plan's path posted back scores what its plan said; the
+/// answer adds each point's time at the walker's speed.
 #[utoipa::path(
     post,
     path = "/v1/evaluate",
+    operation_id = "evaluate",
     tag = "planning",
     request_body(
         content = EvaluateRequest,
-        description = "The scene, the personality and the path to score (12 points: start, one on each node line y = -10, -8, …, 8, goal).",
-        example = json!({
-            "start": {"x": -1.0},
-            "goal": {"x": -2.0},
-            "obstacles": [
-                {"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8},
-                {"x": 1.0, "y": 6.0, "radius": 0.8, "danger": 0.4}
-            ],
-            "path": [
-                {"x": -1.0, "y": -12.0}, {"x": -1.0, "y": -10.0}, {"x": -1.0, "y": -8.0}, {"x": -1.5, "y": -6.0},
-                {"x": -2.5, "y": -4.0}, {"x": -3.0, "y": -2.0}, {"x": -3.0, "y": 0.0}, {"x": -3.0, "y": 2.0},
-                {"x": -2.5, "y": 4.0}, {"x": -2.0, "y": 6.0}, {"x": -2.0, "y": 8.0}, {"x": -2.0, "y": 10.0}
-            ]
-        })
+        description = "The scene, the personality and the path to score (12 points: start, one on each node line y = -10, -8, …, 8, goal)."
     ),
     responses(
         (status = 200, description = "The path with its times, its reward breakdown and metrics", body = EvaluateResponse),
@@ -279,9 +253,13 @@ pub async fn evaluate_route(
 }
 
 /// The personality presets with their weights, bias and walking side.
+///
+/// A request names one as `personality.preset` and may override any of its
+/// weights, its bias or its walking side.
 #[utoipa::path(
     get,
     path = "/v1/personalities",
+    operation_id = "list_personalities",
     tag = "reference",
     responses((status = 200, description = "Every preset a request may name", body = PersonalitiesResponse))
 )]
@@ -290,9 +268,14 @@ pub async fn personalities() -> Json<PersonalitiesResponse> {
 }
 
 /// The loaded policy models with their model cards.
+///
+/// A card says what a model was trained for: its observation version, how
+/// many obstacles it takes, the personality weight ranges it accepts and how
+/// it was trained. A request names a model by `model`; none: the default.
 #[utoipa::path(
     get,
     path = "/v1/models",
+    operation_id = "list_models",
     tag = "reference",
     responses((status = 200, description = "The loaded models and the default one", body = ModelsResponse))
 )]
@@ -301,9 +284,12 @@ pub async fn models(State(state): State<Arc<AppState>>) -> Json<ModelsResponse> 
 }
 
 /// Liveness: the process is up and answering.
+///
+/// Always 200 while the server runs, with or without a policy model.
 #[utoipa::path(
     get,
     path = "/healthz",
+    operation_id = "health",
     tag = "operations",
     responses((status = 200, description = "Alive", body = Health))
 )]
@@ -314,9 +300,13 @@ pub async fn healthz() -> Json<Health> {
 }
 
 /// Readiness: at least one policy model is loaded.
+///
+/// 503 while none is: the optimiser and the SFM still answer, policy
+/// requests do not.
 #[utoipa::path(
     get,
     path = "/readyz",
+    operation_id = "readiness",
     tag = "operations",
     responses(
         (status = 200, description = "Ready to serve policy requests", body = Readiness),
@@ -335,9 +325,13 @@ pub async fn readyz(State(state): State<Arc<AppState>>) -> Result<Json<Readiness
 }
 
 /// Prometheus metrics in the text exposition format.
+///
+/// Request counts and latency histograms per route and status, planner
+/// timings, queries planned per planner, refusals, and the models loaded.
 #[utoipa::path(
     get,
     path = "/metrics",
+    operation_id = "metrics",
     tag = "operations",
     responses((status = 200, description = "Request counts and latency histograms per route and status, planner timings, models loaded", body = String, content_type = "text/plain"))
 )]

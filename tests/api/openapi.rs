@@ -3,6 +3,7 @@
 use serde_json::Value;
 
 use std::io::Write;
+use std::path::PathBuf;
 
 use common::{spawn_app, spawn_app_with, spawn_app_without_models};
 
@@ -63,7 +64,13 @@ fn every_endpoint_is_documented_with_its_error_responses_request_examples_and_sc
         "BatchResponse",
         "EvaluateRequest",
         "EvaluateResponse",
-        "FrameDto",
+        "Frame",
+        "Start",
+        "Goal",
+        "Point",
+        "WorldPoint",
+        "Obstacle",
+        "Personality",
         "Problem",
         "PersonalitiesResponse",
         "ModelsResponse",
@@ -181,4 +188,142 @@ fn several_obstacles_are_documented_with_their_limit_and_examples() {
     }
     let problem = doc["paths"]["/v1/plan"]["post"]["responses"]["422"].to_string();
     assert!(problem.contains("/obstacles/3/radius"), "{problem}");
+}
+
+#[test]
+fn every_schema_and_operation_has_a_description_and_an_example() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    for (name, schema) in doc["components"]["schemas"].as_object().unwrap() {
+        assert!(
+            schema["description"]
+                .as_str()
+                .is_some_and(|d| !d.is_empty()),
+            "schema {name} has no description"
+        );
+        assert!(
+            !schema["examples"][0].is_null(),
+            "schema {name} has no example"
+        );
+    }
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, op) in item.as_object().unwrap() {
+            for field in ["operationId", "summary", "description"] {
+                assert!(op[field].is_string(), "{method} {path} has no {field}");
+            }
+            // The metrics' text and the viewer's page vary from run to run.
+            if path == "/metrics" || path == "/" {
+                continue;
+            }
+            assert!(
+                !op["responses"]["200"]["content"]["application/json"]["example"].is_null(),
+                "{method} {path}: the 200 answer has no example"
+            );
+        }
+    }
+}
+
+#[test]
+fn operations_and_schemas_have_the_public_names_and_no_inline_objects() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    let mut ids: Vec<&str> = doc["paths"]
+        .as_object()
+        .unwrap()
+        .values()
+        .flat_map(|item| item.as_object().unwrap().values())
+        .map(|op| op["operationId"].as_str().unwrap())
+        .collect();
+    ids.sort();
+    assert_eq!(
+        ids,
+        [
+            "evaluate",
+            "health",
+            "list_models",
+            "list_personalities",
+            "metrics",
+            "plan",
+            "plan_batch",
+            "readiness",
+            "viewer"
+        ]
+    );
+    for name in doc["components"]["schemas"].as_object().unwrap().keys() {
+        for suffix in ["Dto", "Route"] {
+            assert!(!name.ends_with(suffix), "schema {name}");
+        }
+    }
+    // Below a component schema, an object is a `$ref`, never an inline
+    // object a generator would have to name for itself.
+    fn inline_objects(v: &Value, at: String, out: &mut Vec<String>) {
+        match v {
+            Value::Object(map) => {
+                if map.get("type") == Some(&Value::from("object")) || map.contains_key("properties")
+                {
+                    out.push(at.clone());
+                }
+                for (k, child) in map {
+                    if k != "examples" && k != "example" {
+                        inline_objects(child, format!("{at}/{k}"), out);
+                    }
+                }
+            }
+            Value::Array(items) => {
+                for (i, child) in items.iter().enumerate() {
+                    inline_objects(child, format!("{at}/{i}"), out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut found = Vec::new();
+    for (name, schema) in doc["components"]["schemas"].as_object().unwrap() {
+        for (k, child) in schema.as_object().unwrap() {
+            if k != "examples" {
+                inline_objects(child, format!("{name}/{k}"), &mut found);
+            }
+        }
+    }
+    assert!(found.is_empty(), "inline objects: {found:?}");
+    for request in ["PlanRequest", "EvaluateRequest"] {
+        let props = &doc["components"]["schemas"][request]["properties"];
+        assert_eq!(props["start"]["$ref"], "#/components/schemas/Start");
+        assert_eq!(props["goal"]["$ref"], "#/components/schemas/Goal");
+    }
+}
+
+#[tokio::test]
+async fn every_answer_example_of_the_document_is_what_the_server_answers() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    let bare = spawn_app_without_models().await;
+    let bundled = spawn_app_with(|a| {
+        a.models = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/models"));
+    })
+    .await;
+    let examples = pedplan::server::openapi::answer_examples();
+    assert_eq!(examples.len(), 7);
+    for ex in examples {
+        let app = if ex.bundled_model { &bundled } else { &bare };
+        let r = match &ex.request {
+            Some(body) => app.post_json(ex.path, body).await,
+            None => app.get(ex.path).await,
+        };
+        assert_eq!(r.status(), 200, "{} {}", ex.method, ex.path);
+        let real: Value = r.json().await.unwrap();
+        let op = &doc["paths"][ex.path][ex.method];
+        assert_eq!(
+            &real, &op["responses"]["200"]["content"]["application/json"]["example"],
+            "{} {}: the document's 200 example",
+            ex.method, ex.path
+        );
+        assert_eq!(real, ex.answer, "{} {}", ex.method, ex.path);
+        if let Some(body) = &ex.request {
+            assert_eq!(
+                body, &op["requestBody"]["content"]["application/json"]["example"],
+                "{}: the request example",
+                ex.path
+            );
+        }
+    }
+    bare.stop().await;
+    bundled.stop().await;
 }
