@@ -163,7 +163,7 @@ fn cd_clearance_rises_with_danger(o: &Observed) -> Behaviour {
         name: "(c)/(d) clearance rises with danger",
         passed: rises(&clearance),
         detail: format!(
-            "min clearance at danger 0, 0.1, …, 1: [{}] m (each ≥ the previous − {MONOTONE_TOLERANCE_M})",
+            "min clearance at danger 0, 0.1, …, 1: [{}] m (none more than {MONOTONE_TOLERANCE_M} below one at a lower danger)",
             metres(&clearance)
         ),
     }
@@ -227,11 +227,15 @@ fn sfm_ignores_danger(o: &Observed) -> Behaviour {
     }
 }
 
-/// Each clearance at least the previous one less [`MONOTONE_TOLERANCE_M`].
+/// No clearance more than [`MONOTONE_TOLERANCE_M`] below any clearance at a
+/// lower danger (each against the largest before it, so that small steps
+/// down cannot add up).
 fn rises(clearances: &[f64]) -> bool {
-    clearances
-        .windows(2)
-        .all(|w| w[1] >= w[0] - MONOTONE_TOLERANCE_M)
+    let mut highest = f64::NEG_INFINITY;
+    clearances.iter().all(|&c| {
+        highest = highest.max(c);
+        c >= highest - MONOTONE_TOLERANCE_M
+    })
 }
 
 /// `1.23, 0.45, …`: clearances to two decimals.
@@ -291,5 +295,14 @@ mod tests {
                 ("SFM path does not depend on danger", true),
             ]
         );
+    }
+
+    #[test]
+    fn clearance_rises_is_checked_against_every_lower_danger_not_only_the_previous() {
+        assert!(rises(&[-1.0, 0.2, 0.2, 0.5, 0.46, 0.7]));
+        // Each step down is within 0.05 of the step before, but 0.32 is 0.08
+        // below the 0.40 at a lower danger.
+        assert!(!rises(&[0.0, 0.40, 0.36, 0.32, 0.9]));
+        assert!(!rises(&[0.5, 0.3]));
     }
 }
