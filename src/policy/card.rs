@@ -50,7 +50,7 @@ pub struct ModelCard {
     /// `null` for an untrained model (e.g. a test fixture).
     pub final_mean_reward: Option<f64>,
     pub reward_curve: RewardCurve,
-    /// Version of the trainer that wrote the model (e.g. `pedplan 0.2.0`).
+    /// Version of the trainer that wrote the model (e.g. `pedplan 0.1.0`).
     pub trainer_version: String,
     /// Who or what made the model (a command line, a person, a CI job).
     pub created_by: String,

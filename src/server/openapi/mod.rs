@@ -29,7 +29,10 @@ use super::viewer;
     info(
         title = "pedplan",
         description = "Plans a pedestrian's path through a 10 m × 22 m corridor around up to 16 obstacles, according to each obstacle's danger and the walker's personality: a PPO-trained policy (ONNX), a reward optimiser, and the Social Force Model baseline. Every path comes with its reward broken into six terms (length, direction changes, sideways movement, walking side, nearness to the walls, obstacles; each raw, weighted by the personality, and summed) and with plain measures such as its clearance from each obstacle.\n\nErrors are `application/problem+json` (RFC 9457); invalid fields are listed under `errors` with a JSON pointer each. Interactive docs: `/docs`.",
-        license(name = "MIT")
+        license(name = "MIT"),
+        // The API's version (the wire contract's, and its public names'),
+        // not the crate's.
+        version = "0.2.0"
     ),
     paths(
         routes::plan,
