@@ -6,7 +6,9 @@ implementation (`tests/reference_reward.rs` pipes cases through it).
 
 Input (stdin): a JSON array of cases, each
     {"start_x": float, "goal_x": float,
-     "obstacles": [{"x": float, "y": float, "radius": float, "danger": float}, ...],
+     "obstacles": [{"x": float, "y": float, "radius": float, "danger": float,
+                    "velocity": {"x": float, "y": float} (optional, m/s)}, ...],
+     "depart_s": float (optional, 0), "speed_mps": float (optional, 1.34),
      "weights": {"shortest_path": float, "direction_change": float, "parallel": float,
                  "walking_side": float, "boundary": float, "obstacle": float},
      "bias": float, "walking_side": "left" | "right",
@@ -55,6 +57,19 @@ def samples(points):
     return out
 
 
+def sample_times(points, depart_s, speed_mps):
+    """tau_j for j = 0..N (docs/model.md §13): tau0 + (C_i + f L_i) / v, and tau0 + C_11 / v for s_N."""
+    lengths = [math.hypot(points[i + 1][0] - points[i][0], points[i + 1][1] - points[i][1]) for i in range(11)]
+    before = [sum(lengths[:i]) for i in range(12)]
+    out = []
+    for j in range(N):
+        i = j // SAMPLES_PER_SEGMENT
+        f = (j % SAMPLES_PER_SEGMENT) / SAMPLES_PER_SEGMENT
+        out.append(depart_s + (before[i] + f * lengths[i]) / speed_mps)
+    out.append(depart_s + before[11] / speed_mps)
+    return out
+
+
 def score(case):
     pts = [tuple(p) for p in case["path"]]
     assert len(pts) == 12
@@ -76,11 +91,15 @@ def score(case):
     # R6 = sum over obstacles of the sum over samples (docs/model.md §4, §1.4).
     r6 = 0.0
     clearances = []
+    times = sample_times(pts, case.get("depart_s", 0.0), case.get("speed_mps", 1.34))
     for obs in obstacles:
-        ox, oy, r, d = obs["x"], obs["y"], obs["radius"], obs["danger"]
+        x0, y0, r, d = obs["x"], obs["y"], obs["radius"], obs["danger"]
+        w = obs.get("velocity", {"x": 0.0, "y": 0.0})
         r6_o = 0.0
         own = None
-        for x, y in s:
+        for (x, y), tau in zip(s, times):
+            # Where the obstacle is when the walker reaches this sample.
+            ox, oy = x0 + tau * w["x"], y0 + tau * w["y"]
             delta = (x - ox) * (x - ox) + (y - oy) * (y - oy) - r * r
             if delta < 0:
                 r6_o += delta / (r * r) * d * d

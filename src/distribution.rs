@@ -73,6 +73,7 @@ impl SceneDistribution {
                 center: crate::scene::Point::new(0.0, 0.0),
                 radius_m: 1.0,
                 danger: 0.0,
+                velocity: crate::scene::Velocity::zeros(),
             }; MAX_OBSTACLES];
             for o in &mut obstacles[..count] {
                 *o = Self::obstacle(rng);

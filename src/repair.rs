@@ -119,6 +119,7 @@ pub fn push_out(
         center: Point::origin(),
         radius_m: 1.0,
         danger: 0.0,
+        velocity: crate::scene::Velocity::zeros(),
     }; MAX_OBSTACLES];
     let mut n = 0;
     for o in crate::reward::counting_obstacles(scene, p.weights.obstacle) {

@@ -18,7 +18,7 @@ use crate::path::{
     SEGMENT_COUNT, sample_of,
 };
 use crate::personality::{Personality, WalkingSide};
-use crate::scene::{MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene};
+use crate::scene::{Clock, MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene};
 
 /// Direction changes above this many degrees are penalised (R2).
 pub const DIRECTION_CHANGE_DEG: f64 = 30.0;
@@ -37,16 +37,94 @@ pub fn obstacle_counts(o: &Obstacle, obstacle_weight: f64) -> bool {
     o.danger > 0.0 && obstacle_weight > 0.0
 }
 
-/// The obstacles of `scene` that can change the reward under
-/// `obstacle_weight` ([`obstacle_counts`]), in the scene's order.
+/// The obstacles of `scene` that can change which path is best under
+/// `obstacle_weight` ([`obstacle_counts`], and for a moving obstacle
+/// [`reaches_corridor`]), in the scene's order.
 pub fn counting_obstacles(
     scene: &Scene,
     obstacle_weight: f64,
 ) -> impl Iterator<Item = &Obstacle> + '_ {
+    let clock = scene.clock();
     scene
         .obstacles()
         .iter()
-        .filter(move |o| obstacle_counts(o, obstacle_weight))
+        .filter(move |o| obstacle_counts(o, obstacle_weight) && reaches_corridor(o, clock))
+}
+
+/// The longest a path can be: eleven segments of at most `√(10² + 2²)` m.
+pub const LONGEST_PATH_M: f64 = 11.0 * 10.198_039_027_185_569;
+
+/// Whether obstacle `o` can come within its radius of the corridor
+/// `[-5, 5] × [-12, 10]` while the walker on `clock` may still be in it
+/// (from the departure for [`LONGEST_PATH_M`] at its speed). A still
+/// obstacle always can (its centre lies within the corridor's bounds); a
+/// moving one that cannot adds the same `0.01·d²` to every sample of every
+/// path, so it cannot change which path is best (docs/model.md §13).
+pub fn reaches_corridor(o: &Obstacle, clock: Clock) -> bool {
+    if !o.is_moving() {
+        return true;
+    }
+    let end = clock.depart_s + LONGEST_PATH_M / clock.speed_mps;
+    segment_corridor_distance(o.center_at(clock.depart_s), o.center_at(end)) <= o.radius_m
+}
+
+/// The distance from the segment `a`–`b` to the corridor rectangle (0 if
+/// they meet): between a segment and a convex polygon that do not meet, the
+/// nearest points are an end of the segment or a corner of the polygon.
+fn segment_corridor_distance(a: Point, b: Point) -> f64 {
+    use crate::scene::{GOAL_Y_M, WALL_X_M};
+    let (x0, x1, y0, y1) = (-WALL_X_M, WALL_X_M, START_Y_M, GOAL_Y_M);
+    // Liang–Barsky: does the segment cross the rectangle?
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    let mut meets = true;
+    for (p, q) in [
+        (-d.x, a.x - x0),
+        (d.x, x1 - a.x),
+        (-d.y, a.y - y0),
+        (d.y, y1 - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                meets = false;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    if meets && t0 <= t1 {
+        return 0.0;
+    }
+    let to_rect = |p: Point| {
+        let dx = (x0 - p.x).max(0.0).max(p.x - x1);
+        let dy = (y0 - p.y).max(0.0).max(p.y - y1);
+        dx.hypot(dy)
+    };
+    let to_segment = |c: Point| {
+        let len2 = d.norm_squared();
+        let t = if len2 > 0.0 {
+            ((c - a).dot(&d) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (a + d * t - c).norm()
+    };
+    let corners = [
+        Point::new(x0, y0),
+        Point::new(x1, y0),
+        Point::new(x0, y1),
+        Point::new(x1, y1),
+    ];
+    corners
+        .into_iter()
+        .map(to_segment)
+        .chain([to_rect(a), to_rect(b)])
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Heaviside step, `θ(n) = 1` for `n ≥ 0`, as in the paper.
@@ -165,8 +243,15 @@ pub struct RawRewards {
 
 #[inline]
 fn obstacle_term(s: &Point, o: &Obstacle) -> (f64, f64) {
-    let dx = s.x - o.center.x;
-    let dy = s.y - o.center.y;
+    obstacle_term_at(s, &o.center, o)
+}
+
+/// [`obstacle_term`] against the obstacle's centre at `center` (where a
+/// moving obstacle is at the sample's time).
+#[inline]
+fn obstacle_term_at(s: &Point, center: &Point, o: &Obstacle) -> (f64, f64) {
+    let dx = s.x - center.x;
+    let dy = s.y - center.y;
     let r2 = o.radius_m * o.radius_m;
     let dist2 = dx * dx + dy * dy;
     let delta = dist2 - r2;
@@ -240,11 +325,51 @@ fn nearest_sample_dist2(
     m
 }
 
+/// The clock time at which the walker on `clock` reaches each sample of the
+/// 12-point polyline `nodes` (docs/model.md §13): with `L_i = ‖p_i‖` and
+/// `C_i` the length before segment `i`, sample `j = 20i + k` at
+/// `τ0 + (C_i + (k/20)·L_i) / v`, the goal sample at `τ0 + C_11 / v`.
+pub fn sample_times(nodes: &[Point; NODE_COUNT], clock: Clock) -> [f64; SAMPLE_COUNT] {
+    let mut times = [0.0; SAMPLE_COUNT];
+    let mut before = 0.0;
+    for i in 0..SEGMENT_COUNT {
+        let length = (nodes[i + 1] - nodes[i]).norm();
+        for k in 0..SAMPLES_PER_SEGMENT {
+            let f = k as f64 / SAMPLES_PER_SEGMENT as f64;
+            times[i * SAMPLES_PER_SEGMENT + k] =
+                clock.depart_s + (before + f * length) / clock.speed_mps;
+        }
+        before += length;
+    }
+    times[N] = clock.depart_s + before / clock.speed_mps;
+    times
+}
+
+/// A moving obstacle's R6 terms summed over every sample, each against
+/// where the obstacle is at the sample's time, and the smallest squared
+/// distance of a sample to the centre (in space and time).
+fn moving_obstacle_terms(
+    xs: &[f64; SAMPLE_COUNT],
+    ys: &[f64; SAMPLE_COUNT],
+    times: &[f64; SAMPLE_COUNT],
+    o: &Obstacle,
+) -> (f64, f64) {
+    let (mut sum, mut min_d2) = (0.0, f64::INFINITY);
+    for j in 0..SAMPLE_COUNT {
+        let (g, dist2) = obstacle_term_at(&Point::new(xs[j], ys[j]), &o.center_at(times[j]), o);
+        sum += g;
+        min_d2 = min_d2.min(dist2);
+    }
+    (sum, min_d2)
+}
+
 /// `R1..R6` of the 12-point polyline `nodes`, exactly as docs/model.md §4 defines them;
-/// R6 is `Σ_o Σ_j g_j(o)`, summed obstacle by obstacle in the given order.
+/// R6 is `Σ_o Σ_j g_j(o)`, summed obstacle by obstacle in the given order,
+/// a moving obstacle's against where it is at each sample's time on `clock`.
 pub fn raw_rewards(
     nodes: &[Point; NODE_COUNT],
     obstacles: &[Obstacle],
+    clock: Clock,
     bias: f64,
     side: WalkingSide,
 ) -> RawRewards {
@@ -306,7 +431,17 @@ pub fn raw_rewards(
     // nearest any other sample can be.
     let mut r6 = 0.0;
     let mut min_dist2 = [f64::INFINITY; MAX_OBSTACLES];
+    let times = obstacles
+        .iter()
+        .any(Obstacle::is_moving)
+        .then(|| sample_times(nodes, clock));
     for (o, min_d2) in obstacles.iter().zip(min_dist2.iter_mut()) {
+        if let (true, Some(times)) = (o.is_moving(), &times) {
+            let (sum, m) = moving_obstacle_terms(&xs, &ys, times, o);
+            *min_d2 = m;
+            r6 += sum;
+            continue;
+        }
         let rows = obstacle_rows(o);
         let (mut sum, mut m) = (0.0, f64::INFINITY);
         for j in rows.clone() {
@@ -387,7 +522,16 @@ pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_N
         }
     }
     let mut r6 = 0.0;
+    let times = scene
+        .has_moving_obstacles()
+        .then(|| sample_times(nodes, scene.clock()));
     for o in scene.obstacles() {
+        if let (true, Some(times)) = (o.is_moving(), &times) {
+            for (j, tau) in times.iter().enumerate() {
+                r6 += obstacle_term_at(&sample_of(nodes, j), &o.center_at(*tau), o).0;
+            }
+            continue;
+        }
         let rows = obstacle_rows(o);
         // Samples known to be outside the disc (all but the rows, and the
         // rows of a segment whose x-range stays more than r + 1 µm away).
@@ -503,6 +647,7 @@ pub fn total_reward_and_distances(
     let rewards = raw_rewards(
         path.nodes(),
         scene.obstacles(),
+        scene.clock(),
         personality.bias,
         personality.walking_side,
     );
@@ -521,6 +666,7 @@ pub fn evaluate(scene: &Scene, personality: &Personality, path: &Path) -> Evalua
     } = raw_rewards(
         nodes,
         scene.obstacles(),
+        scene.clock(),
         personality.bias,
         personality.walking_side,
     );
@@ -619,6 +765,7 @@ mod tests {
                 center: Point::new(rng.random_range(-7.0..7.0), rng.random_range(-14.0..12.0)),
                 radius_m: rng.random_range(0.5..2.0),
                 danger: 1.0,
+                velocity: crate::scene::Velocity::zeros(),
             };
             let samples: Vec<Point> = (0..SAMPLE_COUNT).map(|j| sample_of(&nodes, j)).collect();
             let xs: [f64; SAMPLE_COUNT] = std::array::from_fn(|j| samples[j].x);
@@ -635,6 +782,57 @@ mod tests {
     }
 
     #[test]
+    fn with_moving_obstacles_the_ranking_reward_is_the_total_reward_to_rounding() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let mut checked = 0;
+        while checked < 500 {
+            let clock = Clock {
+                depart_s: rng.random_range(0.0..100.0),
+                speed_mps: rng.random_range(0.5..2.0),
+            };
+            let obstacles: Vec<Obstacle> = (0..rng.random_range(1..4))
+                .map(|_| {
+                    let (vx, vy) = (rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0));
+                    let t = clock.depart_s + rng.random_range(0.0..16.0);
+                    let (x, y) = (rng.random_range(-5.0..5.0), rng.random_range(-12.0..10.0));
+                    Obstacle::moving(x - t * vx, y - t * vy, 1.0, 0.9, vx, vy).unwrap()
+                })
+                .collect();
+            let Ok(scene) = Scene::timed(0.0, -1.0, &obstacles, clock, "/obstacles", true) else {
+                continue;
+            };
+            let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-5.0..5.0));
+            let p = Preset::Default.personality();
+            let (exact, fast) = (total_reward(&scene, &p, &u), ranking_reward(&scene, &p, &u));
+            assert!((exact - fast).abs() < 1e-12, "{exact} vs {fast}");
+            checked += 1;
+        }
+    }
+
+    #[test]
+    fn a_moving_obstacle_that_cannot_reach_the_corridor_in_time_does_not_count() {
+        let clock = Clock::default();
+        // Crossing y = 0 from far right at 2 m/s: it reaches the corridor
+        // long after the walker has left it.
+        let late = Obstacle::moving(1_000.0, 0.0, 1.0, 0.9, -2.0, 0.0).unwrap();
+        assert!(!reaches_corridor(&late, clock));
+        // The same, timed to cross while the walker is in the corridor.
+        let timely = Obstacle::moving(20.0, 0.0, 1.0, 0.9, -2.0, 0.0).unwrap();
+        assert!(reaches_corridor(&timely, clock));
+        // Moving away from the corridor, starting inside it.
+        let leaving = Obstacle::moving(0.0, 0.0, 1.0, 0.9, 15.0, 0.0).unwrap();
+        assert!(reaches_corridor(&leaving, clock));
+        // Just out of reach: parallel to the wall, 1.001 m beyond it.
+        let beside = Obstacle::moving(7.001, -50.0, 1.0, 0.9, 0.0, 3.0).unwrap();
+        assert!(!reaches_corridor(&beside, clock));
+        let touching = Obstacle::moving(6.0, -50.0, 1.0, 0.9, 0.0, 3.0).unwrap();
+        assert!(reaches_corridor(&touching, clock));
+        let scene = Scene::timed(0.0, 0.0, &[late, timely], clock, "/obstacles", true).unwrap();
+        assert_eq!(counting_obstacles(&scene, 0.1).count(), 1);
+    }
+
+    #[test]
     fn the_ranking_reward_is_the_total_reward_to_rounding() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
@@ -644,6 +842,7 @@ mod tests {
                     center: Point::new(rng.random_range(-5.0..5.0), rng.random_range(-12.0..10.0)),
                     radius_m: rng.random_range(0.5..2.0),
                     danger: rng.random_range(0.0..1.0),
+                    velocity: crate::scene::Velocity::zeros(),
                 })
                 .collect();
             let Ok(scene) = Scene::new(

@@ -1,12 +1,15 @@
 //! The corridor frame and the scene: start, goal and up to
-//! [`MAX_OBSTACLES`] obstacles (docs/model.md §1, §1.4).
+//! [`MAX_OBSTACLES`] obstacles (docs/model.md §1, §1.4), each still or moving
+//! at a constant velocity, and the walker's clock: when it departs and how
+//! fast it walks, which say where a moving obstacle is when the walker gets
+//! somewhere (docs/model.md §13).
 //!
 //! `x` runs across the corridor (positive to the walker's right), `y` along it;
 //! the walker goes towards +y. A [`Scene`] can only be built through
 //! [`Scene::new`], which checks every range, so the rest of the core never sees
 //! an out-of-range or non-finite number.
 
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 
 use crate::error::{ValidationError, check_range};
 
@@ -26,14 +29,28 @@ pub const MAX_OBSTACLES: usize = 16;
 /// A point in the corridor frame, metres.
 pub type Point = Point2<f64>;
 
+/// A velocity in the corridor frame, metres per second.
+pub type Velocity = Vector2<f64>;
+
+/// The fastest an obstacle may move, m/s (a vehicle in a shared space).
+pub const MAX_OBSTACLE_SPEED_MPS: f64 = 15.0;
+/// How far from the corridor a moving obstacle's clock-0 centre may be, in
+/// each coordinate, metres.
+pub const MAX_MOVING_CENTRE_M: f64 = 100_000.0;
+/// The latest departure, clock seconds (a day).
+pub const MAX_DEPART_S: f64 = 86_400.0;
+
 /// The obstacle: a disc of felt danger (paper §4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obstacle {
+    /// Where the centre is at clock time 0.
     pub center: Point,
     /// Radius of the felt "spatial effect", metres, in `[0.5, 2]`.
     pub radius_m: f64,
     /// Danger level in `[0, 1]`.
     pub danger: f64,
+    /// Constant velocity, m/s; zero for a still obstacle.
+    pub velocity: Velocity,
 }
 
 impl Obstacle {
@@ -69,18 +86,104 @@ impl Obstacle {
             center: Point::new(x, y),
             radius_m,
             danger,
+            velocity: Velocity::zeros(),
         })
+    }
+
+    /// Validates an obstacle moving at `(vx, vy)` m/s whose centre is at
+    /// `(x, y)` at clock time 0. A zero velocity is a still obstacle, with
+    /// [`Obstacle::new`]'s bounds; a moving centre may lie anywhere within
+    /// [`MAX_MOVING_CENTRE_M`] of the corridor frame's origin in each
+    /// coordinate, and its speed is at most [`MAX_OBSTACLE_SPEED_MPS`].
+    pub fn moving(
+        x: f64,
+        y: f64,
+        radius_m: f64,
+        danger: f64,
+        vx: f64,
+        vy: f64,
+    ) -> Result<Self, ValidationError> {
+        let mut e = ValidationError::new();
+        let speed = vx.hypot(vy);
+        if !(vx.is_finite() && vy.is_finite() && speed <= MAX_OBSTACLE_SPEED_MPS) {
+            e.push(
+                "/velocity",
+                format!(
+                    "the speed must be at most {MAX_OBSTACLE_SPEED_MPS} m/s; got ({vx}, {vy}), {speed} m/s"
+                ),
+            );
+        }
+        if !e.is_empty() {
+            return Err(e);
+        }
+        if vx == 0.0 && vy == 0.0 {
+            return Obstacle::new(x, y, radius_m, danger);
+        }
+        let m = MAX_MOVING_CENTRE_M;
+        check_range(
+            &mut e,
+            "/x",
+            x,
+            -m,
+            m,
+            "metres (a moving obstacle's centre at clock 0)",
+        );
+        check_range(
+            &mut e,
+            "/y",
+            y,
+            -m,
+            m,
+            "metres (a moving obstacle's centre at clock 0)",
+        );
+        check_range(
+            &mut e,
+            "/radius",
+            radius_m,
+            MIN_RADIUS_M,
+            MAX_RADIUS_M,
+            "metres",
+        );
+        check_range(&mut e, "/danger", danger, 0.0, 1.0, "danger level");
+        e.into_result(Obstacle {
+            center: Point::new(x, y),
+            radius_m,
+            danger,
+            velocity: Velocity::new(vx, vy),
+        })
+    }
+
+    /// Whether the obstacle moves (a non-zero velocity).
+    #[inline]
+    pub fn is_moving(&self) -> bool {
+        self.velocity.x != 0.0 || self.velocity.y != 0.0
+    }
+
+    /// Where the centre is at clock time `tau_s`: `o + τ·w` (exactly the
+    /// clock-0 centre for a still obstacle).
+    #[inline]
+    pub fn center_at(&self, tau_s: f64) -> Point {
+        if self.is_moving() {
+            Point::new(
+                self.center.x + tau_s * self.velocity.x,
+                self.center.y + tau_s * self.velocity.y,
+            )
+        } else {
+            self.center
+        }
     }
 
     /// The same obstacle seen in the mirrored frame `x → -x`.
     pub fn mirrored(&self) -> Self {
         Obstacle {
             center: Point::new(-self.center.x, self.center.y),
+            velocity: Velocity::new(-self.velocity.x, self.velocity.y),
             ..*self
         }
     }
 
-    /// Signed distance from `p` to the obstacle's circle (negative inside).
+    /// Signed distance from `p` to the obstacle's circle at clock 0
+    /// (negative inside).
     pub fn clearance_m(&self, p: &Point) -> f64 {
         (p - self.center).norm() - self.radius_m
     }
@@ -99,6 +202,28 @@ pub struct Scene {
     goal: Point,
     obstacles: [Obstacle; MAX_OBSTACLES],
     count: usize,
+    clock: Clock,
+}
+
+/// The walker's clock: when it leaves the start and how fast it walks. A
+/// sample's time follows from the path's length up to it (docs/model.md
+/// §13); only moving obstacles read it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clock {
+    /// Clock time at the start, seconds, in `[0, 86 400]`.
+    pub depart_s: f64,
+    /// Walking speed, m/s.
+    pub speed_mps: f64,
+}
+
+impl Default for Clock {
+    /// Departing at clock 0 at the default preset's 1.34 m/s.
+    fn default() -> Self {
+        Clock {
+            depart_s: 0.0,
+            speed_mps: crate::personality::DEFAULT_SPEED_MPS,
+        }
+    }
 }
 
 impl PartialEq for Scene {
@@ -106,6 +231,7 @@ impl PartialEq for Scene {
         self.start == other.start
             && self.goal == other.goal
             && self.obstacles() == other.obstacles()
+            && self.clock == other.clock
     }
 }
 
@@ -113,6 +239,7 @@ const NO_OBSTACLE: Obstacle = Obstacle {
     center: Point::new(0.0, 0.0),
     radius_m: MIN_RADIUS_M,
     danger: 0.0,
+    velocity: Velocity::new(0.0, 0.0),
 };
 
 impl Scene {
@@ -131,6 +258,21 @@ impl Scene {
         start_x: f64,
         goal_x: f64,
         obstacles: &[Obstacle],
+        base: &str,
+        indexed: bool,
+    ) -> Result<Self, ValidationError> {
+        Self::timed(start_x, goal_x, obstacles, Clock::default(), base, indexed)
+    }
+
+    /// As [`Scene::with_pointers`], for a walker on `clock`: the start is
+    /// checked against where each obstacle is at the departure, the goal
+    /// against the still obstacles only (when the walker arrives depends on
+    /// its path).
+    pub fn timed(
+        start_x: f64,
+        goal_x: f64,
+        obstacles: &[Obstacle],
+        clock: Clock,
         base: &str,
         indexed: bool,
     ) -> Result<Self, ValidationError> {
@@ -167,7 +309,12 @@ impl Scene {
         let goal = Point::new(goal_x, GOAL_Y_M);
         for (name, p) in [("start", &start), ("goal", &goal)] {
             for (i, o) in obstacles.iter().enumerate() {
-                let dist = (p - o.center).norm();
+                let center = match name {
+                    "start" => o.center_at(clock.depart_s),
+                    _ if o.is_moving() => continue,
+                    _ => o.center,
+                };
+                let dist = (p - center).norm();
                 if dist < o.radius_m {
                     let which = if indexed {
                         format!("{base}/{i}")
@@ -178,7 +325,7 @@ impl Scene {
                         format!("/{name}"),
                         format!(
                             "the {name} ({}, {}) lies inside the obstacle {which} (centre ({}, {}), radius {} m, distance {:.3} m); move the {name} or the obstacle, or shrink its radius",
-                            p.x, p.y, o.center.x, o.center.y, o.radius_m, dist
+                            p.x, p.y, center.x, center.y, o.radius_m, dist
                         ),
                     );
                 }
@@ -191,7 +338,18 @@ impl Scene {
             goal,
             obstacles: array,
             count: obstacles.len(),
+            clock,
         })
+    }
+
+    /// The walker's clock.
+    pub fn clock(&self) -> Clock {
+        self.clock
+    }
+
+    /// Whether any obstacle moves.
+    pub fn has_moving_obstacles(&self) -> bool {
+        self.obstacles().iter().any(Obstacle::is_moving)
     }
 
     pub fn start(&self) -> Point {
@@ -209,7 +367,14 @@ impl Scene {
 
     /// The same scene with other obstacles (used by scenario sweeps).
     pub fn with_obstacles(&self, obstacles: &[Obstacle]) -> Result<Self, ValidationError> {
-        Scene::new(self.start.x, self.goal.x, obstacles)
+        Scene::timed(
+            self.start.x,
+            self.goal.x,
+            obstacles,
+            self.clock,
+            "/obstacles",
+            true,
+        )
     }
 
     /// The scene mirrored `x → -x`: a keep-left problem becomes the keep-right

@@ -17,8 +17,8 @@ use std::process::{Command, Stdio};
 
 use pedplan::path::{FREE_NODES, Path};
 use pedplan::personality::{COMPONENT_KEYS, Personality, Preset, WalkingSide, Weights};
-use pedplan::reward::{Evaluation, evaluate};
-use pedplan::scene::{Obstacle, Scene};
+use pedplan::reward::{Evaluation, evaluate, total_reward};
+use pedplan::scene::{Clock, Obstacle, Scene};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
@@ -150,7 +150,10 @@ fn case_json(scene: &Scene, p: &Personality, path: &Path) -> Value {
         "goal_x": scene.goal().x,
         "obstacles": scene.obstacles().iter().map(|o| json!({
             "x": o.center.x, "y": o.center.y, "radius": o.radius_m, "danger": o.danger,
+            "velocity": {"x": o.velocity.x, "y": o.velocity.y},
         })).collect::<Vec<_>>(),
+        "depart_s": scene.clock().depart_s,
+        "speed_mps": scene.clock().speed_mps,
         "weights": weights,
         "bias": p.bias,
         "walking_side": match p.walking_side { WalkingSide::Left => "left", WalkingSide::Right => "right" },
@@ -578,5 +581,113 @@ fn the_order_of_the_obstacles_changes_only_the_order_of_their_clearances() {
             (a - b).abs() <= 1e-12 * (1.0 + a.abs()),
             "case {i}: {a} vs {b}"
         );
+    }
+}
+
+/// A moving obstacle timed to be near the walker: it passes through a point
+/// of the straight line S→G at about the time a walker on `clock` gets
+/// there, from any direction, at a walker's, a cyclist's or a vehicle's
+/// speed.
+fn meeting_obstacle(rng: &mut ChaCha8Rng, scene: &Scene, clock: Clock) -> Obstacle {
+    let y = rng.random_range(-10.0..8.0);
+    let x = rng.random_range(-5.0..5.0);
+    let speed = [
+        rng.random_range(0.5..1.8),
+        rng.random_range(2.0..6.0),
+        rng.random_range(6.0..12.0),
+    ][rng.random_range(0..3)];
+    let heading = rng.random_range(0.0..std::f64::consts::TAU);
+    let (vx, vy) = (speed * heading.cos(), speed * heading.sin());
+    let along = y - scene.start().y;
+    let meet = clock.depart_s + along / clock.speed_mps + rng.random_range(-1.5..1.5);
+    let radius = rng.random_range(0.5..2.0);
+    let danger = random_danger(rng);
+    Obstacle::moving(x - meet * vx, y - meet * vy, radius, danger, vx, vy).unwrap()
+}
+
+fn moving_cases(count: usize) -> Vec<(Scene, Personality, Path)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(20261218);
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let (start_x, goal_x) = (edge_or_uniform(&mut rng), edge_or_uniform(&mut rng));
+        let clock = Clock {
+            depart_s: [0.0, rng.random_range(0.0..600.0)][rng.random_range(0..2)],
+            speed_mps: rng.random_range(0.5..2.5),
+        };
+        let plain = Scene::new(start_x, goal_x, &[]).unwrap();
+        let u = random_nodes(&mut rng, start_x, goal_x);
+        let obstacles: Vec<Obstacle> = (0..rng.random_range(1..=4))
+            .map(|_| {
+                if rng.random_bool(0.7) {
+                    meeting_obstacle(&mut rng, &plain, clock)
+                } else {
+                    random_obstacle(&mut rng, &u)
+                        .unwrap_or_else(|| Obstacle::new(3.0, 0.0, 1.0, 0.5).unwrap())
+                }
+            })
+            .collect();
+        let Ok(scene) = Scene::timed(start_x, goal_x, &obstacles, clock, "/obstacles", true) else {
+            continue; // a start inside an obstacle at the departure, or a goal inside a still one
+        };
+        let path = Path::from_free_nodes(&scene, &u).unwrap();
+        out.push((scene, random_personality(&mut rng), path));
+    }
+    out
+}
+
+#[test]
+fn moving_obstacles_agree_with_the_independent_python_reference_on_every_number() {
+    let cases = moving_cases(400);
+    let input = Value::Array(
+        cases
+            .iter()
+            .map(|(s, p, path)| case_json(s, p, path))
+            .collect(),
+    );
+    let want = run_reference(&input);
+    let mut entered = 0;
+    for (i, ((scene, p, path), want)) in cases.iter().zip(&want).enumerate() {
+        let e = evaluate(scene, p, path);
+        assert_agrees(i, &e, want);
+        entered += usize::from(e.metrics.min_clearance_m.is_some_and(|c| c < 0.0));
+        let u: [f64; FREE_NODES] = path.free_nodes();
+        assert_close(
+            "total_reward",
+            i,
+            total_reward(scene, p, &u),
+            &want["total"],
+        );
+    }
+    // The cases meet the walker: many paths enter a moving obstacle.
+    assert!(
+        entered > 40,
+        "only {entered} of 400 paths enter an obstacle"
+    );
+}
+
+#[test]
+fn a_zero_velocity_and_a_departure_change_nothing_of_a_still_obstacles_numbers() {
+    for (scene, p, path) in cases(200) {
+        let still: Vec<Obstacle> = scene
+            .obstacles()
+            .iter()
+            .map(|o| {
+                Obstacle::moving(o.center.x, o.center.y, o.radius_m, o.danger, 0.0, 0.0).unwrap()
+            })
+            .collect();
+        let clock = Clock {
+            depart_s: 3_600.0,
+            speed_mps: 0.7,
+        };
+        let later = Scene::timed(
+            scene.start().x,
+            scene.goal().x,
+            &still,
+            clock,
+            "/obstacles",
+            true,
+        )
+        .unwrap();
+        assert_eq!(evaluate(&later, &p, &path), evaluate(&scene, &p, &path));
     }
 }

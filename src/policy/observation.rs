@@ -82,6 +82,7 @@ pub fn counting_obstacles(scene: &Scene, rho_obstacle: f64) -> ([Obstacle; MAX_O
         center: crate::scene::Point::new(0.0, 0.0),
         radius_m: 1.0,
         danger: 0.0,
+        velocity: crate::scene::Velocity::zeros(),
     }); MAX_OBSTACLES];
     let mut n = 0;
     for o in crate::reward::counting_obstacles(scene, rho_obstacle) {
