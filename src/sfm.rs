@@ -149,8 +149,15 @@ pub fn simulate(scene: &Scene, side: WalkingSide, p: &SfmParams) -> SfmOutcome {
         let mut a = driving_force(&pos, &vel, &goal, p) + wall_force(&pos, p);
         // Each obstacle pushes on its own and the pushes add (docs/model.md §1.4); the
         // head-on tie-break applies to each.
+        // A moving obstacle pushes from where it is at the step's start
+        // (docs/model.md §13); the walker knows no velocity.
+        let now = scene.clock().depart_s + (step - 1) as f64 * p.dt_s;
         for o in scene.obstacles() {
-            a += obstacle_force(&pos, &to_goal, o, side, p);
+            let here = Obstacle {
+                center: o.center_at(now),
+                ..*o
+            };
+            a += obstacle_force(&pos, &to_goal, &here, side, p);
         }
         vel += a * p.dt_s;
         let speed = vel.norm();
@@ -198,4 +205,77 @@ fn resample(scene: &Scene, trajectory: &[(Point, f64)]) -> (Path, [f64; NODE_COU
     times[NODE_COUNT - 1] = end_s;
     let path = Path::from_free_nodes(scene, &u).expect("clamped into the corridor");
     (path, times)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_moving_obstacle_pushes_from_where_it_is_at_each_step() {
+        use crate::scene::Clock;
+        let p = SfmParams::default();
+        // Crossing y = 0 from the right at 1.5 m/s, its centre on the
+        // straight line x = -1 when a 1.34 m/s walker gets to y = 0 (8.96 s).
+        let meet = 12.0 / 1.34;
+        let crossing = Obstacle::moving(-1.0 + 1.5 * meet, 0.0, 1.0, 0.9, -1.5, 0.0).unwrap();
+        let scene = Scene::timed(
+            -1.0,
+            -1.0,
+            &[crossing],
+            Clock::default(),
+            "/obstacles",
+            true,
+        )
+        .unwrap();
+        let out = simulate(&scene, WalkingSide::Left, &p);
+        assert!(out.reached_goal);
+        // Scored against where the obstacle is at each step: the walker
+        // is pushed, and never closer than 0.3 m to its edge.
+        let nearest = out
+            .trajectory
+            .iter()
+            .map(|(pos, t)| (pos - crossing.center_at(*t)).norm() - 1.0)
+            .fold(f64::INFINITY, f64::min);
+        assert!(nearest > 0.3, "{nearest}");
+        let straight = simulate(&Scene::new(-1.0, -1.0, &[]).unwrap(), WalkingSide::Left, &p);
+        let shift = out
+            .path
+            .free_nodes()
+            .iter()
+            .zip(straight.path.free_nodes())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            shift > 0.1,
+            "the crossing obstacle moved the walker by {shift} m"
+        );
+        // Frozen where it is at clock 0 (6.2 m to the right), it is no
+        // obstacle to the walker at all.
+        let frozen = Obstacle::new(5.0, 0.0, 1.0, 0.9).unwrap();
+        let far = simulate(
+            &Scene::new(-1.0, -1.0, &[frozen]).unwrap(),
+            WalkingSide::Left,
+            &p,
+        );
+        assert_ne!(far.path, out.path);
+        // A zero velocity is the still obstacle, bit for bit.
+        let still = Obstacle::new(-1.2, 0.0, 1.0, 0.8).unwrap();
+        let zero = Obstacle::moving(-1.2, 0.0, 1.0, 0.8, 0.0, 0.0).unwrap();
+        let later = Clock {
+            depart_s: 100.0,
+            ..Clock::default()
+        };
+        let a = simulate(
+            &Scene::new(-1.0, -2.0, &[still]).unwrap(),
+            WalkingSide::Left,
+            &p,
+        );
+        let b = simulate(
+            &Scene::timed(-1.0, -2.0, &[zero], later, "/obstacles", true).unwrap(),
+            WalkingSide::Left,
+            &p,
+        );
+        assert_eq!(a.trajectory, b.trajectory);
+    }
 }

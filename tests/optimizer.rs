@@ -5,11 +5,13 @@
 //! 200-problem check is `examples/optimizer_check.rs` (see
 //! docs/benchmarks.md); this is its fast CI form.
 
-use common::optimizer_cases::{problems, reference, several_obstacle_problems, tolerance};
+use common::optimizer_cases::{
+    moving_obstacle_problems, problems, reference, several_obstacle_problems, tolerance,
+};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 use pedplan::personality::{Personality, Weights};
 use pedplan::reward::total_reward;
-use pedplan::scene::Obstacle;
+use pedplan::scene::{Obstacle, Scene};
 
 #[test]
 fn the_default_optimiser_comes_within_tolerance_of_the_best_of_thorough_runs() {
@@ -143,4 +145,58 @@ fn an_obstacle_that_cannot_change_the_reward_does_not_change_the_optimum() {
             free.free_nodes.map(f64::to_bits)
         );
     }
+}
+
+#[test]
+fn with_moving_obstacles_the_optimiser_beats_planning_blind_to_motion_and_mostly_meets_the_tolerance()
+ {
+    // Problems with 1–4 obstacles, most of them moving and timed to meet the
+    // walker, against the best of one thorough run and the default run with
+    // another seed; the answer scored exactly, in space and time.
+    let problems = moving_obstacle_problems(12, 2026, 4);
+    let (mut within, mut better) = (0, 0);
+    for (i, (scene, p)) in problems.iter().enumerate() {
+        let fast = optimize(scene, p, &[], &OptimizerConfig::default());
+        assert_eq!(fast.total, total_reward(scene, p, &fast.free_nodes));
+        let other = optimize(
+            scene,
+            p,
+            &[],
+            &OptimizerConfig {
+                seed: 77,
+                ..OptimizerConfig::default()
+            },
+        );
+        let best = reference(scene, p, 1).total.max(other.total);
+        let gap = best - fast.total;
+        within += usize::from(gap <= tolerance(best));
+        // What the optimiser did before it knew of motion: plan against
+        // the obstacles where they are at clock 0.
+        let frozen: Vec<Obstacle> = scene
+            .obstacles()
+            .iter()
+            .map(|o| Obstacle {
+                velocity: pedplan::scene::Velocity::zeros(),
+                ..*o
+            })
+            .collect();
+        let blind = Scene::new(scene.start().x, scene.goal().x, &frozen)
+            .map(|s| optimize(&s, p, &[], &OptimizerConfig::default()).free_nodes);
+        if let Ok(u) = blind {
+            let blind_total = total_reward(scene, p, &u);
+            assert!(
+                fast.total >= blind_total,
+                "problem {i}: {} below the motion-blind plan's {blind_total}",
+                fast.total
+            );
+            better += usize::from(fast.total > blind_total + 1e-9);
+        }
+    }
+    // Today 10 of these 12 come within docs/model.md §10's tolerance (the
+    // other two by 1.5 % and 12 %; issue 22 keeps that open).
+    assert!(within >= 10, "only {within} of 12 within tolerance");
+    assert!(
+        better >= 6,
+        "only {better} of 12 better than planning blind to motion"
+    );
 }

@@ -16,7 +16,7 @@ use crate::reward::{
     BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, counting_obstacles,
     segment_heaviside_counts,
 };
-use crate::scene::Scene;
+use crate::scene::{Clock, Obstacle, Scene};
 
 /// `x.floor()` for the row arithmetic of [`Chain::one_obstacle`] (|x| far
 /// below 2⁶³), without the libm call that x86-64's baseline makes of it.
@@ -46,6 +46,12 @@ pub(super) fn delta_sum(i1: f64, i2: f64, qa: f64, qb: f64, c0: f64) -> f64 {
 }
 
 /// One obstacle that can change the reward, as the chain uses it.
+///
+/// A moving obstacle is seen from each segment's estimated start time
+/// `T_i` (the chain's `times`): in segment `i` its centre is at
+/// `o + T_i·w + f·L·(w/v)` when the walker is at the fraction `f` of the
+/// segment of length `L`, which is where the reward places it when `T_i` is
+/// the walker's true time there. Its sample terms stay a quadratic in `f`.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct ChainObstacle {
     pub(super) x: f64,
@@ -53,6 +59,12 @@ pub(super) struct ChainObstacle {
     pub(super) r: f64,
     pub(super) r2: f64,
     pub(super) d2: f64,
+    /// Whether it moves (then `centres` and `drift` hold its motion).
+    pub(super) moving: bool,
+    /// Its centre at each node's estimated time `T_i`.
+    pub(super) centres: [(f64, f64); NODE_COUNT],
+    /// How far it moves per metre walked, `w / v`.
+    pub(super) drift: (f64, f64),
     /// Per segment, the rows (sample offsets `first..=last`) that can come
     /// within the radius in `y`; `None` where the obstacle cannot reach the
     /// segment (its R6 terms there are the constant `0.01·d²` each).
@@ -82,22 +94,99 @@ pub(super) struct Chain {
     pub(super) segment_evaluations: std::cell::Cell<usize>,
 }
 
+/// The longest a segment can be, `√(10² + 2²)` m.
+const LONGEST_SEGMENT_M: f64 = 10.198_039_027_185_569;
+
+impl ChainObstacle {
+    /// `o` as the chain sees it, moving obstacles from the node times `times`.
+    fn new(o: &Obstacle, times: &[f64; NODE_COUNT], speed_mps: f64) -> Self {
+        let (r, moving) = (o.radius_m, o.is_moving());
+        let centres = std::array::from_fn(|k| {
+            let c = o.center_at(times[k]);
+            (c.x, c.y)
+        });
+        let drift = (o.velocity.x / speed_mps, o.velocity.y / speed_mps);
+        let mut out = ChainObstacle {
+            x: o.center.x,
+            y: o.center.y,
+            r,
+            r2: r * r,
+            d2: o.danger * o.danger,
+            moving,
+            centres,
+            drift,
+            rows: [None; SEGMENT_COUNT],
+        };
+        out.rows = std::array::from_fn(|i| match moving {
+            false => Chain::obstacle_rows(i, o.center.y, r),
+            true => out
+                .reaches_segment(i)
+                .then_some((0, SAMPLES_PER_SEGMENT - 1)),
+        });
+        out
+    }
+
+    /// The range of the centre's coordinate (`x` for 0, `y` for 1) while the
+    /// walker is on segment `i`, in the chain's model of a moving obstacle.
+    fn range_on_segment(&self, i: usize, axis: usize) -> (f64, f64) {
+        let (c, d) = match axis {
+            0 => (self.centres[i].0, self.drift.0),
+            _ => (self.centres[i].1, self.drift.1),
+        };
+        let end = c + LONGEST_SEGMENT_M * d;
+        (c.min(end), c.max(end))
+    }
+
+    /// Whether a moving obstacle can come within its radius of segment
+    /// `i`'s band of `y` in the chain's model.
+    fn reaches_segment(&self, i: usize) -> bool {
+        let (lo, hi) = self.range_on_segment(i, 1);
+        let (y0, y1) = (node_y(i), node_y(i + 1));
+        hi + self.r + 1e-6 >= y0 && lo - self.r - 1e-6 <= y1
+    }
+
+    /// The `x` outside which no sample of segment `i` can be inside the
+    /// obstacle (its disc, with 1 µm to spare, over the segment's time).
+    pub(super) fn x_band(&self, i: usize) -> (f64, f64) {
+        let (lo, hi) = if self.moving {
+            self.range_on_segment(i, 0)
+        } else {
+            (self.x, self.x)
+        };
+        (lo - self.r - 1e-6, hi + self.r + 1e-6)
+    }
+}
+
+/// The clock time at each node of the path with nodes at `x` (the walker
+/// on `clock` along the polyline): `T_k = τ0 + C_k / v`.
+pub(super) fn node_times(x: &[f64; NODE_COUNT], clock: Clock) -> [f64; NODE_COUNT] {
+    let mut times = [clock.depart_s; NODE_COUNT];
+    let mut before = 0.0;
+    for k in 1..NODE_COUNT {
+        let dx = x[k] - x[k - 1];
+        before += (dx * dx + NODE_SPACING_M * NODE_SPACING_M).sqrt();
+        times[k] = clock.depart_s + before / clock.speed_mps;
+    }
+    times
+}
+
 impl Chain {
-    /// The chain of `scene`'s reward for `p`.
+    /// The chain of `scene`'s reward for `p`, moving obstacles seen from
+    /// the node times of the straight line S→G.
     pub(super) fn new(scene: &Scene, p: &Personality) -> Self {
+        let (a, b) = (scene.start().x, scene.goal().x);
+        let straight: [f64; NODE_COUNT] =
+            std::array::from_fn(|k| a + (b - a) * k as f64 / (NODE_COUNT - 1) as f64);
+        Self::timed(scene, p, &node_times(&straight, scene.clock()))
+    }
+
+    /// The chain of `scene`'s reward for `p`, moving obstacles seen from the
+    /// estimated node times `times` (still obstacles do not read them).
+    pub(super) fn timed(scene: &Scene, p: &Personality, times: &[f64; NODE_COUNT]) -> Self {
         let w = p.weights;
+        let speed = scene.clock().speed_mps;
         let obstacles: Vec<ChainObstacle> = counting_obstacles(scene, w.obstacle)
-            .map(|o| {
-                let (oy, r) = (o.center.y, o.radius_m);
-                ChainObstacle {
-                    x: o.center.x,
-                    y: oy,
-                    r,
-                    r2: r * r,
-                    d2: o.danger * o.danger,
-                    rows: std::array::from_fn(|i| Self::obstacle_rows(i, oy, r)),
-                }
-            })
+            .map(|o| ChainObstacle::new(o, times, speed))
             .collect();
         let near: [Vec<usize>; SEGMENT_COUNT] = std::array::from_fn(|i| {
             (0..obstacles.len())
@@ -144,7 +233,14 @@ impl Chain {
             v -= self.w.boundary;
         }
         for o in &self.obstacles {
-            let (dx, dy) = (x - o.x, y - o.y);
+            // Only the goal sample is scored here: a moving obstacle is
+            // where it is at the goal's time.
+            let (ox, oy) = if o.moving {
+                o.centres[NODE_COUNT - 1]
+            } else {
+                (o.x, o.y)
+            };
+            let (dx, dy) = (x - ox, y - oy);
             let delta = dx * dx + dy * dy - o.r2;
             if delta < 0.0 {
                 v += self.w.obstacle * (delta / o.r2 * o.d2);
@@ -216,6 +312,9 @@ impl Chain {
         let Some((first, last)) = o.rows[i] else {
             return all_outside;
         };
+        if o.moving {
+            return Self::one_moving_obstacle(i, a, b, o);
+        }
         // The samples of rows `first..=last` lie between these x (the
         // segment is straight): none can enter if they all miss the
         // obstacle's x-range.
@@ -288,6 +387,29 @@ impl Chain {
         obstacle
     }
 
+    /// [`Chain::one_obstacle`] for a moving obstacle: every sample of the
+    /// segment against where the obstacle is then (in the chain's model).
+    fn one_moving_obstacle(i: usize, a: f64, b: f64, o: &ChainObstacle) -> f64 {
+        let n = SAMPLES_PER_SEGMENT;
+        let outside = OUTSIDE_OBSTACLE_REWARD * o.d2;
+        let (dx, y0) = (b - a, node_y(i));
+        let length = (dx * dx + NODE_SPACING_M * NODE_SPACING_M).sqrt();
+        let (cx, cy) = o.centres[i];
+        let mut obstacle = 0.0;
+        for k in 0..n {
+            let t = k as f64 / n as f64;
+            let (ox, oy) = (cx + t * length * o.drift.0, cy + t * length * o.drift.1);
+            let (ex, ey) = (a + dx * t - ox, y0 + NODE_SPACING_M * t - oy);
+            let delta = ex * ex + ey * ey - o.r2;
+            if delta < 0.0 {
+                obstacle += delta / o.r2 * o.d2;
+            } else if delta > 0.0 {
+                obstacle += outside;
+            }
+        }
+        obstacle
+    }
+
     /// [`Chain::one_obstacle`] for the grids of phase 1, which only pick
     /// the starts of the exact polish: every row strictly between the roots
     /// of `δ(τ) = 0` counts as inside, summed in closed form, without
@@ -303,9 +425,26 @@ impl Chain {
             return all_outside;
         };
         let (dx, y0) = (b - a, node_y(i));
-        let (p, q) = (a - o.x, y0 - o.y);
-        let qa = dx * dx + NODE_SPACING_M * NODE_SPACING_M;
-        let qb = 2.0 * (p * dx + NODE_SPACING_M * q);
+        // The sample's offset from the centre, `(p + ex·τ, q + ey·τ)`: for a
+        // moving obstacle the centre moves `L·(w/v)` over the segment.
+        let (p, q, ex, ey) = if o.moving {
+            let length = (dx * dx + NODE_SPACING_M * NODE_SPACING_M).sqrt();
+            let (cx, cy) = o.centres[i];
+            (
+                a - cx,
+                y0 - cy,
+                dx - length * o.drift.0,
+                NODE_SPACING_M - length * o.drift.1,
+            )
+        } else {
+            (a - o.x, y0 - o.y, dx, NODE_SPACING_M)
+        };
+        let qa = ex * ex + ey * ey;
+        if qa < 1e-12 {
+            // An obstacle that moves with the walker: no quadratic to solve.
+            return Self::one_moving_obstacle(i, a, b, o);
+        }
+        let qb = 2.0 * (p * ex + q * ey);
         let c0 = p * p + q * q - o.r2;
         let disc = qb * qb - 4.0 * qa * c0;
         if disc <= 0.0 {

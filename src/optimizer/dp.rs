@@ -151,7 +151,7 @@ impl Dp {
             let Some((first, last)) = o.rows[i] else {
                 continue;
             };
-            let (xl, xr) = (o.x - o.r - 1e-6, o.x + o.r + 1e-6);
+            let (xl, xr) = o.x_band(i);
             let taus = [first as f64 / n, last as f64 / n];
             for (ia, &a) in grid.iter().enumerate() {
                 // The b whose samples at the rows' ends, a + (b − a)·τ,

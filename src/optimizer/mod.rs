@@ -164,6 +164,143 @@ pub fn optimize_until(
     stop: &dyn Fn() -> bool,
 ) -> Optimum {
     let chain = Chain::new(scene, personality);
+    let moving = chain.obstacles.iter().any(|o| o.moving);
+    let mut best = run_phases(&chain, scene, personality, seeds, config, stop);
+    if !moving {
+        return best;
+    }
+    // A moving obstacle is where it is when the walker gets there, which
+    // depends on the path: the chain sees it from estimated node times (the
+    // straight line's first), so each round takes the times of the best
+    // path so far and searches again from it; the exact reward decides.
+    let mut seeds = seeds.to_vec();
+    // Starts from the still worlds of the authors' idea: each moving
+    // obstacle frozen where it is at clock 0, and where it is when the
+    // straight-line walker comes nearest to it (its predicted conflict).
+    for frozen in frozen_scenes(scene) {
+        let u = run_phases(
+            &Chain::new(&frozen, personality),
+            &frozen,
+            personality,
+            &[],
+            config,
+            stop,
+        )
+        .free_nodes;
+        let total = total_reward(scene, personality, &u);
+        if total > best.total {
+            (best.free_nodes, best.total) = (u, total);
+        }
+        seeds.push(u);
+    }
+    for _ in 1..MOVING_ROUNDS {
+        if stop() {
+            break;
+        }
+        seeds.push(best.free_nodes);
+        let x = nodes_x(scene, &best.free_nodes);
+        let chain = Chain::timed(scene, personality, &chain::node_times(&x, scene.clock()));
+        let found = run_phases(&chain, scene, personality, &seeds, config, stop);
+        let evaluations = best.evaluations + found.evaluations;
+        if found.total > best.total {
+            best = found;
+        }
+        best.evaluations = evaluations;
+    }
+    exact_polish(scene, personality, &mut best, config.polish_min_step_m);
+    best
+}
+
+/// Coordinate search on the exact reward from `best`: each node in turn
+/// tries a step either way, kept when the total rises; the step halves
+/// whenever no node moves, from 0.25 m down to `min_step`. What the chain's
+/// estimated times miss (where a moving obstacle really is) the exact
+/// reward sees.
+fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, min_step: f64) {
+    let mut step = 0.25;
+    let mut evaluations = 0;
+    while step >= min_step.max(1e-7) {
+        let mut moved = false;
+        for k in 0..FREE_NODES {
+            for dir in [-1.0, 1.0] {
+                let mut u = best.free_nodes;
+                u[k] = (u[k] + dir * step).clamp(-WALL_X_M, WALL_X_M);
+                let total = total_reward(scene, personality, &u);
+                evaluations += 1;
+                if total > best.total {
+                    (best.free_nodes, best.total) = (u, total);
+                    moved = true;
+                }
+            }
+        }
+        if !moved {
+            step *= 0.5;
+        }
+    }
+    best.evaluations += evaluations;
+}
+
+/// `scene` with every moving obstacle frozen: where it is at clock 0, and
+/// where it is when the walker on the straight line S→G comes nearest to
+/// its centre (the scenes whose still centres fall outside the corridor's
+/// bounds, or put an end inside an obstacle, are left out).
+fn frozen_scenes(scene: &Scene) -> Vec<Scene> {
+    let clock = scene.clock();
+    let (s, g) = (scene.start(), scene.goal());
+    let walk = (g - s).norm() / clock.speed_mps;
+    let conflict = |o: &crate::scene::Obstacle| {
+        // The walker at s + (g − s)·τ'/walk, the obstacle at o + (τ0 + τ')·w:
+        // their offset is affine in τ'; the nearest approach, clamped to the walk.
+        let rel0 = s - o.center_at(clock.depart_s);
+        let rel_v = (g - s) / walk - o.velocity;
+        let v2 = rel_v.norm_squared();
+        let t = if v2 > 0.0 {
+            (-rel0.dot(&rel_v) / v2).clamp(0.0, walk)
+        } else {
+            0.0
+        };
+        clock.depart_s + t
+    };
+    let mut out = Vec::new();
+    for at in [None, Some(())] {
+        let still: Option<Vec<crate::scene::Obstacle>> = scene
+            .obstacles()
+            .iter()
+            .map(|o| {
+                let tau = if at.is_some() { conflict(o) } else { 0.0 };
+                let c = o.center_at(tau);
+                crate::scene::Obstacle::new(c.x, c.y, o.radius_m, o.danger).ok()
+            })
+            .collect();
+        if let Some(Ok(frozen)) = still.map(|v| Scene::new(s.x, g.x, &v)) {
+            out.push(frozen);
+        }
+    }
+    out
+}
+
+/// Rounds of the search when an obstacle moves (the first from the
+/// straight line's times, each next from the best path's).
+const MOVING_ROUNDS: usize = 3;
+
+/// The `x` of every node of the path with free nodes `u`.
+fn nodes_x(scene: &Scene, u: &[f64; FREE_NODES]) -> [f64; crate::path::NODE_COUNT] {
+    std::array::from_fn(|k| match k {
+        0 => scene.start().x,
+        k if k == crate::path::NODE_COUNT - 1 => scene.goal().x,
+        k => u[k - 1],
+    })
+}
+
+/// The four phases on `chain`, the winner scored exactly.
+fn run_phases(
+    chain: &Chain,
+    scene: &Scene,
+    personality: &Personality,
+    seeds: &[[f64; FREE_NODES]],
+    config: &OptimizerConfig,
+    stop: &dyn Fn() -> bool,
+) -> Optimum {
     let mut work = Dp::default();
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
 
@@ -172,7 +309,7 @@ pub fn optimize_until(
         .take_while(|_| !stop())
         .map(|g| {
             let grid = grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
-            work.solve_grid(&chain, &grid, grid[1] - grid[0]).0
+            work.solve_grid(chain, &grid, grid[1] - grid[0]).0
         })
         .collect();
     // Phase 2: the caller's seeds, and the best few heuristic starts.
@@ -193,7 +330,7 @@ pub fn optimize_until(
         if stop() && !optima.is_empty() {
             break;
         }
-        optima.push(polish(&chain, &mut work, *u, config));
+        optima.push(polish(chain, &mut work, *u, config));
     }
     optima.sort_by(|a, b| b.1.total_cmp(&a.1));
     optima.dedup_by(|a, b| same_path(&a.0, &b.0));
@@ -213,8 +350,8 @@ pub fn optimize_until(
         if stop() {
             break;
         }
-        let found = cem(&chain, mean, sigma, config, &mut rng);
-        optima.push(polish(&chain, &mut work, found, config));
+        let found = cem(chain, mean, sigma, config, &mut rng);
+        optima.push(polish(chain, &mut work, found, config));
     }
 
     // The winner, scored exactly.

@@ -95,3 +95,53 @@ pub fn reference(scene: &Scene, p: &Personality, runs: u64) -> Optimum {
         .max_by(|a, b| a.total.total_cmp(&b.total))
         .unwrap()
 }
+
+/// `count` problems with moving obstacles: problem `i` holds `1 + i mod max`
+/// obstacles, each moving with probability 0.7 (a walker's, a cyclist's or a
+/// vehicle's speed, at any heading, timed to cross the straight line near
+/// when the walker gets there), walkers' speeds in [0.8, 1.8] m/s and
+/// departures at 0 or in [0, 600] s.
+pub fn moving_obstacle_problems(count: usize, seed: u64, max: usize) -> Vec<(Scene, Personality)> {
+    use pedplan::scene::Clock;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        let (sx, gx) = (rng.random_range(-5.0..=5.0), rng.random_range(-5.0..=5.0));
+        let clock = Clock {
+            depart_s: [0.0, rng.random_range(0.0..600.0)][rng.random_range(0..2)],
+            speed_mps: rng.random_range(0.8..1.8),
+        };
+        let obstacles: Vec<Obstacle> = (0..1 + out.len() % max)
+            .map(|_| {
+                if !rng.random_bool(0.7) {
+                    return random_obstacle(&mut rng);
+                }
+                let speed = [
+                    rng.random_range(0.5..1.8),
+                    rng.random_range(2.0..6.0),
+                    rng.random_range(6.0..12.0),
+                ][rng.random_range(0..3)];
+                let heading = rng.random_range(0.0..std::f64::consts::TAU);
+                let (vx, vy) = (speed * heading.cos(), speed * heading.sin());
+                let y = rng.random_range(-10.0..8.0);
+                let x = sx + (gx - sx) * (y + 12.0) / 22.0 + rng.random_range(-1.0..1.0);
+                let meet =
+                    clock.depart_s + (y + 12.0) / clock.speed_mps + rng.random_range(-1.0..1.0);
+                Obstacle::moving(
+                    x - meet * vx,
+                    y - meet * vy,
+                    rng.random_range(0.5..=2.0),
+                    rng.random_range(0.3..=1.0),
+                    vx,
+                    vy,
+                )
+                .unwrap()
+            })
+            .collect();
+        let Ok(scene) = Scene::timed(sx, gx, &obstacles, clock, "/obstacles", true) else {
+            continue;
+        };
+        out.push((scene, random_personality(&mut rng)));
+    }
+    out
+}
