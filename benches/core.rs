@@ -13,7 +13,7 @@ use pedplan::api::json::plan_response_json;
 use pedplan::api::{PlanQuery, PlannerKind};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 use pedplan::path::Path;
-use pedplan::personality::{DEFAULT_SPEED_MPS, Preset, WalkingSide};
+use pedplan::personality::{Preset, WalkingSide};
 use pedplan::plan::respond;
 use pedplan::reward::{evaluate, total_reward};
 use pedplan::scene::{Obstacle, Scene};
@@ -41,12 +41,12 @@ fn answer_json(c: &mut Criterion) {
     let query = PlanQuery {
         scene: scene(),
         personality: Preset::Default.personality(),
-        speed_mps: DEFAULT_SPEED_MPS,
         frame: None,
         planner: PlannerKind::Policy,
         sfm: false,
         sfm_trajectory: true,
         model: None,
+        single_obstacle: false,
     };
     let u = [-1.1, -1.3, -1.8, -2.4, -2.6, -2.6, -2.4, -2.1, -2.0, -2.0];
     let answer = respond(&query, &u, None);

@@ -55,12 +55,12 @@ fn queries(n: usize) -> Vec<PlanQuery> {
         out.push(PlanQuery {
             scene,
             personality: Personality::default().with_side(side),
-            speed_mps: pedplan::personality::DEFAULT_SPEED_MPS,
             frame: None,
             planner: PlannerKind::Policy,
             sfm: false,
             sfm_trajectory: true,
             model: None,
+            single_obstacle: false,
         });
     }
     out

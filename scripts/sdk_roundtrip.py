@@ -34,6 +34,7 @@ from pedplan_client.models import (
     Point,
     Problem,
     Start,
+    Velocity,
     WalkingSide,
     WeightsPatch,
     WorldPoint,
@@ -233,6 +234,24 @@ def several_obstacles(client, personality):
         obstacles=[three[0], three[1], Obstacle(x=-1.0, y=-11.5, radius=1.0, danger=0.5)], path=path))
     msg = [err.message for err in inside.parsed.errors if err.pointer == "/start"] if isinstance(inside.parsed, Problem) else []
     check(inside.status_code == 422 and msg and "/obstacles/2" in msg[0], "a start inside the third obstacle: /start, naming /obstacles/2")
+    moving_obstacles(client)
+
+
+def moving_obstacles(client):
+    """A cyclist crossing at 4 m/s, timed to meet a walker leaving at clock 30 s at y = 0."""
+    meet = 30.0 + 12.0 / 1.34
+    cyclist = Obstacle(x=-1.5 + 4.0 * meet, y=0.0, radius=1.0, danger=0.9, velocity=Velocity(x=-4.0, y=0.0))
+    body = PlanRequest(start=Start(x=-1.0), goal=Goal(x=-2.0), obstacle=cyclist, depart_s=30.0,
+                       planner=PlannerKind.OPTIMIZER)
+    r = plan.sync(client=client, body=body)
+    check(isinstance(r, PlanResponse) and r.path[0].t == 30.0, "a moving obstacle and depart_s: times are clock times from 30 s")
+    check(r.metrics.min_clearance_m >= 0.0, f"the optimiser passes the cyclist in space and time ({r.metrics.min_clearance_m:.3g} m)")
+    body.planner = PlannerKind.POLICY
+    refused = plan.sync_detailed(client=client, body=body)
+    models = list_models.sync(client=client)
+    if not models.models[0].card.moving_obstacles:
+        check(refused.status_code == 422 and pointers_of(refused) == ["/obstacle/velocity"],
+              "a policy model that does not read motion: a 422 naming /obstacle/velocity")
 
 
 if __name__ == "__main__":

@@ -117,6 +117,16 @@ impl Frame {
         )
     }
 
+    /// A world velocity (or any world vector) in the corridor frame: by
+    /// rotation alone, `(w·r̂, w·f̂)`, each rounded to the nearest 1e-9.
+    pub fn vector_to_corridor(&self, wx: f64, wy: f64) -> (f64, f64) {
+        let (r, f) = (self.right(), self.forward);
+        (
+            round_to_nm(wx * r.0 + wy * r.1),
+            round_to_nm(wx * f.0 + wy * f.1),
+        )
+    }
+
     /// The world point of corridor point `(x, y)`.
     pub fn to_world(&self, x: f64, y: f64) -> (f64, f64) {
         let (r, f) = (self.right(), self.forward);

@@ -86,6 +86,26 @@ fn timed(frame: Option<&Frame>, p: &crate::scene::Point, t: f64) -> TimedPoint {
     TimedPoint { x, y, t }
 }
 
+/// A policy check's errors as the request names its obstacle: a request
+/// that gave one `obstacle` (not a list) calls `/obstacles/0/…` `/obstacle/…`.
+fn single_form(e: ValidationError, single_obstacle: bool) -> ValidationError {
+    if !single_obstacle {
+        return e;
+    }
+    ValidationError {
+        errors: e
+            .errors
+            .into_iter()
+            .map(|mut fe| {
+                if let Some(rest) = fe.pointer.strip_prefix("/obstacles/0") {
+                    fe.pointer = format!("/obstacle{rest}");
+                }
+                fe
+            })
+            .collect(),
+    }
+}
+
 /// The SFM baseline for a scene, scored with the personality; its points in
 /// `frame`'s world (or the corridor's), its 12-point path with the simulated
 /// crossing times. The SFM walks at its own `v0`, whatever the personality's
@@ -104,12 +124,14 @@ pub fn sfm_result_with(
 ) -> SfmResultDto {
     let outcome = simulate(scene, personality.walking_side, &SfmParams::default());
     let eval = evaluate(scene, personality, &outcome.path);
+    // Simulated seconds from the start, told as clock time.
+    let depart_s = scene.clock().depart_s;
     SfmResultDto {
         trajectory: if trajectory {
             outcome
                 .trajectory
                 .iter()
-                .map(|(p, t)| timed(frame, p, *t))
+                .map(|(p, t)| timed(frame, p, depart_s + *t))
                 .collect()
         } else {
             Vec::new()
@@ -119,7 +141,7 @@ pub fn sfm_result_with(
             .nodes()
             .iter()
             .zip(outcome.path_times_s)
-            .map(|(p, t)| timed(frame, p, t))
+            .map(|(p, t)| timed(frame, p, depart_s + t))
             .collect(),
         reward: eval.reward,
         metrics: eval.metrics,
@@ -137,7 +159,7 @@ pub fn respond(q: &PlanQuery, u: &[f64; FREE_NODES], model: Option<ModelRef>) ->
     PlanResponse {
         planner: q.planner,
         model,
-        path: timed_path(&path, q.speed_mps, q.frame.as_ref()),
+        path: timed_path(&path, q.scene.clock(), q.frame.as_ref()),
         reward: eval.reward,
         metrics: eval.metrics,
         sfm: q
@@ -151,7 +173,7 @@ pub fn respond(q: &PlanQuery, u: &[f64; FREE_NODES], model: Option<ModelRef>) ->
 pub fn evaluate_response(q: &EvaluateQuery) -> EvaluateResponse {
     let eval = evaluate(&q.scene, &q.personality, &q.path);
     EvaluateResponse {
-        path: timed_path(&q.path, q.speed_mps, q.frame.as_ref()),
+        path: timed_path(&q.path, q.scene.clock(), q.frame.as_ref()),
         reward: eval.reward,
         metrics: eval.metrics,
     }
@@ -275,7 +297,7 @@ pub fn prepare<'q>(
                 invalid.push(format!("{}/model", prefix(i)), e.to_string())
             }
             Err(PolicyError::OutOfRange(v)) if wants_policy => {
-                invalid.extend(v.prefixed(&prefix(i)))
+                invalid.extend(single_form(v, q.single_obstacle).prefixed(&prefix(i)))
             }
             // The optimiser only uses the policy as a seed: without one it still plans.
             Err(PolicyError::OutOfRange(_)) | Err(PolicyError::NoModel) if !wants_policy => {}

@@ -387,12 +387,12 @@ fn policy_query(scene: Scene, personality: Personality, model: Option<&str>) -> 
     PlanQuery {
         scene,
         personality,
-        speed_mps: pedplan::personality::DEFAULT_SPEED_MPS,
         frame: None,
         planner: PlannerKind::Policy,
         sfm: false,
         sfm_trajectory: true,
         model: model.map(str::to_string),
+        single_obstacle: false,
     }
 }
 

@@ -7,23 +7,27 @@ use utoipa::ToSchema;
 use super::scene::PointDto;
 use crate::frame::Frame;
 use crate::path::Path;
+use crate::scene::Clock;
 
 /// A point of an answer with its time: in the query's frame (the corridor's,
-/// or the world's with a `frame`), seconds since the start.
+/// or the world's with a `frame`), clock seconds (the query's `depart_s` at
+/// the start, 0 by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct TimedPoint {
     pub x: f64,
     pub y: f64,
-    /// Seconds since the start.
+    /// Clock seconds: `depart_s` at the start, then the time the walker
+    /// gets here.
     pub t: f64,
 }
 
 /// The points of a path as an answer gives them: in `frame`'s world (or the
-/// corridor frame), each with the time the walker reaches it at `speed_mps`
-/// (`t_0 = 0`, `t_{i+1} = t_i + ‖p_i‖ / speed_mps`, lengths in the corridor).
-pub fn timed_path(path: &Path, speed_mps: f64, frame: Option<&Frame>) -> Vec<TimedPoint> {
+/// corridor frame), each with the clock time the walker on `clock` reaches
+/// it (`t_0 = τ0`, `t_{i+1} = t_i + ‖p_i‖ / speed`, lengths in the corridor).
+pub fn timed_path(path: &Path, clock: Clock, frame: Option<&Frame>) -> Vec<TimedPoint> {
+    let speed_mps = clock.speed_mps;
     let nodes = path.nodes();
-    let mut t = 0.0;
+    let mut t = clock.depart_s;
     nodes
         .iter()
         .enumerate()

@@ -9,8 +9,8 @@ use super::object_only;
 use super::scene::{PointDto, scene_request};
 use crate::reward::{Metrics, Reward};
 
-// The body opens with the six scene fields (frame, start, goal, obstacle,
-// obstacles, personality) that `scene_request!` writes.
+// The body opens with the seven scene fields (frame, start, goal, obstacle,
+// obstacles, depart_s, personality) that `scene_request!` writes.
 scene_request! {
     /// `POST /v1/evaluate`: score a given 12-point path.
     #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]

@@ -44,4 +44,4 @@ pub use personality::{PersonalitiesResponse, PersonalityDto, PresetDto, WeightsP
 pub use plan::{ModelRef, PlanRequest, PlanResponse, PlannerKind, SfmResultDto};
 pub use query::{EvaluateQuery, PlanQuery};
 pub use read::from_json_slice;
-pub use scene::{EndPoint, FrameDto, ObstacleDto, PointDto, WorldPointDto};
+pub use scene::{EndPoint, FrameDto, ObstacleDto, PointDto, VelocityDto, WorldPointDto};

@@ -28,8 +28,8 @@ fn is_true(b: &bool) -> bool {
     *b
 }
 
-// The body opens with the six scene fields (frame, start, goal, obstacle,
-// obstacles, personality) that `scene_request!` writes.
+// The body opens with the seven scene fields (frame, start, goal, obstacle,
+// obstacles, depart_s, personality) that `scene_request!` writes.
 scene_request! {
     /// `POST /v1/plan`: plan one walker's path.
     #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]

@@ -11,10 +11,10 @@ use crate::scene::Scene;
 /// A validated plan request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanQuery {
+    /// The scene with the walker's clock (departure and speed: the times
+    /// `t` of the answer's path).
     pub scene: Scene,
     pub personality: Personality,
-    /// Walking speed, m/s: the times `t` of the answer's path.
-    pub speed_mps: f64,
     /// The world frame of the query's points and of its answer, if any.
     pub frame: Option<Frame>,
     pub planner: PlannerKind,
@@ -22,6 +22,9 @@ pub struct PlanQuery {
     /// With `sfm`: whether its answer carries the simulated trajectory.
     pub sfm_trajectory: bool,
     pub model: Option<String>,
+    /// Whether the request gave its obstacle as `obstacle` (errors then
+    /// name `/obstacle/…`), not as a list.
+    pub single_obstacle: bool,
 }
 
 /// A validated evaluate request.
@@ -29,7 +32,6 @@ pub struct PlanQuery {
 pub struct EvaluateQuery {
     pub scene: Scene,
     pub personality: Personality,
-    pub speed_mps: f64,
     pub frame: Option<Frame>,
     pub path: Path,
 }

@@ -2,8 +2,8 @@
 //! path sent in, and the world frame they may be given in, as the client
 //! writes them (docs/model.md §11), with their OpenAPI schemas.
 //!
-//! [`scene_request!`] writes the six fields a plan and an evaluation share
-//! (frame, start, goal, obstacle, obstacles, personality) once;
+//! [`scene_request!`] writes the seven fields a plan and an evaluation share
+//! (frame, start, goal, obstacle, obstacles, depart_s, personality) once;
 //! [`ScenePart`] borrows them for the one parser of that part.
 
 use serde::{Deserialize, Serialize};
@@ -112,6 +112,33 @@ pub struct ObstacleDto {
     /// still walks around it.
     #[schema(example = 0.8, minimum = 0.0, maximum = 1.0)]
     pub danger: f64,
+    /// Its constant velocity, m/s (a world vector with a frame); left out or
+    /// zero: a still obstacle. A moving obstacle's `x` and `y` are where its
+    /// centre is at clock time 0 (it is at `centre + t·velocity` at clock
+    /// time `t`), anywhere within 100 km in each coordinate: it may come from a side
+    /// street or arrive later. Every sample of a path is scored against
+    /// where the obstacle is when the walker gets there.
+    #[serde(
+        default,
+        deserialize_with = "object_only::opt_object",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub velocity: Option<VelocityDto>,
+}
+
+/// A velocity, metres per second: in the corridor frame, or a world vector
+/// with a `frame` (turned into the corridor by rotation alone). At most 15
+/// m/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = Velocity)]
+pub struct VelocityDto {
+    /// Metres per second along `x` (across the corridor, or the world's `x`).
+    #[schema(example = -4.0)]
+    pub x: f64,
+    /// Metres per second along `y` (along the corridor, or the world's `y`).
+    #[schema(example = 0.0)]
+    pub y: f64,
 }
 
 /// The schema of a start or a goal: `x` in the corridor, `y` left out, null or
@@ -185,8 +212,9 @@ impl utoipa::ToSchema for GoalSchema {
     }
 }
 
-/// Declares a request type whose body opens with the six fields of its scene
-/// (`frame`, `start`, `goal`, `obstacle`, `obstacles`, `personality`),
+/// Declares a request type whose body opens with the seven fields of its
+/// scene (`frame`, `start`, `goal`, `obstacle`, `obstacles`, `depart_s`,
+/// `personality`),
 /// written once here, followed by the type's own fields; it also gives the
 /// type `scene_part()`, the [`ScenePart`] that one parser reads for every such
 /// request.
@@ -196,7 +224,7 @@ impl utoipa::ToSchema for GoalSchema {
 /// object-only readers and serde_path_to_error's pointers do not reach, and
 /// utoipa writes it as an `allOf`: the problem documents and the OpenAPI
 /// document would change. The derives here see the same struct as if the
-/// six fields were written out in it.
+/// seven fields were written out in it.
 macro_rules! scene_request {
     (
         $(#[$meta:meta])*
@@ -243,6 +271,13 @@ macro_rules! scene_request {
             )]
             #[schema(max_items = 16)]
             pub obstacles: Option<Vec<crate::api::ObstacleDto>>,
+            /// Clock seconds at which the walker leaves the start, in `[0, 86 400]`
+            /// (default 0). Every `t` of the answer is clock time counted from it, and
+            /// a moving obstacle is scored where it is at each sample's clock time.
+            /// Without moving obstacles it changes nothing but the `t` values.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            #[schema(minimum = 0.0, maximum = 86400.0, example = 0.0)]
+            pub depart_s: Option<f64>,
             #[serde(
                 default,
                 deserialize_with = "crate::api::object_only::opt_object",
@@ -262,6 +297,7 @@ macro_rules! scene_request {
                     obstacle: self.obstacle.as_ref(),
                     obstacles: self.obstacles.as_deref(),
                     personality: self.personality.as_ref(),
+                    depart_s: self.depart_s,
                 }
             }
         }
@@ -279,4 +315,5 @@ pub(crate) struct ScenePart<'a> {
     pub obstacle: Option<&'a ObstacleDto>,
     pub obstacles: Option<&'a [ObstacleDto]>,
     pub personality: Option<&'a PersonalityDto>,
+    pub depart_s: Option<f64>,
 }

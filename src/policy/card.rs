@@ -41,6 +41,12 @@ pub struct ModelCard {
     /// weight > 0) that the model takes in one query; a query with more is
     /// refused (422, pointing at the optimiser). Others are not counted.
     pub max_obstacles: usize,
+    /// Whether the model's network reads obstacles' velocities. A model
+    /// without it answers a query with a moving obstacle that can change
+    /// the reward by a 422 naming that obstacle's `velocity` and pointing at
+    /// `"planner": "optimizer"`.
+    #[serde(default)]
+    pub moving_obstacles: bool,
     /// The ranges of the weight ratios `ρ_i` the model was trained for
     /// (see `policy::observation`); requests outside them are refused (422).
     pub weight_ranges: WeightRanges,
@@ -182,6 +188,7 @@ impl ModelCard {
             observation: ObservationSpec::current(),
             action: ActionSpec::default(),
             max_obstacles: OBS_SLOTS,
+            moving_obstacles: false,
             weight_ranges,
             training,
             final_mean_reward: None,

@@ -220,12 +220,12 @@ mod tests {
                 let query = PlanQuery {
                     scene: Scene::new(x, -x, &[]).unwrap(),
                     personality: Default::default(),
-                    speed_mps: crate::personality::DEFAULT_SPEED_MPS,
                     frame: None,
                     planner: PlannerKind::Policy,
                     sfm: false,
                     sfm_trajectory: true,
                     model: None,
+                    single_obstacle: false,
                 };
                 respond(&query, &[x * 0.5; 10], None)
             })

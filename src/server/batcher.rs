@@ -204,12 +204,12 @@ mod tests {
         PlanQuery {
             scene: Scene::new(x, -x, &[]).unwrap(),
             personality,
-            speed_mps: crate::personality::DEFAULT_SPEED_MPS,
             frame: None,
             planner: PlannerKind::Policy,
             sfm: false,
             sfm_trajectory: true,
             model: None,
+            single_obstacle: false,
         }
     }
 

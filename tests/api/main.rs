@@ -9,6 +9,7 @@ mod bad_input;
 mod batch;
 mod cli_equality;
 mod endpoints;
+mod moving;
 mod obstacles;
 mod openapi;
 mod operations;

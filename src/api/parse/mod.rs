@@ -39,8 +39,20 @@ struct SceneParsed {
 /// the points mean nothing: the frame's errors are then the whole answer.
 fn parse_scene_part(r: ScenePart<'_>) -> Result<SceneParsed, ValidationError> {
     let frame = parse_frame(r.frame)?;
-    let scene = parse_scene(frame.as_ref(), r.start, r.goal, r.obstacle, r.obstacles);
     let walker = parse_walker(r.personality);
+    // A bad speed is the walker's error; the scene is checked at the
+    // default speed meanwhile.
+    let speed_mps = walker
+        .as_ref()
+        .map_or(crate::personality::DEFAULT_SPEED_MPS, |w| w.1);
+    let scene = parse_scene(
+        frame.as_ref(),
+        r.start,
+        r.goal,
+        (r.obstacle, r.obstacles),
+        r.depart_s,
+        speed_mps,
+    );
     Ok(SceneParsed {
         frame,
         scene,
@@ -67,15 +79,15 @@ impl TryFrom<&PlanRequest> for PlanQuery {
             );
         }
         match (scene, walker) {
-            (Ok(scene), Ok((personality, speed_mps))) => e.into_result(PlanQuery {
+            (Ok(scene), Ok((personality, _))) => e.into_result(PlanQuery {
                 scene,
                 personality,
-                speed_mps,
                 frame,
                 planner: r.planner,
                 sfm: r.sfm,
                 sfm_trajectory: r.sfm_trajectory,
                 model: r.model.clone(),
+                single_obstacle: r.obstacle.is_some() && r.obstacles.is_none(),
             }),
             (s, p) => {
                 if let Err(se) = s {
@@ -163,15 +175,12 @@ impl TryFrom<&EvaluateRequest> for EvaluateQuery {
             }
         };
         match (scene, walker, path) {
-            (Ok(scene), Ok((personality, speed_mps)), Some(path)) if e.is_empty() => {
-                Ok(EvaluateQuery {
-                    scene,
-                    personality,
-                    speed_mps,
-                    frame,
-                    path,
-                })
-            }
+            (Ok(scene), Ok((personality, _)), Some(path)) if e.is_empty() => Ok(EvaluateQuery {
+                scene,
+                personality,
+                frame,
+                path,
+            }),
             (s, p, _) => {
                 let mut all = ValidationError::new();
                 if let Err(se) = s {

@@ -5,7 +5,7 @@
 use crate::api::scene::{EndPoint, FrameDto, ObstacleDto};
 use crate::error::ValidationError;
 use crate::frame::{Frame, LINE_TOLERANCE_M};
-use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, START_Y_M, Scene};
+use crate::scene::{Clock, GOAL_Y_M, MAX_DEPART_S, MAX_OBSTACLES, Obstacle, START_Y_M, Scene};
 
 fn check_end_y(e: &mut ValidationError, name: &str, p: &EndPoint, want: f64) {
     if let Some(y) = p.y
@@ -107,19 +107,62 @@ fn end_x(
     onto_line(e, frame, &format!("/{name}"), line, (p.x, wy), want)
 }
 
+/// The departure of a request (`/depart_s`), 0 when left out.
+fn parse_departure(e: &mut ValidationError, depart_s: Option<f64>) -> f64 {
+    let Some(t) = depart_s else {
+        return 0.0;
+    };
+    if t.is_finite() && (0.0..=MAX_DEPART_S).contains(&t) {
+        t
+    } else {
+        e.push(
+            "/depart_s",
+            format!(
+                "must be a clock time in [0, {MAX_DEPART_S}] seconds (when the walker leaves the start); got {t}"
+            ),
+        );
+        0.0
+    }
+}
+
+/// One obstacle in the corridor frame: its centre mapped like a point, its
+/// velocity turned like a vector (with a frame).
+fn parse_obstacle(frame: Option<&Frame>, o: &ObstacleDto) -> Result<Obstacle, ValidationError> {
+    let (x, y) = match frame {
+        Some(f) => f.to_corridor(o.x, o.y),
+        None => (o.x, o.y),
+    };
+    match o.velocity {
+        None => Obstacle::new(x, y, o.radius, o.danger),
+        Some(v) => {
+            let (vx, vy) = match frame {
+                Some(f) => f.vector_to_corridor(v.x, v.y),
+                None => (v.x, v.y),
+            };
+            Obstacle::moving(x, y, o.radius, o.danger, vx, vy)
+        }
+    }
+}
+
 /// The scene of a request in the corridor frame (mapped out of `frame`'s
-/// world if given): both ends, then every obstacle, then the scene's own
-/// checks (no end inside an obstacle), each error at its field.
+/// world if given) for a walker leaving at `depart_s` at `speed_mps`: both
+/// ends, the departure, then every obstacle, then the scene's own checks (no
+/// end inside an obstacle), each error at its field.
 pub(super) fn parse_scene(
     frame: Option<&Frame>,
     start: &EndPoint,
     goal: &EndPoint,
-    obstacle: Option<&ObstacleDto>,
-    obstacles: Option<&[ObstacleDto]>,
+    (obstacle, obstacles): (Option<&ObstacleDto>, Option<&[ObstacleDto]>),
+    depart_s: Option<f64>,
+    speed_mps: f64,
 ) -> Result<Scene, ValidationError> {
     let mut e = ValidationError::new();
     let start_x = end_x(&mut e, frame, "start", start, START_Y_M);
     let goal_x = end_x(&mut e, frame, "goal", goal, GOAL_Y_M);
+    let clock = Clock {
+        depart_s: parse_departure(&mut e, depart_s),
+        speed_mps,
+    };
     if obstacle.is_some() && obstacles.is_some() {
         e.push(
             "/obstacle",
@@ -145,11 +188,7 @@ pub(super) fn parse_scene(
     let fix = |err: ValidationError| if frame.is_some() { reframed(err) } else { err };
     let mut parsed = Vec::with_capacity(dtos.len());
     for (i, o) in dtos.iter().enumerate() {
-        let (x, y) = match frame {
-            Some(f) => f.to_corridor(o.x, o.y),
-            None => (o.x, o.y),
-        };
-        match Obstacle::new(x, y, o.radius, o.danger) {
+        match parse_obstacle(frame, o) {
             Ok(o) => parsed.push(o),
             Err(oe) => {
                 let prefix = if indexed {
@@ -171,7 +210,7 @@ pub(super) fn parse_scene(
         }
         return Err(e);
     }
-    match Scene::with_pointers(start_x, goal_x, &parsed, base, indexed) {
+    match Scene::timed(start_x, goal_x, &parsed, clock, base, indexed) {
         Ok(scene) => e.into_result(scene),
         Err(se) => {
             e.extend(fix(se));

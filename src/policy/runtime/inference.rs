@@ -116,6 +116,36 @@ pub fn check_obstacle_count(
     Ok(())
 }
 
+/// Refuses a query with a moving obstacle that can change which path is
+/// best when the model does not read motion (its card's
+/// `moving_obstacles`), naming that obstacle's velocity and pointing at the
+/// optimiser.
+pub fn check_motion(
+    model_id: &str,
+    reads_motion: bool,
+    scene: &Scene,
+    personality: &Personality,
+) -> Result<(), ValidationError> {
+    if reads_motion {
+        return Ok(());
+    }
+    use crate::reward::{obstacle_counts, reaches_corridor};
+    let (w, clock) = (personality.weights.obstacle, scene.clock());
+    let moving = scene
+        .obstacles()
+        .iter()
+        .position(|o| o.is_moving() && obstacle_counts(o, w) && reaches_corridor(o, clock));
+    match moving {
+        None => Ok(()),
+        Some(i) => Err(ValidationError::single(
+            format!("/obstacles/{i}/velocity"),
+            format!(
+                "model {model_id:?} does not read obstacles' motion (its card has no \"moving_obstacles\": true), and this obstacle moves into the walker's way; use \"planner\": \"optimizer\", which plans every sample against where each obstacle is at that time"
+            ),
+        )),
+    }
+}
+
 /// Queries per chunk of a large batch in [`PolicyPlanner::plan`].
 const PLAN_CHUNK_QUERIES: usize = 128;
 
@@ -175,6 +205,8 @@ impl PolicyPlanner for PolicyRuntime {
             .check(&entry.loaded.id, personality)
             .map_err(PolicyError::OutOfRange)?;
         check_obstacle_count(&entry.loaded.id, card.max_obstacles, scene, personality)
+            .map_err(PolicyError::OutOfRange)?;
+        check_motion(&entry.loaded.id, card.moving_obstacles, scene, personality)
             .map_err(PolicyError::OutOfRange)?;
         Ok(entry.model_ref.clone())
     }

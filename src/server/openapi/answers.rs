@@ -60,8 +60,10 @@ fn plan_request() -> Value {
     })
 }
 
-/// `POST /v1/plan/batch`'s example: no obstacle, two, and a query in a
-/// world frame (heading 0: the walker goes along the world's `+x`).
+/// `POST /v1/plan/batch`'s example: no obstacle, two, a query in a world
+/// frame (heading 0: the walker goes along the world's `+x`), and a walker
+/// leaving at clock 30 s whom a cyclist crosses at 4 m/s, its centre on the
+/// straight line when the walker gets to y = 0.
 fn batch_request() -> Value {
     json!({"queries": [
         {"start": {"x": -1.0}, "goal": {"x": -2.0}, "planner": "optimizer"},
@@ -71,7 +73,9 @@ fn batch_request() -> Value {
         ]},
         {"frame": {"origin": {"x": 120.0, "y": 45.0}, "heading_deg": 0.0},
          "start": {"x": 120.0, "y": 46.0}, "goal": {"x": 142.0, "y": 47.0}, "planner": "optimizer",
-         "obstacles": [{"x": 132.0, "y": 46.2, "radius": 1.0, "danger": 0.8}]}
+         "obstacles": [{"x": 132.0, "y": 46.2, "radius": 1.0, "danger": 0.8}]},
+        {"start": {"x": -1.0}, "goal": {"x": -2.0}, "planner": "optimizer", "depart_s": 30.0,
+         "obstacles": [{"x": 154.3, "y": 0.0, "radius": 1.0, "danger": 0.9, "velocity": {"x": -4.0, "y": 0.0}}]}
     ]})
 }
 
@@ -213,6 +217,12 @@ const SCHEMA_EXAMPLES: &[(&str, &str, bool, &str)] = &[
         "/v1/plan/batch",
         true,
         "/queries/2/frame/origin",
+    ),
+    (
+        "Velocity",
+        "/v1/plan/batch",
+        true,
+        "/queries/3/obstacles/0/velocity",
     ),
     ("BatchResponse", "/v1/plan/batch", false, ""),
     ("EvaluateRequest", "/v1/evaluate", true, ""),
