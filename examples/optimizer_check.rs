@@ -13,11 +13,15 @@
 //! otherwise), so that tuning the fast optimiser does not re-run the
 //! thorough ones. `OPTIMIZER_GRID_STEP` (metres), `OPTIMIZER_GRIDS`, `OPTIMIZER_RESTARTS` and
 //! `OPTIMIZER_POLISHED_STARTS` override those fields of the fast config, for
-//! tuning.
+//! tuning. With `OPTIMIZER_CHECK_MOVING=1` the problems have moving obstacles
+//! (problem `i` holds `1 + i mod max_obstacles`, most moving and timed to meet
+//! the walker, at varied walking speeds and departures).
 
 use std::time::Instant;
 
-use common::optimizer_cases::{reference, several_obstacle_problems, tolerance};
+use common::optimizer_cases::{
+    moving_obstacle_problems, reference, several_obstacle_problems, tolerance,
+};
 use pedplan::optimizer::{OptimizerConfig, optimize};
 
 fn main() {
@@ -32,7 +36,13 @@ fn main() {
     let runs = args.get(1).copied().unwrap_or(20) as u64;
     let threads = args.get(2).copied().unwrap_or(2).max(1);
     let max_obstacles = args.get(3).copied().unwrap_or(8);
-    let problems = several_obstacle_problems(count, 42, max_obstacles);
+    // OPTIMIZER_CHECK_MOVING=1: the problems of tests/optimizer.rs's moving
+    // test (1..=max_obstacles obstacles, most moving, timed to meet the walker).
+    let problems = if std::env::var_os("OPTIMIZER_CHECK_MOVING").is_some() {
+        moving_obstacle_problems(count, 42, max_obstacles.max(1))
+    } else {
+        several_obstacle_problems(count, 42, max_obstacles)
+    };
     let mut fast_config = OptimizerConfig::default();
     let var = |name: &str| {
         std::env::var(name)

@@ -316,6 +316,20 @@ async function severalObstacles(client: Client, personality: Personality): Promi
   }));
   const msg = (inside.problem.errors ?? []).filter((err) => err.pointer === '/start').map((err) => err.message);
   check(msg.length > 0 && msg[0]!.includes('/obstacles/2'), 'a start inside the third obstacle: /start, naming /obstacles/2');
+
+  // A cyclist crossing y = 0 at 4 m/s, timed to meet a walker leaving at
+  // clock 30 s at y = 0 (12 m along at 1.34 m/s).
+  const meet = 30.0 + 12.0 / 1.34;
+  const cyclist: Obstacle = { x: -1.5 + 4.0 * meet, y: 0.0, radius: 1.0, danger: 0.9, velocity: { x: -4.0, y: 0.0 } };
+  const moving: PlanRequest = { start: { x: -1.0 }, goal: { x: -2.0 }, obstacle: cyclist, depart_s: 30.0, planner: 'optimizer' };
+  const m = await ok('a moving obstacle', plan({ client, body: moving }));
+  check(m.path[0].t === 30.0, 'a moving obstacle and depart_s: times are clock times from 30 s');
+  check((m.metrics.min_clearance_m ?? -1) >= 0.0, 'the optimiser passes the cyclist in space and time');
+  const cards = await ok('list_models', listModels({ client }));
+  if (!cards.models[0]?.card.moving_obstacles) {
+    const refused = await problem('a policy model that does not read motion', 422, plan({ client, body: { ...moving, planner: 'policy' } }));
+    check(sameList(pointers(refused.problem), ['/obstacle/velocity']), 'a policy model that does not read motion: a 422 naming /obstacle/velocity');
+  }
 }
 
 const [baseUrl, apiKey] = process.argv.slice(2);
