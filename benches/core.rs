@@ -89,7 +89,31 @@ fn optimiser(c: &mut Criterion) {
     group.bench_function("optimize_four_obstacles", |b| {
         b.iter(|| optimize(black_box(&four), black_box(&p), &[], &config))
     });
+    let moving = four_moving_obstacles();
+    group.bench_function("optimize_four_moving_obstacles", |b| {
+        b.iter(|| optimize(black_box(&moving), black_box(&p), &[], &config))
+    });
     group.finish();
+}
+
+/// Four moving obstacles timed to meet the default walker (1.34 m/s,
+/// leaving at clock 0) near the straight line: a cyclist crossing from the
+/// right at 4 m/s (meets at y = 0), a walker coming down the corridor at
+/// 1 m/s (meets near y = 6), a cart crossing from the left at 2 m/s (meets at
+/// y = -6) and a scooter overtaking at 3 m/s from behind.
+fn four_moving_obstacles() -> Scene {
+    let at = |y: f64| (y + 12.0) / 1.34;
+    Scene::new(
+        -1.0,
+        -2.0,
+        &[
+            Obstacle::moving(-1.5 + 4.0 * at(0.0), 0.0, 1.0, 0.9, -4.0, 0.0).unwrap(),
+            Obstacle::moving(-1.8, 6.0 + 1.0 * at(6.0), 0.8, 0.7, 0.0, -1.0).unwrap(),
+            Obstacle::moving(-1.2 - 2.0 * at(-6.0), -6.0, 1.2, 0.6, 2.0, 0.0).unwrap(),
+            Obstacle::moving(-1.0, -20.0, 0.7, 0.8, 0.0, 3.0).unwrap(),
+        ],
+    )
+    .unwrap()
 }
 
 /// The README's scene with four obstacles along the default walker's way:
