@@ -87,9 +87,21 @@ where
     let (area, legend_area) = root.split_horizontally(w.saturating_sub(LEGEND_PX));
     let mut chart = corridor_chart(&area, title)?;
     draw_walls_and_lines(&mut chart)?;
-    let obstacles = scene.obstacles();
+    // A moving obstacle is drawn where it is when the walker on the straight
+    // line comes nearest to it, with its track while the walker may be in
+    // the corridor.
+    let obstacles: Vec<Obstacle> = scene
+        .obstacles()
+        .iter()
+        .map(|o| Obstacle {
+            center: o.center_at(scene.straight_line_conflict_s(o)),
+            ..*o
+        })
+        .collect();
+    let obstacles = &obstacles[..];
+    draw_tracks(&mut chart, scene)?;
     draw_obstacles(&mut chart, obstacles)?;
-    let mut legend = obstacle_legend(obstacles);
+    let mut legend = obstacle_legend(scene, obstacles);
     legend.extend(draw_paths(&mut chart, paths)?);
     draw_start_and_goal(&mut chart, scene)?;
     if obstacles.len() > 1 {
@@ -199,6 +211,28 @@ where
     Ok(())
 }
 
+/// Each moving obstacle's track (dotted): its centre from the departure
+/// until the longest path would end.
+fn draw_tracks<DB: DrawingBackend>(chart: &mut CorridorChart<DB>, scene: &Scene) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let clock = scene.clock();
+    let end = clock.depart_s + crate::reward::LONGEST_PATH_M / clock.speed_mps;
+    for o in scene.obstacles().iter().filter(|o| o.is_moving()) {
+        let (a, b) = (o.center_at(clock.depart_s), o.center_at(end));
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(a.x, a.y), (b.x, b.y)],
+                3,
+                5,
+                OBSTACLE_COLOR.stroke_width(1),
+            ))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
 /// An obstacle's outline as a closed polygon of 96 sides.
 fn ring(o: &Obstacle) -> Vec<(f64, f64)> {
     (0..=96)
@@ -214,18 +248,30 @@ fn ring(o: &Obstacle) -> Vec<(f64, f64)> {
 
 /// The obstacles' legend entries, numbered by their place in the list when
 /// there are several.
-fn obstacle_legend(obstacles: &[Obstacle]) -> Vec<LegendEntry> {
+fn obstacle_legend(scene: &Scene, obstacles: &[Obstacle]) -> Vec<LegendEntry> {
     let several = obstacles.len() > 1;
     obstacles
         .iter()
         .enumerate()
         .map(|(i, o)| {
+            let name = if several {
+                format!("obstacle {i}")
+            } else {
+                "obstacle".to_string()
+            };
             (
-                if several {
+                if o.is_moving() {
+                    // Shorter, to fit the legend: its speed, and the time
+                    // it is drawn at.
                     format!(
-                        "obstacle {i}: r={:.2} m, danger={:.2}",
-                        o.radius_m, o.danger
+                        "{name}: r={:.1}, d={:.1}, {:.1} m/s, t={:.1} s",
+                        o.radius_m,
+                        o.danger,
+                        o.velocity.norm(),
+                        scene.straight_line_conflict_s(&scene.obstacles()[i])
                     )
+                } else if several {
+                    format!("{name}: r={:.2} m, danger={:.2}", o.radius_m, o.danger)
                 } else {
                     format!("obstacle r={:.2} m, danger={:.2}", o.radius_m, o.danger)
                 },

@@ -347,6 +347,26 @@ impl Scene {
         self.clock
     }
 
+    /// The clock time at which a walker on the straight line S→G (at the
+    /// clock's speed) comes nearest to `o`'s centre: the authors' predicted
+    /// point of conflict. The departure for a still obstacle.
+    pub fn straight_line_conflict_s(&self, o: &Obstacle) -> f64 {
+        let clock = self.clock;
+        let (s, g) = (self.start, self.goal);
+        let walk = (g - s).norm() / clock.speed_mps;
+        // The walker at s + (g − s)·τ'/walk, the obstacle at o + (τ0 + τ')·w:
+        // their offset is affine in τ'; its nearest approach, within the walk.
+        let rel0 = s - o.center_at(clock.depart_s);
+        let rel_v = (g - s) / walk - o.velocity;
+        let v2 = rel_v.norm_squared();
+        let t = if o.is_moving() && v2 > 0.0 {
+            (-rel0.dot(&rel_v) / v2).clamp(0.0, walk)
+        } else {
+            0.0
+        };
+        clock.depart_s + t
+    }
+
     /// Whether any obstacle moves.
     pub fn has_moving_obstacles(&self) -> bool {
         self.obstacles().iter().any(Obstacle::is_moving)

@@ -245,29 +245,18 @@ fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, mi
 /// its centre (the scenes whose still centres fall outside the corridor's
 /// bounds, or put an end inside an obstacle, are left out).
 fn frozen_scenes(scene: &Scene) -> Vec<Scene> {
-    let clock = scene.clock();
     let (s, g) = (scene.start(), scene.goal());
-    let walk = (g - s).norm() / clock.speed_mps;
-    let conflict = |o: &crate::scene::Obstacle| {
-        // The walker at s + (g − s)·τ'/walk, the obstacle at o + (τ0 + τ')·w:
-        // their offset is affine in τ'; the nearest approach, clamped to the walk.
-        let rel0 = s - o.center_at(clock.depart_s);
-        let rel_v = (g - s) / walk - o.velocity;
-        let v2 = rel_v.norm_squared();
-        let t = if v2 > 0.0 {
-            (-rel0.dot(&rel_v) / v2).clamp(0.0, walk)
-        } else {
-            0.0
-        };
-        clock.depart_s + t
-    };
     let mut out = Vec::new();
     for at in [None, Some(())] {
         let still: Option<Vec<crate::scene::Obstacle>> = scene
             .obstacles()
             .iter()
             .map(|o| {
-                let tau = if at.is_some() { conflict(o) } else { 0.0 };
+                let tau = if at.is_some() {
+                    scene.straight_line_conflict_s(o)
+                } else {
+                    0.0
+                };
                 let c = o.center_at(tau);
                 crate::scene::Obstacle::new(c.x, c.y, o.radius_m, o.danger).ok()
             })
