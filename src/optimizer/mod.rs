@@ -177,13 +177,19 @@ pub fn optimize_until(
     // Starts from the still worlds of the authors' idea: each moving
     // obstacle frozen where it is at clock 0, and where it is when the
     // straight-line walker comes nearest to it (its predicted conflict).
+    // The later searches start near an optimum: fewer grids and restarts.
+    let light = OptimizerConfig {
+        grids: config.grids.min(LIGHT_GRIDS),
+        restarts: config.restarts.min(1),
+        ..*config
+    };
     for frozen in frozen_scenes(scene) {
         let u = run_phases(
             &Chain::new(&frozen, personality),
             &frozen,
             personality,
             &[],
-            config,
+            &light,
             stop,
         )
         .free_nodes;
@@ -200,16 +206,46 @@ pub fn optimize_until(
         seeds.push(best.free_nodes);
         let x = nodes_x(scene, &best.free_nodes);
         let chain = Chain::timed(scene, personality, &chain::node_times(&x, scene.clock()));
-        let found = run_phases(&chain, scene, personality, &seeds, config, stop);
+        let found = run_phases(&chain, scene, personality, &seeds, &light, stop);
         let evaluations = best.evaluations + found.evaluations;
         if found.total > best.total {
             best = found;
         }
         best.evaluations = evaluations;
     }
+    exact_polish(scene, personality, &mut best, PLAIN_MIN_STEP_M);
+    // Where to be when is what a moving scene is about, and the chain's
+    // estimated times can hide it: a few plain paths across the corridor,
+    // each searched on the exact reward, may find a timing the rounds missed.
+    let straight = crate::path::straight_free_nodes(scene);
+    let plain = PLAIN_XS.iter().flat_map(|&x| {
+        [
+            std::array::from_fn(|_| x),
+            // Across early, then back to the straight line; and the reverse.
+            std::array::from_fn(|k| if k < FREE_NODES / 2 { x } else { straight[k] }),
+            std::array::from_fn(|k| if k < FREE_NODES / 2 { straight[k] } else { x }),
+        ]
+    });
+    for u in plain {
+        let u: [f64; FREE_NODES] = u;
+        let mut other = Optimum {
+            free_nodes: u,
+            total: total_reward(scene, personality, &u),
+            evaluations: 0,
+        };
+        exact_polish(scene, personality, &mut other, PLAIN_MIN_STEP_M);
+        best.evaluations += other.evaluations;
+        if other.total > best.total {
+            (best.free_nodes, best.total) = (other.free_nodes, other.total);
+        }
+    }
     exact_polish(scene, personality, &mut best, config.polish_min_step_m);
     best
 }
+
+/// The finest step of the plain starts' search (the winner is searched on
+/// down to the config's finest).
+const PLAIN_MIN_STEP_M: f64 = 1e-3;
 
 /// Coordinate search on the exact reward from `best`: each node in turn
 /// tries a step either way, kept when the total rises; the step halves
@@ -267,6 +303,13 @@ fn frozen_scenes(scene: &Scene) -> Vec<Scene> {
     }
     out
 }
+
+/// The `x` of the plain starts searched on the exact reward when an
+/// obstacle moves.
+const PLAIN_XS: [f64; 5] = [-4.0, -2.0, 0.0, 2.0, 4.0];
+
+/// Grids of the searches after the first when an obstacle moves.
+const LIGHT_GRIDS: usize = 2;
 
 /// Rounds of the search when an obstacle moves (the first from the
 /// straight line's times, each next from the best path's).
