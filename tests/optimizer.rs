@@ -192,8 +192,8 @@ fn with_moving_obstacles_the_optimiser_beats_planning_blind_to_motion_and_mostly
             better += usize::from(fast.total > blind_total + 1e-9);
         }
     }
-    // Today 11 of these 12 come within docs/model.md §10's tolerance and 8
-    // beat the motion-blind plan (issue 22 keeps the rest open).
+    // Today all 12 come within docs/model.md §10's tolerance and 8 beat the
+    // motion-blind plan; on 100 problems 91 do (docs/benchmarks.md).
     eprintln!("{within} of 12 within tolerance, {better} better than planning blind to motion");
     assert!(within >= 10, "only {within} of 12 within tolerance");
     assert!(
