@@ -115,17 +115,7 @@ pub fn push_out(
     u: &[f64; FREE_NODES],
     sides: Sides,
 ) -> Option<[f64; FREE_NODES]> {
-    let mut list = [Obstacle {
-        center: Point::origin(),
-        radius_m: 1.0,
-        danger: 0.0,
-        velocity: crate::scene::Velocity::zeros(),
-    }; MAX_OBSTACLES];
-    let mut n = 0;
-    for o in crate::reward::counting_obstacles(scene, p.weights.obstacle) {
-        list[n] = *o;
-        n += 1;
-    }
+    let (list, n) = crate::reward::counting_obstacle_array(scene, p.weights.obstacle);
     let obstacles = &list[..n];
     if obstacles.is_empty() {
         return None;

@@ -51,6 +51,26 @@ pub fn counting_obstacles(
         .filter(move |o| obstacle_counts(o, obstacle_weight) && reaches_corridor(o, clock))
 }
 
+/// [`counting_obstacles`] copied into a fixed array (no allocation), with
+/// their count; the slots past it hold an obstacle of danger 0.
+pub fn counting_obstacle_array(
+    scene: &Scene,
+    obstacle_weight: f64,
+) -> ([Obstacle; MAX_OBSTACLES], usize) {
+    let mut list = [Obstacle {
+        center: Point::origin(),
+        radius_m: 1.0,
+        danger: 0.0,
+        velocity: crate::scene::Velocity::zeros(),
+    }; MAX_OBSTACLES];
+    let mut n = 0;
+    for o in counting_obstacles(scene, obstacle_weight) {
+        list[n] = *o;
+        n += 1;
+    }
+    (list, n)
+}
+
 /// The longest a path can be: eleven segments of at most `√(10² + 2²)` m.
 pub const LONGEST_PATH_M: f64 = 11.0 * 10.198_039_027_185_569;
 
@@ -425,7 +445,32 @@ pub fn raw_rewards(
         wrong += u32::from(sign * x >= 0.0);
         boundary += u32::from(x.abs() - BOUNDARY_X_M >= 0.0);
     }
-    // R6: only the samples in an obstacle's rows can be inside it; every
+    let (r6, min_dist2) = obstacle_rewards(nodes, &xs, &ys, obstacles, clock);
+    let (r4, r5) = (-f64::from(wrong), -f64::from(boundary));
+    RawRewards {
+        components: PerComponent {
+            shortest_path: r1,
+            direction_change: r2,
+            parallel: r3,
+            walking_side: r4,
+            boundary: r5,
+            obstacle: r6,
+        },
+        min_center_dist2_m2: min_dist2,
+    }
+}
+
+/// R6 of the polyline `nodes` whose samples are at `xs`, `ys`, summed
+/// obstacle by obstacle in the given order, and each obstacle's smallest
+/// squared distance from a sample (slots past the obstacles: `+∞`).
+fn obstacle_rewards(
+    nodes: &[Point; NODE_COUNT],
+    xs: &[f64; SAMPLE_COUNT],
+    ys: &[f64; SAMPLE_COUNT],
+    obstacles: &[Obstacle],
+    clock: Clock,
+) -> (f64, [f64; MAX_OBSTACLES]) {
+    // Only the samples in an obstacle's rows can be inside it; every
     // other one adds 0.01·d² (counted, not computed). The smallest distance
     // is found among the rows unless none comes within r + 1 mm, the
     // nearest any other sample can be.
@@ -437,7 +482,7 @@ pub fn raw_rewards(
         .then(|| sample_times(nodes, clock));
     for (o, min_d2) in obstacles.iter().zip(min_dist2.iter_mut()) {
         if let (true, Some(times)) = (o.is_moving(), &times) {
-            let (sum, m) = moving_obstacle_terms(&xs, &ys, times, o);
+            let (sum, m) = moving_obstacle_terms(xs, ys, times, o);
             *min_d2 = m;
             r6 += sum;
             continue;
@@ -453,23 +498,12 @@ pub fn raw_rewards(
         sum += (SAMPLE_COUNT - rows.len()) as f64 * outside;
         let reach = o.radius_m + 1e-3;
         if m > reach * reach {
-            m = m.min(nearest_sample_dist2(nodes, &xs, &ys, o));
+            m = m.min(nearest_sample_dist2(nodes, xs, ys, o));
         }
         *min_d2 = m;
         r6 += sum;
     }
-    let (r4, r5) = (-f64::from(wrong), -f64::from(boundary));
-    RawRewards {
-        components: PerComponent {
-            shortest_path: r1,
-            direction_change: r2,
-            parallel: r3,
-            walking_side: r4,
-            boundary: r5,
-            obstacle: r6,
-        },
-        min_center_dist2_m2: min_dist2,
-    }
+    (r6, min_dist2)
 }
 
 /// `R = Σ κ_i R_i`, summed in the order of docs/model.md §4.

@@ -40,6 +40,12 @@ pub const MAX_MOVING_CENTRE_M: f64 = 100_000.0;
 /// The latest departure, clock seconds (a day).
 pub const MAX_DEPART_S: f64 = 86_400.0;
 
+/// An obstacle's radius and danger checked into `e` (`/radius`, `/danger`).
+fn check_disc(e: &mut ValidationError, radius_m: f64, danger: f64) {
+    check_range(e, "/radius", radius_m, MIN_RADIUS_M, MAX_RADIUS_M, "metres");
+    check_range(e, "/danger", danger, 0.0, 1.0, "danger level");
+}
+
 /// The obstacle: a disc of felt danger (paper §4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obstacle {
@@ -73,15 +79,7 @@ impl Obstacle {
             GOAL_Y_M,
             "metres along the corridor",
         );
-        check_range(
-            &mut e,
-            "/radius",
-            radius_m,
-            MIN_RADIUS_M,
-            MAX_RADIUS_M,
-            "metres",
-        );
-        check_range(&mut e, "/danger", danger, 0.0, 1.0, "danger level");
+        check_disc(&mut e, radius_m, danger);
         e.into_result(Obstacle {
             center: Point::new(x, y),
             radius_m,
@@ -136,15 +134,7 @@ impl Obstacle {
             m,
             "metres (a moving obstacle's centre at clock 0)",
         );
-        check_range(
-            &mut e,
-            "/radius",
-            radius_m,
-            MIN_RADIUS_M,
-            MAX_RADIUS_M,
-            "metres",
-        );
-        check_range(&mut e, "/danger", danger, 0.0, 1.0, "danger level");
+        check_disc(&mut e, radius_m, danger);
         e.into_result(Obstacle {
             center: Point::new(x, y),
             radius_m,
