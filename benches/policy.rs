@@ -1,7 +1,8 @@
 //! Policy inference in-process: one plan (observation → ONNX Runtime → the
 //! best of the candidate paths by exact reward → reward breakdown) and a batch
 //! of 1 000, on the bundled model as it is served (four candidate paths and
-//! their repairs), each scene with four obstacles. Results
+//! their repairs), each scene with four obstacles, still or (the `_moving`
+//! benchmarks) all four moving, timed to meet the walker. Results
 //! and command: docs/benchmarks.md, section "Policy inference".
 //!
 //! Run with `make bench` or `cargo bench --bench policy` (needs `make ort`).
@@ -16,35 +17,40 @@ use pedplan::api::{PlanQuery, PlannerKind};
 use pedplan::path::Path;
 use pedplan::personality::{Personality, WalkingSide};
 use pedplan::plan::{PolicyPlanner, plan_batch, plan_one};
-use pedplan::policy::observation::{OBS_DIM, encode};
+use pedplan::policy::observation::encode_as;
 use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
 use pedplan::policy::testing::random_candidate_graph;
 
 /// Candidate paths of the bundled model.
 const CANDIDATES: usize = 4;
+use pedplan::distribution::SceneDistribution;
 use pedplan::reward::evaluate;
-use pedplan::scene::{Obstacle, Scene};
+use pedplan::scene::{Clock, Obstacle, Scene};
 
-fn queries(n: usize) -> Vec<PlanQuery> {
+/// `n` queries with four obstacles each: still, or all moving (drawn as
+/// the training distribution draws them, `crate::distribution`).
+fn queries(n: usize, moving: bool) -> Vec<PlanQuery> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut out = Vec::with_capacity(n);
     while out.len() < n {
+        let (xs, xg) = (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+        let clock = Clock::default();
         let obstacles: Vec<Obstacle> = (0..4)
             .map(|_| {
-                Obstacle::new(
-                    rng.random_range(-4.0..4.0),
-                    rng.random_range(-8.0..6.0),
-                    rng.random_range(0.5..2.0),
-                    rng.random_range(0.05..1.0),
-                )
-                .unwrap()
+                if moving {
+                    SceneDistribution::moving_obstacle(&mut rng, xs, xg, clock)
+                } else {
+                    Obstacle::new(
+                        rng.random_range(-4.0..4.0),
+                        rng.random_range(-8.0..6.0),
+                        rng.random_range(0.5..2.0),
+                        rng.random_range(0.05..1.0),
+                    )
+                    .unwrap()
+                }
             })
             .collect();
-        let Ok(scene) = Scene::new(
-            rng.random_range(-5.0..5.0),
-            rng.random_range(-5.0..5.0),
-            &obstacles,
-        ) else {
+        let Ok(scene) = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true) else {
             continue;
         };
         let side = if out.len() % 2 == 0 {
@@ -73,19 +79,36 @@ fn bench_policy(c: &mut Criterion) {
     config.sessions = 1;
     let rt = PolicyRuntime::load(&config).unwrap_or_else(|e| panic!("{e}"));
 
-    let one = queries(1).remove(0);
-    let batch = queries(1000);
-    let obs_one = encode(&one.scene, &one.personality).unwrap().obs;
-    let obs_batch: Vec<f32> = batch
-        .iter()
-        .flat_map(|q| encode(&q.scene, &q.personality).unwrap().obs)
-        .collect();
+    let one = queries(1, false).remove(0);
+    let batch = queries(1000, false);
+    let one_moving = queries(1, true).remove(0);
+    let batch_moving = queries(1000, true);
+    // The bundled model's own observation layout.
+    let layout = rt.models()[0]
+        .card
+        .layout()
+        .expect("a layout this build reads");
+    let encode = |q: &PlanQuery| {
+        encode_as(layout, &q.scene, &q.personality)
+            .unwrap()
+            .features()
+            .to_vec()
+    };
+    let obs_one = encode(&one);
+    let obs_batch: Vec<f32> = batch.iter().flat_map(encode).collect();
 
     let mut g = c.benchmark_group("policy");
     g.throughput(Throughput::Elements(1));
     g.bench_function("plan_one", |b| {
         b.iter(|| plan_one(black_box(&one), Some(&rt)).unwrap())
     });
+    // Moving scenes only for a model that reads motion (others refuse them).
+    let motion = rt.models()[0].card.moving_obstacles;
+    if motion {
+        g.bench_function("plan_one_moving", |b| {
+            b.iter(|| plan_one(black_box(&one_moving), Some(&rt)).unwrap())
+        });
+    }
     g.bench_function("infer_1", |b| {
         b.iter(|| rt.infer(None, black_box(&obs_one), 1).unwrap())
     });
@@ -97,7 +120,7 @@ fn bench_policy(c: &mut Criterion) {
         })
     });
     // The Rust reference forward on a random graph of the same shape.
-    let graph = random_candidate_graph(2024, OBS_DIM, &[128, 128], 5.0, CANDIDATES);
+    let graph = random_candidate_graph(2024, layout.dim(), &[128, 128], 5.0, CANDIDATES);
     g.bench_function("forward_rust_1", |b| {
         b.iter(|| graph.forward(black_box(&obs_one)))
     });
@@ -109,6 +132,15 @@ fn bench_policy(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    if motion {
+        g.bench_function("plan_batch_1000_moving", |b| {
+            b.iter_batched_ref(
+                || batch_moving.clone(),
+                |qs| plan_batch(qs, Some(&rt), true).unwrap(),
+                BatchSize::LargeInput,
+            )
+        });
+    }
     g.bench_function("infer_1000", |b| {
         b.iter(|| rt.infer(None, black_box(&obs_batch), 1000).unwrap())
     });

@@ -10,12 +10,24 @@
 //! overlap each other and the walls, as docs/model.md §1 allows).
 //! Personalities are keep-left (keep-right is served by mirroring) with
 //! weight ratios drawn from the declared ranges.
+//!
+//! With `moving_probability > 0` each obstacle moves with that probability
+//! (docs/model.md §13): the walker then leaves at a clock time in [0, 60] s
+//! at a speed in [0.6, 1.8] m/s, and a moving obstacle is timed to meet it.
+//! Its would-be meeting point is drawn as a still obstacle's centre; it
+//! crosses it in a direction uniform over the circle, at a walker's 0.5–1.8
+//! m/s (45 %), a cyclist's 2–6 (45 %) or a vehicle's 6–12 (10 %), when the
+//! straight-line walker reaches that height, give or take 3 m along its
+//! track. With `moving_probability = 0` no draw is added, so the scenes of a
+//! seed are those of earlier versions.
 
 use rand::Rng;
 
 use crate::personality::{Personality, WalkingSide, Weights};
 use crate::policy::observation::{OBS_DIM, WeightRanges, observe};
-use crate::scene::{MAX_OBSTACLES, Obstacle, Scene, WALL_X_M};
+use crate::scene::{
+    Clock, GOAL_Y_M, MAX_OBSTACLES, Obstacle, START_Y_M, Scene, Velocity, WALL_X_M,
+};
 
 /// Where scenes and personalities are drawn from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,6 +39,8 @@ pub struct SceneDistribution {
     /// Probability that each weight ratio is exactly the default (1).
     pub default_ratio_probability: f64,
     pub weight_ranges: WeightRanges,
+    /// Probability that each obstacle moves (0: every scene is still).
+    pub moving_probability: f64,
 }
 
 /// One scene with its personality and the observation the policy sees.
@@ -47,7 +61,54 @@ impl SceneDistribution {
             max_obstacles,
             default_ratio_probability: 0.0,
             weight_ranges,
+            moving_probability: 0.0,
         }
+    }
+
+    /// The same distribution with obstacles that move with probability `p`.
+    pub fn with_moving(self, p: f64) -> Self {
+        SceneDistribution {
+            moving_probability: p,
+            ..self
+        }
+    }
+
+    /// The walker's clock: the default one for still scenes (no draw), a
+    /// random departure and speed when obstacles may move.
+    fn clock(&self, rng: &mut impl Rng) -> Clock {
+        if self.moving_probability <= 0.0 {
+            return Clock::default();
+        }
+        Clock {
+            depart_s: rng.random_range(0.0..=60.0),
+            speed_mps: rng.random_range(0.6..=1.8),
+        }
+    }
+
+    /// Draws one moving obstacle timed to meet the straight-line walker
+    /// from `xs` to `xg` on `clock` (the module docs' ranges).
+    pub fn moving_obstacle(rng: &mut impl Rng, xs: f64, xg: f64, clock: Clock) -> Obstacle {
+        let meet = Self::obstacle(rng);
+        let class = rng.random::<f64>();
+        let speed = if class < 0.45 {
+            rng.random_range(0.5..=1.8)
+        } else if class < 0.9 {
+            rng.random_range(2.0..=6.0)
+        } else {
+            rng.random_range(6.0..=12.0)
+        };
+        let heading = rng.random_range(0.0..std::f64::consts::TAU);
+        let dir = Velocity::new(heading.cos(), heading.sin());
+        let along = rng.random_range(-3.0..=3.0);
+        // When the straight-line walker reaches the meeting point's height.
+        let (dx, dy) = (xg - xs, GOAL_Y_M - START_Y_M);
+        let share = (meet.center.y - START_Y_M) / dy;
+        let when = clock.depart_s + share * dx.hypot(dy) / clock.speed_mps;
+        let at_meeting = meet.center + dir * along;
+        let w = dir * speed;
+        let c0 = at_meeting - w * when;
+        Obstacle::moving(c0.x, c0.y, meet.radius_m, meet.danger, w.x, w.y)
+            .expect("sampled inside the valid ranges")
     }
 
     /// Draws one obstacle from the ranges of the module docs.
@@ -75,12 +136,18 @@ impl SceneDistribution {
                 danger: 0.0,
                 velocity: crate::scene::Velocity::zeros(),
             }; MAX_OBSTACLES];
+            let clock = self.clock(rng);
             for o in &mut obstacles[..count] {
-                *o = Self::obstacle(rng);
+                *o = if self.moving_probability > 0.0 && rng.random_bool(self.moving_probability) {
+                    Self::moving_obstacle(rng, xs, xg, clock)
+                } else {
+                    Self::obstacle(rng)
+                };
             }
-            // Start and goal cannot lie inside an obstacle drawn from these
-            // ranges; the loop only guards the invariant.
-            if let Ok(s) = Scene::new(xs, xg, &obstacles[..count]) {
+            // Start and goal cannot lie inside a still obstacle drawn from
+            // these ranges; a moving one may be at the start at the
+            // departure, and the scene is drawn again.
+            if let Ok(s) = Scene::timed(xs, xg, &obstacles[..count], clock, "/obstacles", true) {
                 break s;
             }
         };

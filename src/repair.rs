@@ -10,12 +10,16 @@
 //! result with the exact reward beside its own candidates and answers the
 //! best, so a pushed path is answered only when the reward prefers it.
 
-use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SAMPLES_PER_SEGMENT};
+use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT, sample_of};
 use crate::personality::{Personality, WalkingSide};
+use crate::reward::sample_times;
 use crate::scene::{MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene, WALL_X_M};
 
 /// How far outside an obstacle's edge a pushed sample lands, metres.
 pub const MARGIN_M: f64 = 0.01;
+/// From this speed across the corridor (m/s) a moving obstacle is passed
+/// behind it first.
+const CROSSING_MPS: f64 = 0.1;
 /// Rounds of pushing (one round moves every node next to a sample inside).
 const ROUNDS: usize = 6;
 /// The largest single move of a node, metres (the corridor's width).
@@ -28,7 +32,8 @@ pub const SNAP_BAND_M: f64 = 1.0;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sides {
     /// Each obstacle on the side where most of the path's samples inside it
-    /// already are (the walking side when they balance).
+    /// already are (the walking side when they balance); one that moves
+    /// across the corridor behind it, on the side it comes from.
     Nearest,
     /// As `Nearest`, but the obstacle entered by the most samples on its
     /// other side.
@@ -68,10 +73,26 @@ pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f6
     out
 }
 
-/// Calls `f(j, sample)` for the samples (docs/model.md §3) that lie strictly
-/// inside `o`; only the samples of the segments that come within its radius
-/// are computed.
-fn for_each_inside(o: &Obstacle, nodes: &[Point; NODE_COUNT], mut f: impl FnMut(usize, Point)) {
+/// Calls `f(j, sample, centre)` for the samples (docs/model.md §3) that lie
+/// strictly inside `o` where it is at their time (`times`, docs/model.md
+/// §13; `centre` is where it is then). For a still obstacle only the samples
+/// of the segments that come within its radius are computed.
+fn for_each_inside(
+    o: &Obstacle,
+    nodes: &[Point; NODE_COUNT],
+    times: &[f64; SAMPLE_COUNT],
+    mut f: impl FnMut(usize, Point, Point),
+) {
+    if o.is_moving() {
+        let r2 = o.radius_m * o.radius_m;
+        for (j, tau) in times.iter().enumerate() {
+            let (s, c) = (sample_of(nodes, j), o.center_at(*tau));
+            if (s - c).norm_squared() < r2 {
+                f(j, s, c);
+            }
+        }
+        return;
+    }
     let (r, r2) = (o.radius_m, o.radius_m * o.radius_m);
     let seg_len = crate::path::NODE_SPACING_M;
     let first = (((o.center.y - r - START_Y_M) / seg_len).floor().max(0.0) as usize).min(N);
@@ -99,7 +120,7 @@ fn for_each_inside(o: &Obstacle, nodes: &[Point; NODE_COUNT], mut f: impl FnMut(
                 a + p * (k as f64 / SAMPLES_PER_SEGMENT as f64)
             };
             if (s - o.center).norm_squared() < r2 {
-                f(j, s);
+                f(j, s, o.center);
             }
         }
     }
@@ -124,17 +145,23 @@ pub fn push_out(
         WalkingSide::Left => -1.0,
         WalkingSide::Right => 1.0,
     };
+    let moving = obstacles.iter().any(Obstacle::is_moving);
     // The side of each obstacle, fixed the first time the path enters it.
     let mut side = [None::<f64>; MAX_OBSTACLES];
     let mut v = *u;
     let mut moved = false;
     for round in 0..=ROUNDS {
         let nodes = *Path::from_free_nodes_unchecked(scene, &v).nodes();
+        let times = if moving {
+            sample_times(&nodes, scene.clock())
+        } else {
+            [0.0; SAMPLE_COUNT]
+        };
         // Per obstacle: the sum of dx and the count of the samples inside.
         let mut lean = [(0.0, 0usize); MAX_OBSTACLES];
         for (o, l) in obstacles.iter().zip(lean.iter_mut()) {
-            for_each_inside(o, &nodes, |_, s| {
-                l.0 += s.x - o.center.x;
+            for_each_inside(o, &nodes, &times, |_, s, c| {
+                l.0 += s.x - c.x;
                 l.1 += 1;
             });
         }
@@ -147,7 +174,13 @@ pub fn push_out(
             .max_by_key(|&k| lean[k].1);
         for (k, l) in lean.iter().enumerate() {
             if side[k].is_none() && l.1 > 0 {
-                let mut s = if l.0.abs() > 1e-9 {
+                let o = &obstacles[k];
+                // Behind an obstacle that moves across the corridor (ahead
+                // of it, a sideways push chases it); else where the samples
+                // inside already lean.
+                let mut s = if o.velocity.x.abs() > CROSSING_MPS {
+                    -o.velocity.x.signum()
+                } else if l.0.abs() > 1e-9 {
                     l.0.signum()
                 } else {
                     preferred
@@ -165,7 +198,7 @@ pub fn push_out(
         for (k, o) in obstacles.iter().enumerate() {
             let Some(s) = side[k] else { continue };
             let r2 = o.radius_m * o.radius_m;
-            for_each_inside(o, &nodes, |j, p| {
+            for_each_inside(o, &nodes, &times, |j, p, c| {
                 let (i, t) = if j >= N {
                     (NODE_COUNT - 2, 1.0)
                 } else {
@@ -175,8 +208,8 @@ pub fn push_out(
                         (j % SAMPLES_PER_SEGMENT) as f64 / SAMPLES_PER_SEGMENT as f64,
                     )
                 };
-                let dy = p.y - o.center.y;
-                let need = s * ((r2 - dy * dy).max(0.0).sqrt() + MARGIN_M) - (p.x - o.center.x);
+                let dy = p.y - c.y;
+                let need = s * ((r2 - dy * dy).max(0.0).sqrt() + MARGIN_M) - (p.x - c.x);
                 for (node, w, other) in [(i, 1.0 - t, i + 1), (i + 1, t, i)] {
                     if node == 0 || node == NODE_COUNT - 1 || w <= 1e-12 {
                         continue;
@@ -272,6 +305,28 @@ mod tests {
         let w = push_out(&scene, &p, &u, Sides::FlipDeepest).unwrap();
         assert!(clearances(&scene, &p, &w)[0] > 0.0);
         assert!(w.iter().any(|&x| x > o.center.x + o.radius_m), "{w:?}");
+    }
+
+    #[test]
+    fn a_path_through_a_moving_obstacle_is_pushed_out_where_it_is_then() {
+        // The straight line x = -1 reaches y = 0 after 12 m, 8.96 s at 1.34
+        // m/s; an obstacle crossing y = 0 at 2 m/s is at x = -1 then, and at
+        // clock 0 far to the right, where a still obstacle would never be met.
+        let t = 12.0 / crate::personality::DEFAULT_SPEED_MPS;
+        let o = Obstacle::moving(-1.0 + 2.0 * t, 0.0, 1.0, 0.9, -2.0, 0.0).unwrap();
+        let scene = Scene::new(-1.0, -1.0, &[o]).unwrap();
+        let p = Preset::Default.personality();
+        let u = [-1.0; FREE_NODES];
+        assert!(clearances(&scene, &p, &u)[0] < -0.5);
+        let v = push_out(&scene, &p, &u, Sides::Nearest).unwrap();
+        let c = clearances(&scene, &p, &v)[0];
+        assert!(
+            (0.0..1.0).contains(&c),
+            "clearance in space and time {c}: {v:?}"
+        );
+        let frozen = Obstacle::new(-1.0, 0.0, 1.0, 0.9).unwrap();
+        let still = Scene::new(-1.0, -1.0, &[frozen]).unwrap();
+        assert_ne!(push_out(&still, &p, &u, Sides::Nearest), Some(v));
     }
 
     #[test]

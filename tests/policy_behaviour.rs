@@ -31,7 +31,8 @@ fn plan(
 #[test]
 fn the_bundled_policy_passes_every_behaviour_check_of_the_evaluation() {
     let rt = bundled();
-    let checks = behaviours(&|q: &[(Scene, Personality)]| plan(&rt, q)).unwrap();
+    let motion = rt.models()[0].card.moving_obstacles;
+    let checks = behaviours(&|q: &[(Scene, Personality)]| plan(&rt, q), motion).unwrap();
     let failed: Vec<String> = checks
         .iter()
         .filter(|c| !c.passed)

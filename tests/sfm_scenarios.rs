@@ -508,3 +508,97 @@ fn the_walker_never_enters_any_of_several_obstacles_on_many_seeded_scenes() {
     assert!(reached * 100 >= walks * 90, "only {reached} of {walks}");
     assert!(closest > 0.05, "closest approach {closest} m");
 }
+
+// ---------------------------------------------------------------------------
+// Moving obstacles (docs/model.md §10.4): each step an obstacle pushes from
+// where it is at the step's start, clock time depart_s + t.
+
+/// The smallest clearance of the trajectory from `o` where it is at each
+/// point's clock time (the trajectory's `t` is simulated time from the
+/// departure).
+fn clearance_in_space_and_time(scene: &Scene, o: &Obstacle, out: &SfmOutcome) -> f64 {
+    let depart = scene.clock().depart_s;
+    out.trajectory
+        .iter()
+        .map(|(p, t)| (p - o.center_at(depart + t)).norm() - o.radius_m)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// A walker from x = 0 to x = 0 leaving at clock 5 s, and `o`.
+fn timed_scene(o: Obstacle) -> Scene {
+    let clock = pedplan::scene::Clock {
+        depart_s: 5.0,
+        speed_mps: pedplan::personality::DEFAULT_SPEED_MPS,
+    };
+    Scene::timed(0.0, 0.0, &[o], clock, "/obstacles", true).unwrap()
+}
+
+#[test]
+fn a_crossing_obstacle_pushes_from_where_it_is_and_the_walker_gives_way() {
+    // Radius 1, crossing y = 0 right to left at 1.5 m/s, at x = 0 at clock
+    // 5 + 12/1.34 s, when the straight-line walker would get there.
+    let meet = 5.0 + 12.0 / 1.34;
+    let o = Obstacle::moving(1.5 * meet, 0.0, 1.0, 0.9, -1.5, 0.0).unwrap();
+    let scene = timed_scene(o);
+    let frozen = Scene::new(0.0, 0.0, &[Obstacle::new(0.0, 0.0, 1.0, 0.9).unwrap()]).unwrap();
+    for side in SIDES {
+        let out = run(&scene, side);
+        assert!(out.reached_goal);
+        let c = clearance_in_space_and_time(&scene, &o, &out);
+        let dev = max_deviation_m(&scene, &out);
+        let t = end_time_s(&out);
+        eprintln!("crossing {side:?}: clearance {c:.4} m, deviation {dev:.4} m, {t:.3} s");
+        let (want_c, want_dev, want_t) = CROSSING[side as usize];
+        assert!((c - want_c).abs() < 1e-3, "{side:?}: clearance {c}");
+        assert!((dev - want_dev).abs() < 1e-3, "{side:?}: deviation {dev}");
+        assert!((t - want_t).abs() < 0.02, "{side:?}: {t} s");
+        // Not the walk around the obstacle frozen where it meets the line.
+        assert_ne!(out.path, run(&frozen, side).path);
+    }
+}
+
+/// (clearance in space and time m, largest deviation m, walking time s) of
+/// the crossing scene for keep-left and keep-right, measured.
+const CROSSING: [(f64, f64, f64); 2] = [(0.3058, 0.8541, 18.950), (0.3058, 0.8499, 18.950)];
+
+#[test]
+fn an_oncoming_obstacle_is_passed_on_the_preferred_side_where_it_is_then() {
+    // Radius 1 coming down the corridor along x = 0 at 1 m/s, at y = 8 at
+    // the departure (clock 5 s): head-on. At full speed they would draw
+    // level near y = -0.5 (a still obstacle at y = 8 is met at y = 8); its
+    // push from ahead slows the SFM walker, so they draw level at y = -4.28.
+    let o = Obstacle::moving(0.0, 8.0 + 5.0, 1.0, 0.7, 0.0, -1.0).unwrap();
+    let scene = timed_scene(o);
+    for side in SIDES {
+        let out = run(&scene, side);
+        assert!(out.reached_goal);
+        let c = clearance_in_space_and_time(&scene, &o, &out);
+        // Where the walker passes it: the first point level with it.
+        let (level, t_level) = out
+            .trajectory
+            .iter()
+            .find(|(p, t)| p.y >= o.center_at(5.0 + t).y)
+            .copied()
+            .unwrap();
+        let beside = level.x - o.center_at(5.0 + t_level).x;
+        eprintln!(
+            "oncoming {side:?}: clearance {c:.4} m, level at y {:.3} m, {beside:.4} m beside it",
+            level.y
+        );
+        match side {
+            WalkingSide::Left => assert!(beside < -o.radius_m, "{beside}"),
+            WalkingSide::Right => assert!(beside > o.radius_m, "{beside}"),
+        }
+        let (want_c, want_y) = ONCOMING[side as usize];
+        assert!((c - want_c).abs() < 1e-3, "{side:?}: clearance {c}");
+        assert!(
+            (level.y - want_y).abs() < 0.05,
+            "{side:?}: level at y {}",
+            level.y
+        );
+    }
+}
+
+/// (clearance in space and time m, y where the walker is level with it) of the oncoming
+/// scene for keep-left and keep-right, measured.
+const ONCOMING: [(f64, f64); 2] = [(0.2264, -4.280), (0.2264, -4.280)];

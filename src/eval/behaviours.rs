@@ -1,14 +1,16 @@
 //! The behaviours of docs/model.md §8 (paper §7, Figure 4) as pass/fail
 //! checks: one named function a behaviour, read off one set of observations.
 //!
-//! The policy is asked three times, always in the same batches: (a) alone
-//! (the other scenes are built around its path), then (b) with the danger
-//! sweep of (c)/(d), then the same sweep among two other obstacles. Each check
+//! The policy is asked in the same batches every time: (a) alone (the other
+//! scenes are built around its path), then (b) with the danger sweep of
+//! (c)/(d), then the same sweep among two other obstacles; then §13's (a)
+//! alone, and its moving-obstacle scenes (m1)–(m3) keep-left and, for (m4),
+//! mirrored keep-right. Each check
 //! in `CHECKS` then only reads what was observed, so adding a behaviour is
 //! one function and one line of the table.
 
 use super::planners::PlanFn;
-use super::scenes::{FigureScenes, among_others, with_others};
+use super::scenes::{FigureScenes, MovingScenes, among_others, with_others};
 use crate::path::{FREE_NODES, Path, SAMPLE_COUNT, straight_free_nodes};
 use crate::personality::{Personality, Preset};
 use crate::reward::evaluate;
@@ -40,10 +42,24 @@ const CHECKS: [fn(&Observed) -> Behaviour; 8] = [
     sfm_ignores_danger,
 ];
 
-/// Checks every behaviour of docs/model.md §8 for `policy` (default personality, keep-left).
-pub fn behaviours(policy: &PlanFn) -> anyhow::Result<Vec<Behaviour>> {
-    let observed = Observed::plan(policy)?;
-    Ok(CHECKS.iter().map(|check| check(&observed)).collect())
+/// The checks of docs/model.md §13, for a policy that reads motion.
+const MOVING_CHECKS: [fn(&Observed, &MovingObserved) -> Behaviour; 4] = [
+    m1_gone_before_the_walker_gets_there,
+    m2_head_on_stays_out_and_rises,
+    m3_crossing_stays_out_and_rises,
+    m4_mirroring_mirrors_the_path,
+];
+
+/// Checks every behaviour of docs/model.md §8 for `policy` (default
+/// personality, keep-left), and with `motion` (a model whose card declares
+/// `moving_obstacles`) those of §13 too.
+pub fn behaviours(policy: &PlanFn, motion: bool) -> anyhow::Result<Vec<Behaviour>> {
+    let observed = Observed::plan(policy, motion)?;
+    let mut out: Vec<Behaviour> = CHECKS.iter().map(|check| check(&observed)).collect();
+    if let Some(m) = &observed.moving {
+        out.extend(MOVING_CHECKS.iter().map(|check| check(&observed, m)));
+    }
+    Ok(out)
 }
 
 /// What the checks read: the policy's paths in the Figure 4 scenes and along
@@ -60,11 +76,89 @@ struct Observed {
     /// The sweep among two other obstacles: scenes and the policy's paths.
     among: Vec<(Scene, Personality)>,
     among_u: Vec<[f64; FREE_NODES]>,
+    /// The moving-obstacle scenes of docs/model.md §13, when checked.
+    moving: Option<MovingObserved>,
+}
+
+/// The policy's paths in the moving-obstacle scenes (m1)–(m4).
+struct MovingObserved {
+    /// The policy's path in §13's (a).
+    a_u: [f64; FREE_NODES],
+    /// (m1)'s scene and path.
+    gone: Sweep,
+    /// The dangers 0.5, 0.6, …, 1 of (m2) and (m3).
+    dangers: Vec<f64>,
+    head_on: Sweep,
+    crossing: Sweep,
+    /// (m4): every scene above mirrored, planned keep-right, mirrored back.
+    mirrored_back: Vec<[f64; FREE_NODES]>,
+}
+
+/// Scenes and the policy's keep-left path in each.
+struct Sweep {
+    scenes: Vec<Scene>,
+    paths: Vec<[f64; FREE_NODES]>,
+}
+
+impl Sweep {
+    /// Each path's clearance from the scene's one obstacle, in space and time.
+    fn clearances(&self, p: &Personality) -> Vec<f64> {
+        self.scenes
+            .iter()
+            .zip(&self.paths)
+            .map(|(s, u)| {
+                evaluate(s, p, &Path::from_free_nodes_unchecked(s, u))
+                    .metrics
+                    .obstacle_clearances_m[0]
+            })
+            .collect()
+    }
+}
+
+impl MovingObserved {
+    /// Asks `policy` for (a) of §13, then every scene built around its path,
+    /// keep-left and mirrored keep-right.
+    fn plan(policy: &PlanFn, p: Personality) -> anyhow::Result<Self> {
+        let a_u = policy(&[(MovingScenes::scene_a(), p)])?[0];
+        let scenes = MovingScenes::new(&a_u);
+        let dangers: Vec<f64> = (5..=10).map(|i| i as f64 / 10.0).collect();
+        let mut all = vec![scenes.gone()];
+        all.extend(dangers.iter().map(|d| scenes.head_on(*d)));
+        all.extend(dangers.iter().map(|d| scenes.crossing(*d)));
+        let left: Vec<(Scene, Personality)> = all.iter().map(|s| (*s, p)).collect();
+        let right_p = p.with_side(crate::personality::WalkingSide::Right);
+        let right: Vec<(Scene, Personality)> =
+            all.iter().map(|s| (s.mirrored(), right_p)).collect();
+        let paths = policy(&left)?;
+        let mirrored_back = policy(&right)?.into_iter().map(|u| u.map(|x| -x)).collect();
+        let n = dangers.len();
+        let sweep = |range: std::ops::Range<usize>| Sweep {
+            scenes: all[range.clone()].to_vec(),
+            paths: paths[range].to_vec(),
+        };
+        Ok(MovingObserved {
+            a_u,
+            gone: sweep(0..1),
+            head_on: sweep(1..1 + n),
+            crossing: sweep(1 + n..1 + 2 * n),
+            dangers,
+            mirrored_back,
+        })
+    }
+
+    /// Every keep-left path, in the order of `mirrored_back`.
+    fn left_paths(&self) -> impl Iterator<Item = &[f64; FREE_NODES]> {
+        self.gone
+            .paths
+            .iter()
+            .chain(&self.head_on.paths)
+            .chain(&self.crossing.paths)
+    }
 }
 
 impl Observed {
     /// Asks `policy` for every path the checks read.
-    fn plan(policy: &PlanFn) -> anyhow::Result<Self> {
+    fn plan(policy: &PlanFn, motion: bool) -> anyhow::Result<Self> {
         let p = Preset::Default.personality();
         let a_u = policy(&[(FigureScenes::scene_a(), p)])?[0];
         let fig = FigureScenes::new(&a_u);
@@ -80,7 +174,13 @@ impl Observed {
             .map(|d| (with_others(&fig.at_danger(*d), &others), p))
             .collect();
         let among_u = policy(&among)?;
+        let moving = if motion {
+            Some(MovingObserved::plan(policy, p)?)
+        } else {
+            None
+        };
         Ok(Observed {
+            moving,
             p,
             fig,
             a_u,
@@ -227,6 +327,78 @@ fn sfm_ignores_danger(o: &Observed) -> Behaviour {
     }
 }
 
+/// (m1): an obstacle on (a)'s path at clock 0 that leaves across the
+/// corridor, never within 1.5 m of (a)'s path in space and time, leaves the
+/// path within 0.3 m of (a)'s at every node.
+fn m1_gone_before_the_walker_gets_there(o: &Observed, m: &MovingObserved) -> Behaviour {
+    let scene = m.gone.scenes[0];
+    let a_clearance = evaluate(
+        &scene,
+        &o.p,
+        &Path::from_free_nodes_unchecked(&scene, &m.a_u),
+    )
+    .metrics
+    .obstacle_clearances_m[0];
+    let shift = max_node_shift(&m.gone.paths[0], &m.a_u);
+    Behaviour {
+        name: "(m1) an obstacle gone before the walker gets there leaves the path as (a)'s",
+        passed: a_clearance >= 1.5 && shift < 0.3,
+        detail: format!(
+            "(a)'s clearance in space and time {a_clearance:.2} m (need ≥ 1.5); largest node shift {shift:.3} m (need < 0.3)"
+        ),
+    }
+}
+
+/// A sweep of danger 0.5–1 stays out of its obstacle and its clearance rises.
+fn stays_out_and_rises(name: &'static str, dangers: &[f64], clearance: &[f64]) -> Behaviour {
+    let out = clearance.iter().all(|c| *c >= 0.0);
+    Behaviour {
+        name,
+        passed: out && rises(clearance),
+        detail: format!(
+            "clearance in space and time at danger {:.1}–{:.1}: [{}] m (need ≥ 0, none more than {MONOTONE_TOLERANCE_M} below one at a lower danger)",
+            dangers[0],
+            dangers[dangers.len() - 1],
+            metres(clearance)
+        ),
+    }
+}
+
+/// (m2): an obstacle coming down the corridor at 1 m/s on (a)'s path.
+fn m2_head_on_stays_out_and_rises(o: &Observed, m: &MovingObserved) -> Behaviour {
+    stays_out_and_rises(
+        "(m2) head-on at 1 m/s: out of it at danger 0.5–1, clearance rises with danger",
+        &m.dangers,
+        &m.head_on.clearances(&o.p),
+    )
+}
+
+/// (m3): an obstacle crossing at 1.5 m/s, on (a)'s path as the walker gets there.
+fn m3_crossing_stays_out_and_rises(o: &Observed, m: &MovingObserved) -> Behaviour {
+    stays_out_and_rises(
+        "(m3) crossing at 1.5 m/s: out of it at danger 0.5–1, clearance rises with danger",
+        &m.dangers,
+        &m.crossing.clearances(&o.p),
+    )
+}
+
+/// (m4): keep-right in every mirrored scene of (m1)–(m3) is the mirrored path.
+fn m4_mirroring_mirrors_the_path(_: &Observed, m: &MovingObserved) -> Behaviour {
+    let worst = m
+        .left_paths()
+        .zip(&m.mirrored_back)
+        .map(|(l, r)| max_node_shift(l, r))
+        .fold(0.0, f64::max);
+    Behaviour {
+        name: "(m4) keep-right in the mirrored moving scenes gives the mirrored path",
+        passed: worst <= 1e-9,
+        detail: format!(
+            "largest node difference over {} scenes: {worst:.3e} m (need ≤ 1e-9)",
+            m.mirrored_back.len()
+        ),
+    }
+}
+
 /// No clearance more than [`MONOTONE_TOLERANCE_M`] below any clearance at a
 /// lower danger (each against the largest before it, so that small steps
 /// down cannot add up).
@@ -269,7 +441,8 @@ mod tests {
 
     #[test]
     fn a_planner_blind_to_obstacles_passes_the_plain_checks_and_fails_only_those_at_danger_one() {
-        let checks = behaviours(&straight).unwrap();
+        let checks = behaviours(&straight, true).unwrap();
+        assert_eq!(behaviours(&straight, false).unwrap(), checks[..8]);
         let verdicts: Vec<(&str, bool)> = checks.iter().map(|c| (c.name, c.passed)).collect();
         assert_eq!(
             verdicts,
@@ -293,6 +466,22 @@ mod tests {
                     false
                 ),
                 ("SFM path does not depend on danger", true),
+                (
+                    "(m1) an obstacle gone before the walker gets there leaves the path as (a)'s",
+                    true
+                ),
+                (
+                    "(m2) head-on at 1 m/s: out of it at danger 0.5–1, clearance rises with danger",
+                    false
+                ),
+                (
+                    "(m3) crossing at 1.5 m/s: out of it at danger 0.5–1, clearance rises with danger",
+                    false
+                ),
+                (
+                    "(m4) keep-right in the mirrored moving scenes gives the mirrored path",
+                    true
+                ),
             ]
         );
     }

@@ -6,8 +6,8 @@ use anyhow::Context;
 
 use super::behaviours::behaviours;
 use super::figures::{draw_figure4, draw_multi_panels};
-use super::held_out::{HELD_OUT_SEED, compare, held_out_set};
-use super::report::{ReportSource, report_markdown, summary_text};
+use super::held_out::{HELD_OUT_SEED, compare, held_out_moving_set, held_out_set};
+use super::report::{ReportSource, report_markdown, summary_text, summary_text_checks};
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::PolicyPlanner;
@@ -77,8 +77,20 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
     };
     let queries = held_out_set(args.queries, args.seed, &card.weight_ranges);
     let held_out = compare(&queries, &planner)?;
-    let checks = behaviours(&planner)?;
-    print!("{}", summary_text(&held_out, &checks));
+    // A model that does not read motion is refused every moving query.
+    let moving = if card.moving_obstacles {
+        let moving_queries = held_out_moving_set(args.queries, args.seed, &card.weight_ranges);
+        Some(compare(&moving_queries, &planner)?)
+    } else {
+        None
+    };
+    let checks = behaviours(&planner, card.moving_obstacles)?;
+    print!("{}", summary_text(&held_out, &[]));
+    if let Some(m) = &moving {
+        println!("with moving obstacles:");
+        print!("{}", summary_text(m, &[]));
+    }
+    print!("{}", summary_text_checks(&checks));
     let report_dir = args
         .out
         .parent()
@@ -104,6 +116,7 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
             seed: args.seed,
         },
         &held_out,
+        moving.as_ref(),
         &checks,
         &figures,
         &multi,

@@ -34,9 +34,36 @@ pub const COLLISION_DANGER: f64 = 0.3;
 /// The most obstacles of a held-out scene (counts 0..=4 equally likely).
 pub const HELD_OUT_MAX_OBSTACLES: usize = 4;
 
-/// The held-out queries.
+/// The share of the moving held-out set's obstacles that move.
+pub const HELD_OUT_MOVING_PROBABILITY: f64 = 0.5;
+
+/// The held-out queries: still scenes.
 pub fn held_out_set(n: usize, seed: u64, ranges: &WeightRanges) -> Vec<(Scene, Personality)> {
-    let dist = SceneDistribution::uniform_counts(HELD_OUT_MAX_OBSTACLES, *ranges);
+    draw_held_out(n, seed, ranges, 0.0)
+}
+
+/// The moving held-out queries: the same distribution, each obstacle moving
+/// with probability [`HELD_OUT_MOVING_PROBABILITY`] (crate::distribution),
+/// drawn with another stream of the seed than [`held_out_set`].
+pub fn held_out_moving_set(
+    n: usize,
+    seed: u64,
+    ranges: &WeightRanges,
+) -> Vec<(Scene, Personality)> {
+    draw_held_out(n, seed ^ MOVING_STREAM, ranges, HELD_OUT_MOVING_PROBABILITY)
+}
+
+/// What the moving set's seed is mixed with.
+const MOVING_STREAM: u64 = 0x6d6f_7669_6e67;
+
+fn draw_held_out(
+    n: usize,
+    seed: u64,
+    ranges: &WeightRanges,
+    moving_probability: f64,
+) -> Vec<(Scene, Personality)> {
+    let dist = SceneDistribution::uniform_counts(HELD_OUT_MAX_OBSTACLES, *ranges)
+        .with_moving(moving_probability);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
         .map(|i| {
@@ -77,12 +104,15 @@ pub struct Summary {
     pub collision_rate: f64,
 }
 
-/// One planner's summary over every query and per obstacle count.
+/// One planner's summary over every query, per obstacle count and by motion.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summaries {
     pub all: Summary,
     /// Index = obstacle count.
     pub by_count: Vec<Summary>,
+    /// The scenes whose obstacles all stand still (index 0) and those with
+    /// a moving obstacle (index 1).
+    pub by_motion: [Summary; 2],
 }
 
 /// The whole held-out comparison.
@@ -93,6 +123,8 @@ pub struct HeldOut {
     pub dangerous_scenes: usize,
     /// Queries per obstacle count, and of those with an avoidable dangerous obstacle.
     pub by_count: Vec<(usize, usize)>,
+    /// The same for still scenes and for scenes with a moving obstacle.
+    pub by_motion: [(usize, usize); 2],
     pub policy: Summaries,
     pub optimizer: Summaries,
     pub straight: Summaries,
@@ -209,25 +241,26 @@ pub fn compare(queries: &[(Scene, Personality)], policy: &PlanFn) -> anyhow::Res
         .collect();
     let all: Vec<usize> = (0..queries.len()).collect();
     let groups = by_obstacle_count(queries);
-    let summaries = |outcomes: &[Outcome]| Summaries {
-        all: summarise(&all, outcomes, &optimum, &straight, &avoidable),
-        by_count: groups
-            .iter()
-            .map(|g| summarise(g, outcomes, &optimum, &straight, &avoidable))
-            .collect(),
+    let motion = by_motion(queries);
+    let summaries = |outcomes: &[Outcome]| {
+        let of = |g: &Vec<usize>| summarise(g, outcomes, &optimum, &straight, &avoidable);
+        Summaries {
+            all: of(&all),
+            by_count: groups.iter().map(of).collect(),
+            by_motion: [of(&motion[0]), of(&motion[1])],
+        }
+    };
+    let sizes = |g: &Vec<usize>| {
+        (
+            g.len(),
+            g.iter().filter(|&&i| !avoidable[i].is_empty()).count(),
+        )
     };
     Ok(HeldOut {
         queries: queries.len(),
         dangerous_scenes: avoidable.iter().filter(|a| !a.is_empty()).count(),
-        by_count: groups
-            .iter()
-            .map(|g| {
-                (
-                    g.len(),
-                    g.iter().filter(|&&i| !avoidable[i].is_empty()).count(),
-                )
-            })
-            .collect(),
+        by_count: groups.iter().map(sizes).collect(),
+        by_motion: [sizes(&motion[0]), sizes(&motion[1])],
         policy: summaries(&pol),
         optimizer: summaries(&opt),
         straight: summaries(&st),
@@ -242,6 +275,13 @@ fn sfm_paths(queries: &[(Scene, Personality)]) -> Vec<[f64; FREE_NODES]> {
             .path
             .free_nodes()
     })
+}
+
+/// The queries' indices of still scenes and of scenes with a moving obstacle.
+fn by_motion(queries: &[(Scene, Personality)]) -> [Vec<usize>; 2] {
+    let (moving, still): (Vec<usize>, Vec<usize>) =
+        (0..queries.len()).partition(|&i| queries[i].0.has_moving_obstacles());
+    [still, moving]
 }
 
 /// The queries' indices grouped by obstacle count (index = count, from 0 to

@@ -51,7 +51,7 @@ pub fn graph_planner(
                     .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))?;
                 Ok(crate::policy::runtime::best_candidate(
                     &e,
-                    &graph.forward(&e.obs),
+                    &graph.forward(e.features()),
                     s,
                     p,
                     repair,

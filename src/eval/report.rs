@@ -3,7 +3,9 @@
 //! for the terminal.
 
 use super::behaviours::Behaviour;
-use super::held_out::{COLLISION_DANGER, HELD_OUT_MAX_OBSTACLES, HeldOut};
+use super::held_out::{
+    COLLISION_DANGER, HELD_OUT_MAX_OBSTACLES, HELD_OUT_MOVING_PROBABILITY, HeldOut, Summary,
+};
 
 /// A plain-text report of a comparison and the behaviours (for the terminal).
 pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
@@ -34,6 +36,17 @@ pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
             x.collision_rate * 100.0
         ));
     }
+    if h.by_motion[1].0 > 0 {
+        s.push_str("policy by motion:\n");
+        for (name, x, (n, d)) in motion_groups(h) {
+            s.push_str(&format!(
+                "  {name}: {n:>4} queries, captured {:>5.1}%, mean regret {:.4}, collisions {:.2}% of {d}\n",
+                x.captured_share * 100.0,
+                x.mean_regret,
+                x.collision_rate * 100.0
+            ));
+        }
+    }
     s.push_str("policy by obstacle count:\n");
     for (c, (x, (n, d))) in h.policy.by_count.iter().zip(&h.by_count).enumerate() {
         s.push_str(&format!(
@@ -43,6 +56,13 @@ pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
             x.collision_rate * 100.0
         ));
     }
+    s.push_str(&summary_text_checks(checks));
+    s
+}
+
+/// The behaviours' verdicts, a line each (for the terminal).
+pub fn summary_text_checks(checks: &[Behaviour]) -> String {
+    let mut s = String::new();
     for c in checks {
         s.push_str(&format!(
             "[{}] {}: {}\n",
@@ -62,10 +82,25 @@ pub struct ReportSource<'a> {
     pub seed: u64,
 }
 
-/// The Markdown of `docs/evaluation.md`.
+/// The policy's summaries of the still scenes and of those with a moving
+/// obstacle, with their sizes.
+fn motion_groups(h: &HeldOut) -> [(&'static str, &Summary, (usize, usize)); 2] {
+    [
+        ("still scenes", &h.policy.by_motion[0], h.by_motion[0]),
+        (
+            "with a moving obstacle",
+            &h.policy.by_motion[1],
+            h.by_motion[1],
+        ),
+    ]
+}
+
+/// The Markdown of `docs/evaluation.md`: the still held-out set `h`, the
+/// moving one (for a model that reads motion), the behaviours and the figures.
 pub fn report_markdown(
     source: &ReportSource,
     h: &HeldOut,
+    moving: Option<&HeldOut>,
     checks: &[Behaviour],
     figures: &[(&str, String, String)],
     multi: &[(&str, [String; 3])],
@@ -74,6 +109,17 @@ pub fn report_markdown(
     let mut s = held_out_method(source, h);
     s.push_str(&planner_table(h));
     s.push_str(&by_count_table(h));
+    match moving {
+        Some(m) => {
+            s.push_str(&moving_method(source, m));
+            s.push_str(&planner_table(m));
+            s.push_str(&by_count_table(m));
+            s.push_str(&by_motion_table(m));
+        }
+        None => s.push_str(
+            "\n## Held-out set with moving obstacles\n\nNot evaluated: this model's card does not declare `moving_obstacles`, so the server refuses it every query with a moving obstacle in the walker's way (docs/model.md §10.4).\n",
+        ),
+    }
     s.push_str(&behaviour_table(checks));
     s.push_str(&figure4_table(figures, fig_rel_dir));
     s.push_str(&multi_table(multi, fig_rel_dir));
@@ -109,6 +155,40 @@ fn held_out_method(source: &ReportSource, h: &HeldOut) -> String {
          obstacle (where every good path must cross one, crossing the least bad one is right).\n\n",
         h.queries, h.dangerous_scenes
     )
+}
+
+/// The moving held-out set: how it differs from the still one.
+fn moving_method(source: &ReportSource, h: &HeldOut) -> String {
+    format!(
+        "\n## Held-out set with moving obstacles\n\n\
+         {} more queries from another stream of seed `{:#x}`, drawn as above, but each obstacle moves\n\
+         with probability {HELD_OUT_MOVING_PROBABILITY} (docs/model.md §13): the walker leaves at a clock time in [0, 60] s\n\
+         at 0.6–1.8 m/s, and a moving obstacle is timed to meet it: it crosses a point drawn as a still\n\
+         obstacle's centre, in any direction, at a walker's 0.5–1.8 m/s, a cyclist's 2–6 or now and then\n\
+         a vehicle's 6–12, when the straight-line walker reaches that height, give or take 3 m along its\n\
+         track. Rewards, clearances and collisions are in space and time: each sample against where each\n\
+         obstacle is when the walker gets there. {} queries have an avoidable dangerous obstacle.\n\n",
+        h.queries, source.seed, h.dangerous_scenes
+    )
+}
+
+/// The policy and the SFM on still scenes and on scenes with a moving obstacle.
+fn by_motion_table(h: &HeldOut) -> String {
+    let mut s = String::from(
+        "\n### Still scenes and scenes with a moving obstacle\n\n| scenes | queries | with an avoidable dangerous obstacle | policy captured share | policy mean regret | policy collisions | SFM captured share | SFM collisions |\n|---|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for (k, (name, p, (n, d))) in motion_groups(h).into_iter().enumerate() {
+        let f = &h.sfm.by_motion[k];
+        s.push_str(&format!(
+            "| {name} | {n} | {d} | {:.1} % | {:.4} | {:.2} % | {:.1} % | {:.2} % |\n",
+            p.captured_share * 100.0,
+            p.mean_regret,
+            p.collision_rate * 100.0,
+            f.captured_share * 100.0,
+            f.collision_rate * 100.0
+        ));
+    }
+    s
 }
 
 /// Every planner over the whole held-out set.
@@ -164,7 +244,7 @@ fn by_count_table(h: &HeldOut) -> String {
 /// The behaviours of docs/model.md §8 and their verdicts.
 fn behaviour_table(checks: &[Behaviour]) -> String {
     let mut s = String::from(
-        "\n## Behaviours of docs/model.md §8 (default personality, keep-left)\n\n| behaviour | result | numbers |\n|---|---|---|\n",
+        "\n## Behaviours of docs/model.md §8 and §13 (default personality, keep-left)\n\n| behaviour | result | numbers |\n|---|---|---|\n",
     );
     for c in checks {
         s.push_str(&format!(
@@ -196,7 +276,7 @@ fn multi_table(multi: &[(&str, [String; 3])], fig_rel_dir: &str) -> String {
         return String::new();
     }
     let mut s = String::from(
-        "\n## Several obstacles: policy, optimiser and SFM\n\nDefault personality, keep-left.\n\n| policy | optimiser | SFM |\n|---|---|---|\n",
+        "\n## Several and moving obstacles: policy, optimiser and SFM\n\nDefault personality, keep-left. A moving obstacle is drawn where it is when the straight-line walker comes nearest to it, its track dotted.\n\n| policy | optimiser | SFM |\n|---|---|---|\n",
     );
     for (title, [pol, opt, sfm]) in multi {
         s.push_str(&format!(

@@ -16,7 +16,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::observation::{OBS_DIM, OBS_SLOTS, OBS_VERSION, WeightRanges, obs_layout};
+use super::observation::{Layout, OBS_DIM, OBS_SLOTS, OBS_VERSION, WeightRanges, obs_layout};
 use crate::path::FREE_NODES;
 
 /// Name of the graph's only input, `float32[batch, D]` (the card's
@@ -206,26 +206,40 @@ impl ModelCard {
             .map_err(|e| format!("not a valid model card at {}: {}", e.path(), e.inner()))
     }
 
-    /// Whether this build can feed the model: same observation version, width
-    /// and layout, an action of 10, and sane weight ranges.
+    /// The observation layout of the model, if this build reads it.
+    pub fn layout(&self) -> Option<Layout> {
+        Layout::from_version(&self.observation.version)
+    }
+
+    /// Whether this build can feed the model: an observation version it
+    /// reads (its own or v3) with that version's width and layout, an action
+    /// of 10, sane weight ranges, and motion only where the layout reads it.
     pub fn check_observation(&self) -> Result<(), String> {
-        let now = ObservationSpec::current();
-        if self.observation.version != now.version {
+        let Some(layout) = self.layout() else {
             return Err(format!(
-                "observation version {:?} is unknown to this build, which reads {:?}; retrain the model or use a matching pedplan",
-                self.observation.version, now.version
+                "observation version {:?} is unknown to this build, which reads {:?} and {:?}; retrain the model or use a matching pedplan",
+                self.observation.version,
+                OBS_VERSION,
+                super::observation::v3::VERSION
+            ));
+        };
+        let version = layout.version();
+        if self.observation.dim != layout.dim() {
+            return Err(format!(
+                "observation dim {} does not match {} of {version}",
+                self.observation.dim,
+                layout.dim()
             ));
         }
-        if self.observation.dim != now.dim {
+        if self.observation.layout != layout.names() {
             return Err(format!(
-                "observation dim {} does not match {} of {}",
-                self.observation.dim, now.dim, now.version
+                "observation layout differs from this build's {version}: {:?}",
+                self.observation.layout
             ));
         }
-        if self.observation.layout != now.layout {
+        if self.moving_obstacles && !layout.reads_motion() {
             return Err(format!(
-                "observation layout differs from this build's {}: {:?}",
-                now.version, self.observation.layout
+                "moving_obstacles is true, but {version} does not read obstacles' motion"
             ));
         }
         if self.action.dim != FREE_NODES {
@@ -242,8 +256,8 @@ impl ModelCard {
         }
         if self.max_obstacles > OBS_SLOTS {
             return Err(format!(
-                "max_obstacles {} exceeds the {OBS_SLOTS} obstacle slots of {}",
-                self.max_obstacles, now.version
+                "max_obstacles {} exceeds the {OBS_SLOTS} obstacle slots of {version}",
+                self.max_obstacles
             ));
         }
         for (key, r) in crate::personality::COMPONENT_KEYS[1..]
@@ -295,6 +309,29 @@ mod tests {
         card.weight_ranges.obstacle.min = 3.0;
         card.weight_ranges.obstacle.max = 2.0;
         assert!(card.check_observation().unwrap_err().contains("obstacle"));
+    }
+
+    #[test]
+    fn a_v3_card_is_still_read_but_cannot_declare_motion() {
+        use crate::policy::observation::v3;
+        let mut card = fixture_card();
+        card.observation = ObservationSpec {
+            version: v3::VERSION.into(),
+            dim: v3::DIM,
+            layout: v3::layout(),
+        };
+        assert_eq!(card.layout(), Some(Layout::V3));
+        assert!(card.check_observation().is_ok());
+        card.moving_obstacles = true;
+        assert!(
+            card.check_observation()
+                .unwrap_err()
+                .contains("does not read obstacles' motion")
+        );
+        // v3's width with v4's name is refused.
+        let mut card = fixture_card();
+        card.observation.dim = v3::DIM;
+        assert!(card.check_observation().unwrap_err().contains("dim 43"));
     }
 
     #[test]

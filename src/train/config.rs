@@ -80,6 +80,12 @@ pub struct PpoConfig {
     pub action_modes: usize,
     /// Probability that a scene has any obstacle.
     pub obstacle_probability: f64,
+    /// Probability that each obstacle moves, timed to meet the walker
+    /// (`crate::distribution`; 0, the default of configs that do not name
+    /// it: every scene still). A model trained with it above 0 reads motion
+    /// (its card's `moving_obstacles`).
+    #[serde(default)]
+    pub moving_probability: f64,
     /// A scene with obstacles has `1..=max_obstacles` of them (uniformly);
     /// also the model card's `max_obstacles`. At most the observation's
     /// slots (4).
@@ -166,6 +172,9 @@ impl PpoConfig {
             // policy loses reward. The held-out set draws each count 0-4
             // equally often.
             obstacle_probability: 0.85,
+            // Half the obstacles move: cyclists, walkers and now and then a
+            // vehicle crossing at every angle (`crate::distribution`).
+            moving_probability: 0.5,
             max_obstacles: 4,
             safety_margin_m: 0.15,
             safety_coef: 20.0,
@@ -196,6 +205,7 @@ impl PpoConfig {
             action_modes: 1,
             safety_coef: 0.0,
             obstacle_probability: 0.5,
+            moving_probability: 0.0,
             max_obstacles: 1,
             ..Self::default_config()
         }
@@ -255,6 +265,9 @@ impl PpoConfig {
         }
         if !(0.0..=1.0).contains(&self.obstacle_probability) {
             bad.push("obstacle_probability must lie in [0, 1]".into());
+        }
+        if !(0.0..=1.0).contains(&self.moving_probability) {
+            bad.push("moving_probability must lie in [0, 1]".into());
         }
         if !(1..=crate::policy::observation::OBS_SLOTS).contains(&self.max_obstacles) {
             bad.push(format!(

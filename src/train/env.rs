@@ -33,7 +33,8 @@ pub fn enters_obstacle(scene: &Scene, u: &[f64; FREE_NODES]) -> bool {
         .any(|o| o.danger > 0.0 && min_distance2(scene, o, u) < o.radius_m * o.radius_m)
 }
 
-/// The smallest squared distance from a sample of the path to the obstacle's centre.
+/// The smallest squared distance from a sample of the path to the
+/// obstacle's centre, in space and time (docs/model.md §13).
 fn min_distance2(scene: &Scene, o: &Obstacle, u: &[f64; FREE_NODES]) -> f64 {
     let mut nodes = [Point::new(0.0, 0.0); NODE_COUNT];
     nodes[0] = scene.start();
@@ -41,8 +42,9 @@ fn min_distance2(scene: &Scene, o: &Obstacle, u: &[f64; FREE_NODES]) -> f64 {
     for k in 0..FREE_NODES {
         nodes[k + 1] = Point::new(u[k], crate::path::node_y(k + 1));
     }
+    let times = crate::reward::sample_times(&nodes, scene.clock());
     (0..=N)
-        .map(|j| (sample_of(&nodes, j) - o.center).norm_squared())
+        .map(|j| (sample_of(&nodes, j) - o.center_at(times[j])).norm_squared())
         .fold(f64::INFINITY, f64::min)
 }
 
@@ -241,6 +243,7 @@ mod tests {
             max_obstacles: 1,
             default_ratio_probability: 0.0,
             weight_ranges: default_weight_ranges(),
+            moving_probability: 0.0,
         }
     }
 

@@ -35,6 +35,9 @@ pub fn export(
         },
     );
     card.max_obstacles = config.max_obstacles;
+    // Every v4 network reads motion; one that saw moving obstacles in
+    // training is declared to plan them.
+    card.moving_obstacles = config.moving_probability > 0.0;
     card.action.candidates = graph.candidate_count();
     // The trainer's models are served with the repairs of docs/model.md §7.1:
     // its safety margin teaches a berth, the repairs the last centimetres.

@@ -313,8 +313,20 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
             &job.config.weight_ranges,
         );
         let h = crate::eval::compare(&queries, &planner)?;
-        let checks = crate::eval::behaviours(&planner)?;
+        let checks = crate::eval::behaviours(&planner, card.moving_obstacles)?;
         eprint!("{}", crate::eval::summary_text(&h, &checks));
+        if job.config.moving_probability > 0.0 {
+            let queries = crate::eval::held_out_moving_set(
+                job.eval_queries,
+                crate::eval::HELD_OUT_SEED,
+                &job.config.weight_ranges,
+            );
+            let h = crate::eval::compare(&queries, &planner)?;
+            eprint!(
+                "with moving obstacles:\n{}",
+                crate::eval::summary_text(&h, &[])
+            );
+        }
     }
     Ok(trained)
 }

@@ -143,6 +143,7 @@ fn training_env(config: &PpoConfig, threads: usize, seed: u64) -> BatchEnv {
         max_obstacles: config.max_obstacles,
         default_ratio_probability: config.default_ratio_probability,
         weight_ranges: config.weight_ranges,
+        moving_probability: config.moving_probability,
     };
     let safety = SafetyMargin {
         margin_m: config.safety_margin_m,

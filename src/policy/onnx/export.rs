@@ -293,9 +293,21 @@ fn output_info(candidates: usize) -> ValueInfoProto {
     }
 }
 
+/// The observation version a graph of input width `obs_dim` is written
+/// with: v3's for a v3-wide graph (so a v3 model re-exports to its own
+/// bytes), this build's for any other.
+fn observation_version(obs_dim: usize) -> &'static str {
+    use crate::policy::observation::v3;
+    if obs_dim == v3::DIM {
+        v3::VERSION
+    } else {
+        OBS_VERSION
+    }
+}
+
 /// The model around a graph: IR version, producer, opset and the metadata
 /// entry that repeats the observation version.
-fn model(graph: GraphProto) -> ModelProto {
+fn model(graph: GraphProto, obs_version: &str) -> ModelProto {
     ModelProto {
         ir_version: IR_VERSION,
         producer_name: "pedplan".into(),
@@ -310,7 +322,7 @@ fn model(graph: GraphProto) -> ModelProto {
         }],
         metadata_props: vec![StringStringEntryProto {
             key: META_OBS_VERSION.into(),
-            value: OBS_VERSION.into(),
+            value: obs_version.into(),
         }],
     }
 }
@@ -328,16 +340,19 @@ pub fn graph_to_model_proto(g: &PolicyGraph) -> ModelProto {
     let h = b.hidden_layers(hidden);
     b.mean(g, &h);
     b.action(g);
-    model(GraphProto {
-        node: b.nodes,
-        name: "pedplan_policy".into(),
-        initializer: b.inits,
-        doc_string: "Deterministic pedplan policy: observation -> node positions u_1..u_10 (m)"
-            .into(),
-        input: vec![input_info(g)],
-        output: vec![output_info(g.candidate_count())],
-        value_info: Vec::new(),
-    })
+    model(
+        GraphProto {
+            node: b.nodes,
+            name: "pedplan_policy".into(),
+            initializer: b.inits,
+            doc_string: "Deterministic pedplan policy: observation -> node positions u_1..u_10 (m)"
+                .into(),
+            input: vec![input_info(g)],
+            output: vec![output_info(g.candidate_count())],
+            value_info: Vec::new(),
+        },
+        observation_version(g.obs_dim),
+    )
 }
 
 /// The ONNX file's bytes for a graph (docs/model.md §9: `obs: float32[N, D]` →

@@ -17,7 +17,7 @@ use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
 use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
-use crate::policy::observation::{Encoded, OBS_DIM, counting_obstacle_count, decode, encode};
+use crate::policy::observation::{Encoded, Layout, counting_obstacle_count, decode, encode_as};
 use crate::scene::Scene;
 
 impl PolicyRuntime {
@@ -158,16 +158,17 @@ impl PolicyRuntime {
         queries: &[(Scene, Personality)],
         parallel: bool,
     ) -> Result<Vec<[f64; FREE_NODES]>, PolicyError> {
+        let layout = entry.loaded.card.layout().unwrap_or(Layout::V4);
         let mut encoded = Vec::with_capacity(queries.len());
-        let mut obs = Vec::with_capacity(queries.len() * OBS_DIM);
+        let mut obs = Vec::with_capacity(queries.len() * layout.dim());
         for (scene, personality) in queries {
-            let e = encode(scene, personality).ok_or_else(|| {
+            let e = encode_as(layout, scene, personality).ok_or_else(|| {
                 PolicyError::OutOfRange(ValidationError::single(
                     "/personality/weights/shortest_path",
                     "the policy needs shortest_path > 0; use \"planner\": \"optimizer\" for this personality",
                 ))
             })?;
-            obs.extend_from_slice(&e.obs);
+            obs.extend_from_slice(e.features());
             encoded.push(e);
         }
         let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;

@@ -1,9 +1,18 @@
-//! The policy's observation (layout `pedplan-obs-v3`) and the mapping of its
+//! The policy's observation (layout `pedplan-obs-v4`) and the mapping of its
 //! output back to node positions.
 //!
-//! v3 sees up to [`OBS_SLOTS`] obstacles, each in a slot of nine features,
-//! slots filled in order along the corridor (by centre `y`, then `x`), unused
-//! slots all zero. Only obstacles that can change the reward *count*
+//! v4 sees up to [`OBS_SLOTS`] obstacles, each in a slot of thirteen
+//! features, slots filled in order along the corridor, unused slots all zero.
+//!
+//! An obstacle is seen where it is when the straight-line walker S→G comes
+//! nearest to it (the authors' predicted point of conflict, for a still
+//! obstacle its centre), with its velocity in the walker's own units and the
+//! offset from that walker to it at that moment. Only these matter: a sample
+//! `arc` metres along a path is reached at `τ0 + arc/v`, where the obstacle
+//! is at `o + τ0·w + arc·(w/v)`, so the departure and the walking speed enter
+//! only through the centre at departure and the ratio `w/v` (metres the
+//! obstacle moves per metre walked). Slots are ordered by that point's `y`,
+//! then `x`. Only obstacles that can change the reward *count*
 //! (danger > 0 and obstacle weight > 0; see [`counting_obstacles`]): the
 //! others never reach the network, so they cannot change the policy's path.
 //!
@@ -28,32 +37,44 @@ use crate::components::PerComponent;
 use crate::error::ValidationError;
 use crate::path::{FREE_NODES, node_y};
 use crate::personality::{Personality, WalkingSide, Weights};
-use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, START_Y_M, Scene, WALL_X_M};
+use crate::scene::{GOAL_Y_M, MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene, WALL_X_M};
 
-/// The observation layout this build understands.
-pub const OBS_VERSION: &str = "pedplan-obs-v3";
-/// Obstacle slots of the observation: the most counting obstacles a v3
+type Vector = nalgebra::Vector2<f64>;
+
+pub mod v3;
+
+/// The observation layout this build writes (and reads, beside [`v3`]).
+pub const OBS_VERSION: &str = "pedplan-obs-v4";
+/// Obstacle slots of the observation: the most counting obstacles a v4
 /// model takes (`max_obstacles` of its card).
 pub const OBS_SLOTS: usize = 4;
 /// Features per obstacle slot.
-pub const SLOT_DIM: usize = 9;
+pub const SLOT_DIM: usize = 13;
 /// Where the slots begin.
-const SLOT_BASE: usize = 2;
+pub(super) const SLOT_BASE: usize = 2;
 /// Where the five weight ratios begin.
 const RHO_BASE: usize = SLOT_BASE + OBS_SLOTS * SLOT_DIM;
 /// Observation width `D`.
 pub const OBS_DIM: usize = RHO_BASE + 5;
 /// Names of one slot's features (`g` the slot's gate).
+/// `c` is the obstacle's centre when the straight-line walker comes nearest
+/// (clamped to [-15, 15] × [-24, 22]), `u = w/v` its velocity over the
+/// walking speed, `squash(u) = u / (1 + |u|/4)`, and `rel` the offset from
+/// that walker to `c` (each coordinate clamped to ±20 m).
 const SLOT_LAYOUT: [&str; SLOT_DIM] = [
     "g",
-    "g * obstacle_x/5",
-    "g * (obstacle_y+1)/11",
+    "g * c_x/5",
+    "g * (c_y+1)/11",
     "g * (radius-1.25)/0.75",
     "g * danger",
     "e^2 = rho_obstacle * danger^2",
-    "g * (obstacle_x - straight_line_x(obstacle_y))/5",
-    "g * (gap_left_of_obstacle_m)/10",
-    "g * (gap_right_of_obstacle_m)/10",
+    "g * (c_x - straight_line_x(c_y))/5",
+    "g * (gap_left_of_c_m)/10",
+    "g * (gap_right_of_c_m)/10",
+    "g * squash(u)_x/2",
+    "g * squash(u)_y/2",
+    "g * rel_x/5",
+    "g * rel_y/5",
 ];
 
 /// Names of the observation's entries, in order (written to model cards).
@@ -75,28 +96,69 @@ pub fn obs_layout() -> Vec<String> {
 pub use crate::reward::obstacle_counts as counts;
 
 /// The obstacles of `scene` that can change the reward for `personality`,
-/// in slot order (along the corridor: by `y`, then `x`, then the client's
-/// order). Only these count against a model's `max_obstacles`.
-pub fn counting_obstacles(scene: &Scene, rho_obstacle: f64) -> ([Obstacle; MAX_OBSTACLES], usize) {
-    let mut out = [scene.obstacles().first().copied().unwrap_or(Obstacle {
-        center: crate::scene::Point::new(0.0, 0.0),
+/// in slot order (along the corridor: by the `y` of where each is when the
+/// straight-line walker comes nearest ([`Sighting`]), then its `x`, then the
+/// client's order), each with its sighting. Only these count against a
+/// model's `max_obstacles`.
+pub fn counting_obstacles(
+    scene: &Scene,
+    rho_obstacle: f64,
+) -> ([(Obstacle, Sighting); MAX_OBSTACLES], usize) {
+    let none = Obstacle {
+        center: Point::new(0.0, 0.0),
         radius_m: 1.0,
         danger: 0.0,
         velocity: crate::scene::Velocity::zeros(),
-    }); MAX_OBSTACLES];
+    };
+    let mut out = [(none, Sighting::of(scene, &none)); MAX_OBSTACLES];
     let mut n = 0;
     for o in crate::reward::counting_obstacles(scene, rho_obstacle) {
-        out[n] = *o;
+        out[n] = (*o, Sighting::of(scene, o));
         n += 1;
     }
     // A stable sort keeps the client's order among equal (y, x).
-    out[..n].sort_by(|a, b| {
+    out[..n].sort_by(|(_, a), (_, b)| {
         a.center
             .y
             .total_cmp(&b.center.y)
             .then(a.center.x.total_cmp(&b.center.x))
     });
     (out, n)
+}
+
+/// An obstacle as the walker on the straight line S→G (at the clock's
+/// speed) sees it when it comes nearest: the authors' predicted point of
+/// conflict, for a still obstacle its centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sighting {
+    /// The obstacle's centre at that moment.
+    pub center: Point,
+    /// The offset from the walker to that centre then.
+    pub offset: Vector,
+    /// The obstacle's velocity over the walking speed (`w/v`).
+    pub per_metre: Vector,
+}
+
+impl Sighting {
+    /// Where the straight-line walker of `scene` comes nearest to `o`
+    /// within its walk, and what it sees then.
+    pub fn of(scene: &Scene, o: &Obstacle) -> Self {
+        let clock = scene.clock();
+        let (s, g) = (scene.start(), scene.goal());
+        let length = (g - s).norm();
+        let per_metre = o.velocity / clock.speed_mps;
+        // At `a` metres along: the walker at s + a·(g − s)/length, the
+        // obstacle at its departure centre + a·w/v; the offset is affine in `a`.
+        let at_departure = o.center_at(clock.depart_s);
+        let rel0 = at_departure - s;
+        let rel_v = per_metre - (g - s) / length;
+        let a = (-rel0.dot(&rel_v) / rel_v.norm_squared().max(1e-12)).clamp(0.0, length);
+        Sighting {
+            center: at_departure + per_metre * a,
+            offset: rel0 + rel_v * a,
+            per_metre,
+        }
+    }
 }
 
 /// How many obstacles of `scene` count for personality `p` (see [`counts`]).
@@ -190,16 +252,74 @@ impl WeightRanges {
     }
 }
 
+/// An observation layout this build reads: the one it writes, or v3.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// `pedplan-obs-v3`: still obstacles only.
+    V3,
+    /// `pedplan-obs-v4` ([`OBS_VERSION`]): obstacles and their motion.
+    V4,
+}
+
+impl Layout {
+    /// The layout of a version string, if this build reads it.
+    pub fn from_version(version: &str) -> Option<Self> {
+        match version {
+            v3::VERSION => Some(Layout::V3),
+            OBS_VERSION => Some(Layout::V4),
+            _ => None,
+        }
+    }
+
+    pub fn version(self) -> &'static str {
+        match self {
+            Layout::V3 => v3::VERSION,
+            Layout::V4 => OBS_VERSION,
+        }
+    }
+
+    /// Its width `D`.
+    pub fn dim(self) -> usize {
+        match self {
+            Layout::V3 => v3::DIM,
+            Layout::V4 => OBS_DIM,
+        }
+    }
+
+    /// The names of its entries.
+    pub fn names(self) -> Vec<String> {
+        match self {
+            Layout::V3 => v3::layout(),
+            Layout::V4 => obs_layout(),
+        }
+    }
+
+    /// Whether it reads obstacles' motion.
+    pub fn reads_motion(self) -> bool {
+        self == Layout::V4
+    }
+}
+
 /// One encoded query.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Encoded {
+    /// The observation in its first `dim` entries (the rest zero).
     pub obs: [f32; OBS_DIM],
+    /// The layout's width.
+    pub dim: usize,
     /// Whether the query was mirrored (keep-right) and the output must be too.
     pub mirrored: bool,
 }
 
+impl Encoded {
+    /// The observation, as wide as its layout.
+    pub fn features(&self) -> &[f32] {
+        &self.obs[..self.dim]
+    }
+}
+
 /// The straight line S→G at height `y`.
-fn straight_x(scene: &Scene, y: f64) -> f64 {
+pub(super) fn straight_x(scene: &Scene, y: f64) -> f64 {
     let (xs, xg) = (scene.start().x, scene.goal().x);
     xs + (xg - xs) * (y - START_Y_M) / (GOAL_Y_M - START_Y_M)
 }
@@ -210,6 +330,37 @@ pub fn obstacle_gate(danger: f64, rho_obstacle: f64) -> f64 {
     (4.0 * danger * rho_obstacle.max(0.0).sqrt()).min(1.0)
 }
 
+/// One obstacle's slot (the layout of [`SLOT_LAYOUT`]).
+fn slot_features(
+    scene: &Scene,
+    ob: &Obstacle,
+    seen: &Sighting,
+    rho_obstacle: f64,
+) -> [f64; SLOT_DIM] {
+    let g = obstacle_gate(ob.danger, rho_obstacle);
+    let (cx, cy) = (
+        seen.center.x.clamp(-15.0, 15.0),
+        seen.center.y.clamp(-24.0, 22.0),
+    );
+    let u = seen.per_metre / (1.0 + seen.per_metre.norm() / 4.0);
+    let rel = seen.offset.map(|d| d.clamp(-20.0, 20.0));
+    [
+        g,
+        g * cx / WALL_X_M,
+        g * (cy + 1.0) / 11.0,
+        g * (ob.radius_m - 1.25) / 0.75,
+        g * ob.danger,
+        rho_obstacle * ob.danger * ob.danger,
+        g * (cx - straight_x(scene, cy)) / WALL_X_M,
+        g * (cx - ob.radius_m + WALL_X_M) / 10.0,
+        g * (WALL_X_M - cx - ob.radius_m) / 10.0,
+        g * u.x / 2.0,
+        g * u.y / 2.0,
+        g * rel.x / WALL_X_M,
+        g * rel.y / WALL_X_M,
+    ]
+}
+
 /// The observation of a keep-left scene with weight ratios `rho`. Counting
 /// obstacles past [`OBS_SLOTS`] are not seen (callers refuse such queries
 /// first: [`counting_obstacle_count`]).
@@ -218,18 +369,9 @@ pub fn observe(scene: &Scene, rho: &[f64; 5]) -> [f32; OBS_DIM] {
     o[0] = scene.start().x / WALL_X_M;
     o[1] = scene.goal().x / WALL_X_M;
     let (slots, n) = counting_obstacles(scene, rho[4]);
-    for (slot, ob) in slots[..n.min(OBS_SLOTS)].iter().enumerate() {
+    for (slot, (ob, seen)) in slots[..n.min(OBS_SLOTS)].iter().enumerate() {
         let b = SLOT_BASE + slot * SLOT_DIM;
-        let g = obstacle_gate(ob.danger, rho[4]);
-        o[b] = g;
-        o[b + 1] = g * ob.center.x / WALL_X_M;
-        o[b + 2] = g * (ob.center.y + 1.0) / 11.0;
-        o[b + 3] = g * (ob.radius_m - 1.25) / 0.75;
-        o[b + 4] = g * ob.danger;
-        o[b + 5] = rho[4] * ob.danger * ob.danger;
-        o[b + 6] = g * (ob.center.x - straight_x(scene, ob.center.y)) / WALL_X_M;
-        o[b + 7] = g * (ob.center.x - ob.radius_m + WALL_X_M) / 10.0;
-        o[b + 8] = g * (WALL_X_M - ob.center.x - ob.radius_m) / 10.0;
+        o[b..b + SLOT_DIM].copy_from_slice(&slot_features(scene, ob, seen, rho[4]));
     }
     for i in 0..5 {
         o[RHO_BASE + i] = rho[i] / 2.0;
@@ -237,13 +379,28 @@ pub fn observe(scene: &Scene, rho: &[f64; 5]) -> [f32; OBS_DIM] {
     o.map(|v| v as f32)
 }
 
-/// Encodes a query; `None` when the weights have no ratio (`κ_1 = 0`).
+/// Encodes a query in this build's layout; `None` when the weights have no
+/// ratio (`κ_1 = 0`).
 pub fn encode(scene: &Scene, p: &Personality) -> Option<Encoded> {
+    encode_as(Layout::V4, scene, p)
+}
+
+/// Encodes a query in `layout`; `None` when the weights have no ratio.
+pub fn encode_as(layout: Layout, scene: &Scene, p: &Personality) -> Option<Encoded> {
     let rho = weight_ratios(&p.weights)?;
     let mirrored = p.walking_side == WalkingSide::Right;
     let scene = if mirrored { scene.mirrored() } else { *scene };
+    let obs = match layout {
+        Layout::V4 => observe(&scene, &rho),
+        Layout::V3 => {
+            let mut obs = [0f32; OBS_DIM];
+            v3::observe_into(&scene, &rho, &mut obs);
+            obs
+        }
+    };
     Some(Encoded {
-        obs: observe(&scene, &rho),
+        obs,
+        dim: layout.dim(),
         mirrored,
     })
 }
@@ -337,6 +494,60 @@ mod tests {
         // b (y = -4) takes slot 0.
         assert!((ab[SLOT_BASE + 1] - (-2.0f32 / 5.0)).abs() < 1e-6);
         assert_eq!(obs_layout().len(), OBS_DIM);
+    }
+
+    /// A scene with one obstacle, the walker on `clock`.
+    fn timed(o: Obstacle, depart_s: f64, speed_mps: f64) -> Scene {
+        let clock = crate::scene::Clock {
+            depart_s,
+            speed_mps,
+        };
+        Scene::timed(-1.0, -2.0, &[o], clock, "/obstacles", true).unwrap()
+    }
+
+    #[test]
+    fn a_crossing_obstacle_is_seen_where_it_meets_the_straight_line_walker() {
+        // The straight-line walker from (-1, -12) to (-2, 10) at 1.1 m/s
+        // reaches y = 0 after 12/22 of its walk; the obstacle crosses y = 0
+        // right to left at 2 m/s and is on that line then.
+        let (s, g) = (Point::new(-1.0, -12.0), Point::new(-2.0, 10.0));
+        let t_meet = 3.0 + (12.0 / 22.0) * (g - s).norm() / 1.1;
+        let meet_x = -1.0 - 12.0 / 22.0;
+        let o = Obstacle::moving(meet_x + 2.0 * t_meet, 0.0, 1.0, 0.8, -2.0, 0.0).unwrap();
+        let seen = Sighting::of(&timed(o, 3.0, 1.1), &o);
+        assert!(
+            (seen.center - Point::new(meet_x, 0.0)).norm() < 1e-9,
+            "{seen:?}"
+        );
+        assert!(seen.offset.norm() < 1e-9);
+        assert!((seen.per_metre - Vector::new(-2.0 / 1.1, 0.0)).norm() < 1e-12);
+        // A still obstacle is seen at its centre, off the line by its offset.
+        let still = Obstacle::new(2.0, 0.0, 1.0, 0.8).unwrap();
+        let seen = Sighting::of(&timed(still, 3.0, 1.1), &still);
+        assert_eq!(seen.center, still.center);
+        assert!(seen.per_metre.norm() == 0.0 && seen.offset.x > 2.9);
+    }
+
+    #[test]
+    fn departure_and_speed_enter_only_through_the_centre_at_departure_and_w_over_v() {
+        // Two walkers, one leaving 10 s later at twice the speed, against
+        // obstacles twice as fast that are where the first one's is at each
+        // one's departure: the same problem, the same observation.
+        let o1 = Obstacle::moving(6.0, 1.0, 1.0, 0.7, -1.0, 0.5).unwrap();
+        let o2 = Obstacle::moving(6.0 + 20.0, 1.0 - 10.0, 1.0, 0.7, -2.0, 1.0).unwrap();
+        let (a, b) = (timed(o1, 0.0, 1.0), timed(o2, 10.0, 2.0));
+        assert!((o2.center_at(10.0) - o1.center_at(0.0)).norm() < 1e-12);
+        let (oa, ob) = (observe(&a, &[1.0; 5]), observe(&b, &[1.0; 5]));
+        for (x, y) in oa.iter().zip(&ob) {
+            assert!((x - y).abs() < 1e-6, "{oa:?} vs {ob:?}");
+        }
+        // And motion is seen: the same centre standing still is another scene.
+        let still = Obstacle::new(5.0, 1.0, 1.0, 0.7).unwrap();
+        assert_ne!(observe(&timed(still, 0.0, 1.0), &[1.0; 5]), oa);
+        // Keep-right with a moving obstacle is the mirrored keep-left query.
+        let right = encode(&a, &Preset::KeepRight.personality()).unwrap();
+        let left = encode(&a.mirrored(), &Preset::Default.personality()).unwrap();
+        assert_eq!(right.obs, left.obs);
     }
 
     #[test]
