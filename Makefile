@@ -128,6 +128,9 @@ soak: build
 ## The JuPedSim example (examples/jupedsim/README.md): 120 pedestrians planned
 ## by pedplan in one world-frame batch and walked in JuPedSim, against
 ## JuPedSim's own routing; trajectories, picture and table in target/jupedsim/.
+## Then the scene that moves (cyclists.py): 120 pedestrians planned in space and
+## time among crossing cyclists and a cart, against plans told only the static
+## obstacles and JuPedSim's routing, in target/jupedsim/cyclists/.
 ## Its Python packages go into an ignored venv; the SDK is generated from
 ## openapi/openapi.json as for the SDK round trip.
 JUPEDSIM_VENV := .venv-jupedsim
@@ -143,7 +146,8 @@ $(JUPEDSIM_VENV)/.done: examples/jupedsim/requirements.txt
 jupedsim: ort e2e-venv jupedsim-venv
 	$(CARGO) build --release --bin pedplan --example fixture_model
 	PEDPLAN_BIN=target/release/pedplan FIXTURE_BIN=target/release/examples/fixture_model \
-	    JUPEDSIM_AGENTS=$${JUPEDSIM_AGENTS:-120} scripts/e2e.sh jupedsim
+	    JUPEDSIM_AGENTS=$${JUPEDSIM_AGENTS:-120} \
+	    JUPEDSIM_MOVING_AGENTS=$${JUPEDSIM_MOVING_AGENTS:-120} scripts/e2e.sh jupedsim
 
 bench: ort
 	$(CARGO) bench

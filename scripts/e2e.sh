@@ -12,8 +12,14 @@
 #   soak          examples/soak.rs: mixed load, RSS, SIGTERM under load
 #   jupedsim      examples/jupedsim/crowd.py on the same generated SDK: a crowd
 #                 planned in one world-frame batch and walked in JuPedSim
-#                 against JuPedSim's own routing (JUPEDSIM_AGENTS, default 30,
-#                 with --check unless JUPEDSIM_CHECK=0)
+#                 against JuPedSim's own routing (JUPEDSIM_AGENTS, default 30),
+#                 then examples/jupedsim/cyclists.py: a crowd planned in space
+#                 and time among crossing cyclists and a cart, against plans
+#                 told only the static obstacles and JuPedSim's routing
+#                 (JUPEDSIM_MOVING_AGENTS, default 30); both with --check unless
+#                 JUPEDSIM_CHECK=0, on a server of their own whose request
+#                 timeout is JUPEDSIM_REQUEST_TIMEOUT (default 5m: a batch of
+#                 optimiser queries)
 #   all           sdk, schemathesis, jupedsim, soak (the default)
 # Usage: scripts/e2e.sh [sdk|ts|schemathesis|soak|jupedsim|all]
 # Environment: PEDPLAN_BIN (default target/debug/pedplan), E2E_VENV (.venv-e2e),
@@ -31,6 +37,8 @@ BIN="${PEDPLAN_BIN:-target/debug/pedplan}"
 VENV="${E2E_VENV:-.venv-e2e}"
 JVENV="${JUPEDSIM_VENV:-.venv-jupedsim}"
 JUPEDSIM_AGENTS="${JUPEDSIM_AGENTS:-30}"
+JUPEDSIM_MOVING_AGENTS="${JUPEDSIM_MOVING_AGENTS:-30}"
+JUPEDSIM_REQUEST_TIMEOUT="${JUPEDSIM_REQUEST_TIMEOUT:-5m}"
 JUPEDSIM_OUT="${JUPEDSIM_OUT:-target/jupedsim}"
 SEED="${SCHEMATHESIS_SEED:-20261214}"
 MAX_EXAMPLES="${SCHEMATHESIS_MAX_EXAMPLES:-100}"
@@ -149,6 +157,15 @@ run_jupedsim() {
     [[ "${JUPEDSIM_CHECK:-1}" == 0 ]] && check=""
     "$JVENV/bin/python" examples/jupedsim/crowd.py "$BASE" --agents "$JUPEDSIM_AGENTS" \
         --out "$JUPEDSIM_OUT" $check
+    echo "== JuPedSim: $JUPEDSIM_MOVING_AGENTS pedestrians among cyclists and a cart, planned in space and time =="
+    "$JVENV/bin/python" examples/jupedsim/cyclists.py "$BASE" --agents "$JUPEDSIM_MOVING_AGENTS" \
+        --out "$JUPEDSIM_OUT/cyclists" $check
+}
+
+# The JuPedSim runs plan their crowds in one batch each, optimiser queries
+# included, so their server may take longer than the default 30 s a request.
+start_jupedsim_server() {
+    start_server --request-timeout "$JUPEDSIM_REQUEST_TIMEOUT"
 }
 
 run_schemathesis() {
@@ -176,9 +193,14 @@ case "$what" in
         run_ts
         stop_server
         ;;
-    schemathesis|jupedsim)
+    schemathesis)
         start_server
-        "run_$what"
+        run_schemathesis
+        stop_server
+        ;;
+    jupedsim)
+        start_jupedsim_server
+        run_jupedsim
         stop_server
         ;;
     soak) run_soak ;;
@@ -189,6 +211,8 @@ case "$what" in
         stop_server
         start_server
         run_schemathesis
+        stop_server
+        start_jupedsim_server
         run_jupedsim
         stop_server
         run_soak

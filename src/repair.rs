@@ -17,9 +17,13 @@ use crate::scene::{MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene, WALL_X_M};
 
 /// How far outside an obstacle's edge a pushed sample lands, metres.
 pub const MARGIN_M: f64 = 0.01;
-/// From this speed across the corridor (m/s) a moving obstacle is passed
-/// behind it first.
+/// From this speed across the corridor (m/s) a moving obstacle crosses it.
 const CROSSING_MPS: f64 = 0.1;
+
+/// Whether `o` moves across the corridor (faster than [`CROSSING_MPS`]).
+fn crosses(o: &Obstacle) -> bool {
+    o.velocity.x.abs() > CROSSING_MPS
+}
 /// Rounds of pushing (one round moves every node next to a sample inside).
 const ROUNDS: usize = 6;
 /// The largest single move of a node, metres (the corridor's width).
@@ -32,9 +36,11 @@ pub const SNAP_BAND_M: f64 = 1.0;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sides {
     /// Each obstacle on the side where most of the path's samples inside it
-    /// already are (the walking side when they balance); one that moves
-    /// across the corridor behind it, on the side it comes from.
+    /// already are (the walking side when they balance).
     Nearest,
+    /// As `Nearest`, but an obstacle that moves across the corridor
+    /// ([`crosses`]) behind it, on the side it comes from.
+    Behind,
     /// As `Nearest`, but the obstacle entered by the most samples on its
     /// other side.
     FlipDeepest,
@@ -42,10 +48,11 @@ pub enum Sides {
 
 /// The paths the policy planner scores beside the network's best candidate
 /// `u` (docs/model.md §7.1): `u` pushed out of the obstacles it enters, on the
-/// nearest sides and with the most entered one flipped; `u` with its nodes
+/// nearest sides, with the most entered one flipped, and (with an obstacle
+/// that crosses the corridor) behind the crossing ones; `u` with its nodes
 /// snapped onto the centre and boundary lines ([`snap_to_lines`], the nodes
 /// on the wrong side only, and all in the band), each also pushed out. At
-/// most six; none when nothing moves.
+/// most seven; none when nothing moves.
 pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f64; FREE_NODES]> {
     let mut out: Vec<[f64; FREE_NODES]> = Vec::new();
     let add = |v: [f64; FREE_NODES], out: &mut Vec<[f64; FREE_NODES]>| {
@@ -56,6 +63,11 @@ pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f6
     if let Some(v) = push_out(scene, p, u, Sides::Nearest) {
         add(v, &mut out);
         if let Some(w) = push_out(scene, p, u, Sides::FlipDeepest) {
+            add(w, &mut out);
+        }
+        if scene.obstacles().iter().any(crosses)
+            && let Some(w) = push_out(scene, p, u, Sides::Behind)
+        {
             add(w, &mut out);
         }
     }
@@ -126,6 +138,43 @@ fn for_each_inside(
     }
 }
 
+/// Fixes the side of each obstacle the path enters for the first time
+/// (`lean[k]`: the sum of the inside samples' `dx` from its centre, and
+/// their count): behind an obstacle that moves across the corridor for
+/// [`Sides::Behind`] (ahead of it, a sideways push chases it), else where the
+/// samples inside already lean (`preferred`, the walking side, when they
+/// balance); [`Sides::FlipDeepest`] flips the most entered one in the first
+/// round.
+fn choose_sides(
+    obstacles: &[Obstacle],
+    lean: &[(f64, usize)],
+    sides: Sides,
+    preferred: f64,
+    first_round: bool,
+    side: &mut [Option<f64>; MAX_OBSTACLES],
+) {
+    let deepest = (0..obstacles.len())
+        .filter(|&k| side[k].is_none() && lean[k].1 > 0)
+        .max_by_key(|&k| lean[k].1);
+    for (k, l) in lean.iter().enumerate() {
+        if side[k].is_some() || l.1 == 0 {
+            continue;
+        }
+        let o = &obstacles[k];
+        let mut s = if sides == Sides::Behind && crosses(o) {
+            -o.velocity.x.signum()
+        } else if l.0.abs() > 1e-9 {
+            l.0.signum()
+        } else {
+            preferred
+        };
+        if sides == Sides::FlipDeepest && Some(k) == deepest && first_round {
+            s = -s;
+        }
+        side[k] = Some(s);
+    }
+}
+
 /// `u` pushed out of every obstacle it enters that can change the reward, or
 /// `None` when it enters none. Walls can keep a sample inside (an obstacle
 /// against a wall has no room on that side); the path is then answered as
@@ -169,28 +218,7 @@ pub fn push_out(
         if lean.iter().all(|l| l.1 == 0) || round == ROUNDS {
             break;
         }
-        let deepest = (0..obstacles.len())
-            .filter(|&k| side[k].is_none() && lean[k].1 > 0)
-            .max_by_key(|&k| lean[k].1);
-        for (k, l) in lean.iter().enumerate() {
-            if side[k].is_none() && l.1 > 0 {
-                let o = &obstacles[k];
-                // Behind an obstacle that moves across the corridor (ahead
-                // of it, a sideways push chases it); else where the samples
-                // inside already lean.
-                let mut s = if o.velocity.x.abs() > CROSSING_MPS {
-                    -o.velocity.x.signum()
-                } else if l.0.abs() > 1e-9 {
-                    l.0.signum()
-                } else {
-                    preferred
-                };
-                if sides == Sides::FlipDeepest && Some(k) == deepest && round == 0 {
-                    s = -s;
-                }
-                side[k] = Some(s);
-            }
-        }
+        choose_sides(obstacles, lean, sides, preferred, round == 0, &mut side);
         // The move of each node: the largest that a sample next to it needs
         // (both ends of its segment move by that much; a free node next to
         // the fixed start or goal moves that much more).
@@ -318,12 +346,20 @@ mod tests {
         let p = Preset::Default.personality();
         let u = [-1.0; FREE_NODES];
         assert!(clearances(&scene, &p, &u)[0] < -0.5);
-        let v = push_out(&scene, &p, &u, Sides::Nearest).unwrap();
+        // Pushed on the nearest side (the walking side here: the samples
+        // balance), ahead of the obstacle, the path chases it to the wall.
+        let ahead = push_out(&scene, &p, &u, Sides::Nearest).unwrap();
+        assert!(clearances(&scene, &p, &ahead)[0] < 0.0);
+        // Behind it, the path clears it.
+        let v = push_out(&scene, &p, &u, Sides::Behind).unwrap();
         let c = clearances(&scene, &p, &v)[0];
         assert!(
             (0.0..1.0).contains(&c),
             "clearance in space and time {c}: {v:?}"
         );
+        // Both are among the repairs the planner scores.
+        let all = repairs(&scene, &p, &u);
+        assert!(all.contains(&v) && all.contains(&ahead));
         let frozen = Obstacle::new(-1.0, 0.0, 1.0, 0.9).unwrap();
         let still = Scene::new(-1.0, -1.0, &[frozen]).unwrap();
         assert_ne!(push_out(&still, &p, &u, Sides::Nearest), Some(v));

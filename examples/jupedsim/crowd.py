@@ -120,9 +120,9 @@ def corridor_polygon(x0, x1, y0, y1) -> Polygon:
     return Polygon([to_world(x0, y0), to_world(x1, y0), to_world(x1, y1), to_world(x0, y1)])
 
 
-def walkable_area() -> Polygon:
+def walkable_area(obstacles: list[dict] = OBSTACLES) -> Polygon:
     outer = corridor_polygon(-5.0, 5.0, -12.0 - ENTRY_M, 10.0 + EXIT_M)
-    holes = [Point(*to_world(o["x"], o["y"])).buffer(o["body_m"], quad_segs=8) for o in OBSTACLES]
+    holes = [Point(*to_world(o["x"], o["y"])).buffer(o["body_m"], quad_segs=8) for o in obstacles]
     return outer.difference(shapely.union_all(holes))
 
 
@@ -197,11 +197,11 @@ def plan_crowd(client: Client, crowd: list[dict], planner: PlannerKind) -> list:
 # --- Waypoints that JuPedSim accepts ----------------------------------------------
 
 
-def push_out(x: float, y: float) -> tuple[float, float]:
+def push_out(x: float, y: float, obstacles: list[dict] = OBSTACLES) -> tuple[float, float]:
     """A corridor point moved out of every hole (and off the walls) by CLEARANCE_M."""
     for _ in range(4):
         moved = False
-        for o in OBSTACLES:
+        for o in obstacles:
             dx, dy = x - o["x"], y - o["y"]
             d = math.hypot(dx, dy)
             keep = o["body_m"] + CLEARANCE_M
@@ -219,16 +219,16 @@ def push_out(x: float, y: float) -> tuple[float, float]:
     return x, y
 
 
-def waypoints(path_world) -> list[tuple[float, float]]:
+def waypoints(path_world, obstacles: list[dict] = OBSTACLES) -> list[tuple[float, float]]:
     """The world waypoints of a planned path: the ten nodes (start and goal are the
     agent's entry and exit), pushed out of holes, with a detour point where a leg
     would cut through one."""
     pts = [to_corridor(p.x, p.y) for p in path_world]
-    nodes = [push_out(x, y) for (x, y) in pts[1:-1]]
+    nodes = [push_out(x, y, obstacles) for (x, y) in pts[1:-1]]
     legs = [pts[0]] + nodes + [pts[-1]]
     out = []
     for a, b in zip(legs, legs[1:]):
-        for o in OBSTACLES:
+        for o in obstacles:
             ax, ay = a
             bx, by = b
             vx, vy = bx - ax, by - ay
@@ -236,7 +236,7 @@ def waypoints(path_world) -> list[tuple[float, float]]:
             s = max(0.0, min(1.0, ((o["x"] - ax) * vx + (o["y"] - ay) * vy) / L2)) if L2 > 0 else 0.0
             cx, cy = ax + s * vx, ay + s * vy
             if 0.0 < s < 1.0 and math.hypot(cx - o["x"], cy - o["y"]) < o["body_m"] + CLEARANCE_M:
-                out.append(push_out(cx, cy))
+                out.append(push_out(cx, cy, obstacles))
         if b is not legs[-1]:
             out.append(b)
     return [to_world(x, y) for (x, y) in out]

@@ -97,7 +97,11 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(std::path::Path::new("."));
     let figures = draw_figure4(&report_dir.join(&args.figures), &planner)?;
-    let multi = draw_multi_panels(&report_dir.join(&args.figures), &planner)?;
+    let multi = draw_multi_panels(
+        &report_dir.join(&args.figures),
+        &planner,
+        card.moving_obstacles,
+    )?;
     let seed = if args.seed == HELD_OUT_SEED {
         String::new()
     } else {

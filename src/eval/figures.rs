@@ -106,14 +106,19 @@ pub fn draw_figure4(
 }
 
 /// Draws the several-obstacle panels into `fig_dir`, three images a panel
-/// (policy, optimiser, SFM); returns `(title, [files])`.
+/// (policy, optimiser, SFM), those with moving obstacles only for a policy
+/// that reads `motion`; returns `(title, [files])`.
 pub fn draw_multi_panels(
     fig_dir: &std::path::Path,
     policy: &PlanFn,
+    motion: bool,
 ) -> anyhow::Result<Vec<(&'static str, [String; 3])>> {
     std::fs::create_dir_all(fig_dir)?;
     let p = Preset::Default.personality();
-    let panels = multi_obstacle_scenes();
+    let panels: Vec<_> = multi_obstacle_scenes()
+        .into_iter()
+        .filter(|(_, _, s)| motion || !s.has_moving_obstacles())
+        .collect();
     let queries: Vec<(Scene, Personality)> = panels.iter().map(|(_, _, s)| (*s, p)).collect();
     let pol = policy(&queries)?;
     let opt = optimum_paths(&queries, &pol);

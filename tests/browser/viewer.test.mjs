@@ -8,12 +8,16 @@
 // the default scene (one obstacle), then obstacles added by clicks, one
 // selected by a click and edited, one dragged, one deleted with the button and
 // one with the Delete key, more than the policy takes, and the 16 a scene
-// holds. Each step is checked three ways: the `/v1/plan` requests the page
-// sent (captured from the network), the drawing and tables (DOM), and the
-// page's own state (`obstacles`, `selected`, `results`).
+// holds; then a crossing scene of moving obstacles (a typed and a dragged
+// velocity, a departure time, the time slider and play). Each step is checked
+// three ways: the `/v1/plan` requests the page sent (captured from the
+// network), the drawing and tables (DOM), and the page's own state
+// (`obstacles`, `selected`, `results`, and the clock `#scene[data-time]`).
 //
 // Clearances are measured on the drawing itself: the points of the drawn
 // polylines and the drawn obstacle circles, both in SVG user units (metres).
+// Two screenshots: PEDPLAN_SCREENSHOT (a still scene) and, beside it,
+// viewer-moving.png (the crossing scene; PEDPLAN_SCREENSHOT_MOVING overrides).
 import { test, before, after } from "node:test";
 import assert from "node:assert/strict";
 import { mkdtempSync, mkdirSync, rmSync } from "node:fs";
@@ -491,6 +495,382 @@ test("a three-obstacle scene is drawn and saved as a screenshot, with no unexpec
   mkdirSync(dirname(SCREENSHOT), { recursive: true });
   await page.screenshot({ path: SCREENSHOT });
   console.log(`# screenshot: ${SCREENSHOT}`);
+  const unexpected = consoleErrors.filter((e) => !EXPECTED.test(e));
+  assert.deepEqual(unexpected, []);
+});
+
+// ---- moving obstacles and the clock (docs/model.md §10.3, §10.4) --------------
+//
+// From here on the page shows a crossing scene (examples/scenes/crossing.json):
+// a cyclist crossing the corridor at 4 m/s along y = 0 and a walker coming down
+// it at 1 m/s, both met by the straight-line walker. Each check reads the
+// drawing: a disc's cx, cy is where the page draws the obstacle at the time
+// slider's clock (#scene[data-time]), a walker dot's cx, cy where it draws that
+// planner's walker, a trace's x1, y1 → x2, y2 the track it draws.
+
+const MOVING_SCREENSHOT = process.env.PEDPLAN_SCREENSHOT_MOVING || join(dirname(SCREENSHOT), "viewer-moving.png");
+const CYCLIST = { x: 34.34, y: 0, radius: 1, danger: 0.9, vx: -4, vy: 0 };
+const ONCOMING = { x: -1.8, y: 19.4, radius: 0.8, danger: 0.7, vx: 0, vy: -1 };
+
+/** The clock the page draws at. */
+const drawnClock = async () => Number(await page.getAttribute("#scene", "data-time"));
+
+/** Sets the time slider to `t` (the browser snaps it to the slider's 0.05 s steps) and returns the clock the page then draws at. */
+async function setClock(t) {
+  await page.evaluate((t) => {
+    const s = document.getElementById("time");
+    s.value = String(t);
+    s.dispatchEvent(new Event("input", { bubbles: true }));
+  }, t);
+  return drawnClock();
+}
+
+/** The test's own walker: linear between the timed points around `tau`, at the ends before and after. */
+function walkerOn(pts, tau) {
+  if (tau <= pts[0].t) return pts[0];
+  for (let k = 1; k < pts.length; k++) {
+    const a = pts[k - 1], b = pts[k];
+    if (tau <= b.t) { const f = (tau - a.t) / (b.t - a.t); return { x: a.x + f * (b.x - a.x), y: a.y + f * (b.y - a.y) }; }
+  }
+  return pts.at(-1);
+}
+
+/** Distance from drawn point (x, y) to polyline `pts` (drawn coordinates). */
+function toPolyline(pts, x, y) {
+  let best = Infinity;
+  for (let k = 1; k < pts.length; k++) {
+    const [ax, ay] = pts[k - 1], [bx, by] = pts[k];
+    const dx = bx - ax, dy = by - ay, len2 = dx * dx + dy * dy;
+    const t = len2 > 0 ? Math.max(0, Math.min(1, ((x - ax) * dx + (y - ay) * dy) / len2)) : 0;
+    best = Math.min(best, Math.hypot(ax + t * dx - x, ay + t * dy - y));
+  }
+  return best;
+}
+
+/** Each drawn planner's timed points, as the page got them: the planners' paths, the SFM's trajectory. */
+async function timedResults() {
+  const res = await page.evaluate(() => JSON.parse(JSON.stringify(results)));
+  const out = {};
+  for (const c of ["policy", "optimizer"]) if (res[c]) out[c] = res[c].path;
+  if (res.sfm) out.sfm = res.sfm.trajectory;
+  return out;
+}
+
+/**
+ * What the page draws at its clock: every obstacle at centre + clock·velocity
+ * (a still one at its centre), each planner's walker on its drawn path where
+ * its timed points put it at the clock, and each moving obstacle's trace from
+ * the departure to the last arrival. Returns the clock.
+ */
+async function assertDrawnAtClock(what) {
+  const tau = await drawnClock();
+  const s = await state();
+  for (const [i, o] of s.obstacles.entries()) {
+    const c = page.locator(`#obstacles [data-obstacle="${i}"] circle`);
+    const moving = o.vx !== 0 || o.vy !== 0;
+    near(Number(await c.getAttribute("cx")), o.x + (moving ? tau * o.vx : 0), 1e-9, `${what}: obstacle ${i} drawn x at clock ${tau}`);
+    near(Number(await c.getAttribute("cy")), -(o.y + (moving ? tau * o.vy : 0)), 1e-9, `${what}: obstacle ${i} drawn y at clock ${tau}`);
+    const trace = page.locator(`#traces [data-trace="${i}"]`);
+    assert.equal(await trace.evaluate((e) => getComputedStyle(e).display !== "none"), moving, `${what}: obstacle ${i} has a trace iff it moves`);
+  }
+  const timed = await timedResults();
+  const drawn = Object.keys(timed);
+  assert.ok(drawn.includes("optimizer"), `${what}: the optimiser's path is drawn`);
+  const t0 = Math.min(...drawn.map((c) => timed[c][0].t)), t1 = Math.max(...drawn.map((c) => timed[c].at(-1).t));
+  for (const [i, o] of s.obstacles.entries()) {
+    if (o.vx === 0 && o.vy === 0) continue;
+    const line = page.locator(`#traces [data-trace="${i}"] .trace-line`);
+    const [x1, y1, x2, y2] = await Promise.all(["x1", "y1", "x2", "y2"].map(async (a) => Number(await line.getAttribute(a))));
+    near(x1, o.x + t0 * o.vx, 1e-9, `${what}: obstacle ${i}'s trace starts where it is at the departure`);
+    near(y1, -(o.y + t0 * o.vy), 1e-9, `${what}: trace start y`);
+    near(x2, o.x + t1 * o.vx, 1e-9, `${what}: obstacle ${i}'s trace ends where it is at the last arrival (${t1} s)`);
+    near(y2, -(o.y + t1 * o.vy), 1e-9, `${what}: trace end y`);
+  }
+  const polyline = { policy: "path-policy", optimizer: "path-optimizer", sfm: "path-sfm-trajectory" };
+  for (const c of ["policy", "optimizer", "sfm"]) {
+    const dot = page.locator(`#walker-${c}`);
+    if (!timed[c]) { assert.equal(await dot.getAttribute("visibility"), "hidden", `${what}: no ${c} walker without its path`); continue; }
+    assert.equal(await dot.getAttribute("visibility"), "visible", `${what}: the ${c} walker is drawn`);
+    const [cx, cy] = [Number(await dot.getAttribute("cx")), Number(await dot.getAttribute("cy"))];
+    const want = walkerOn(timed[c], tau);
+    near(cx, want.x, 1e-9, `${what}: the ${c} walker's x at clock ${tau}`);
+    near(cy, -want.y, 1e-9, `${what}: the ${c} walker's y at clock ${tau}`);
+    assert.ok(toPolyline(await pointsOf(polyline[c]), cx, cy) < 1e-9, `${what}: the ${c} walker is on its drawn path`);
+  }
+  return tau;
+}
+
+test("a still scene: nothing was ever sent with a velocity or a departure time, and the clock moves the walkers but no obstacle", async () => {
+  assert.ok(planRequests.length > 20);
+  for (const body of planRequests) {
+    assert.equal(body.depart_s, undefined, "no depart_s in a still scene's request");
+    for (const o of body.obstacles) assert.deepEqual(Object.keys(o).sort(), ["danger", "radius", "x", "y"], "a still obstacle is sent as before");
+  }
+  const sentBefore = planRequests.length;
+  assert.equal(await drawnClock(), 0, "the clock starts at the departure");
+  // Drag the slider's thumb by clicking its track at 60 %.
+  const box = await page.locator("#time").boundingBox();
+  await page.mouse.click(box.x + 0.6 * box.width, box.y + box.height / 2);
+  const tau = await drawnClock();
+  const timed = await timedResults();
+  const t1 = Math.max(...Object.values(timed).map((p) => p.at(-1).t));
+  assert.ok(tau > 0.4 * t1 && tau < 0.8 * t1, `the click set the clock to ${tau} of ${t1} s`);
+  await assertDrawnAtClock("still scene");
+  await assertScene([DEFAULT, { x: 2.2, y: -6, radius: 1.4, danger: 0.35 }, { x: -3.2, y: 5.5, radius: 0.8, danger: 1 }], "still obstacles stay put");
+  await page.waitForTimeout(300);
+  assert.equal(planRequests.length, sentBefore, "moving the clock does not replan");
+  // The keys step it; End and Home go to the last arrival and the departure.
+  await page.focus("#time");
+  await page.keyboard.press("ArrowRight");
+  near(await drawnClock(), tau + 0.05, 0.026, "ArrowRight steps the clock");
+  await page.keyboard.press("End");
+  near(await drawnClock(), t1, 0.05, "End: the last arrival");
+  await assertDrawnAtClock("clock at the end");
+  await page.keyboard.press("Home");
+  assert.equal(await drawnClock(), 0);
+  for (const c of Object.keys(timed)) {
+    assert.equal(Number(await page.getAttribute(`#walker-${c}`, "cy")), 12, `at the departure the ${c} walker is on the start line`);
+  }
+  await page.focus("body");
+});
+
+test("a typed velocity is sent, the obstacle drawn at centre + clock × velocity with its trace, and bad values show the API's 422", async () => {
+  while ((await state()).obstacles.length > 0) {
+    await page.click("#obstacle-table tr[data-obstacle-row='0']");
+    await page.keyboard.press("Delete");
+  }
+  await page.uncheck("#show-sfm-path");
+  await clickEmpty(3, 0);
+  assert.equal((await state()).selected, 0);
+  // The velocity first (a still centre must be in the corridor, a moving one need not be).
+  await setNumber("obstacle-vx", CYCLIST.vx);
+  assert.deepEqual(lastPlan().obstacles[0].velocity, { x: -4, y: 0 }, "the typed velocity is sent");
+  await setNumber("obstacle-x", CYCLIST.x);
+  await setNumber("obstacle-y", CYCLIST.y);
+  await setNumber("danger", CYCLIST.danger);
+  const s = await state();
+  assert.deepEqual(s.obstacles[0], CYCLIST, "the page's obstacle");
+  assert.deepEqual(lastPlan("optimizer").obstacles, [{ x: 34.34, y: 0, radius: 1, danger: 0.9, velocity: { x: -4, y: 0 } }]);
+  assert.equal(lastPlan("optimizer").depart_s, undefined, "a departure at 0 is not sent");
+  assert.match(await page.textContent("#obstacle-table tr[data-obstacle-row='0'] [data-velocity-cell]"), /-4\.0, 0\.0/);
+  assert.match(await page.textContent("#speed-out"), /4\.00 m\/s/);
+  assert.ok(await page.isHidden("#errors") || (await page.locator('#errors [data-source="policy"]').count()) === 1,
+            await page.textContent("#errors"));
+  const policyError = await page.locator('#errors [data-source="policy"]').count() ? await page.textContent('#errors [data-source="policy"]') : null;
+  if (policyError) {
+    // A model that does not read velocities refuses the scene and points at the optimiser (§10.4).
+    assert.match(policyError, /\/obstacles\/0\/velocity/);
+    assert.match(policyError, /optimizer/);
+  }
+  // At the departure the cyclist is far off to the right; later it crosses the corridor.
+  await assertDrawnAtClock("the cyclist at the departure");
+  const tau = await setClock(6.05);
+  near(tau, 6.05, 1e-9, "the slider's clock");
+  near(Number(await page.getAttribute("#obstacles [data-obstacle='0'] circle", "cx")), 34.34 - 4 * 6.05, 1e-9, "the cyclist at 6.05 s");
+  await assertDrawnAtClock("the cyclist in the corridor");
+  // The selection ring, the number and the arrow (1 s of travel) go with it.
+  near(Number(await page.getAttribute("#selection-ring", "cx")), 34.34 - 4 * tau, 1e-9, "the ring follows the drawn obstacle");
+  near(Number(await page.getAttribute("#obstacle-labels text", "x")), 34.34 - 4 * tau, 1e-9, "its number too");
+  const arrow = page.locator("#velocities [data-velocity-group='0'] .arrow");
+  near(Number(await arrow.getAttribute("x2")) - Number(await arrow.getAttribute("x1")), -4, 1e-9, "the arrow is 1 s of travel");
+  near(Number(await page.getAttribute("[data-velocity='0']", "cx")), 34.34 - 4 * (tau + 1), 1e-9, "its knob at the arrow's tip");
+
+  // Too fast: the API's problem is shown, naming the field, and the page keeps working.
+  await setNumber("obstacle-vx", 20);
+  assert.ok(await page.isVisible("#errors"));
+  const text = await page.textContent('#errors [data-source="optimizer"]');
+  assert.match(text, /422/);
+  assert.match(text, /\/obstacles\/0\/velocity/);
+  assert.match(text, /at most 15 m\/s/);
+  assert.equal((await pointsOf("path-optimizer")).length, 0, "no stale path");
+  assert.equal(await page.getAttribute("#walker-optimizer", "visibility"), "hidden", "no walker without a path");
+  // A half-typed number goes out as null: the API names that component.
+  await redraw(() => page.fill("#obstacle-vy", ""));
+  assert.match(await page.textContent('#errors [data-source="optimizer"]'), /\/obstacles\/0\/velocity\/y/);
+  await redraw(() => page.fill("#obstacle-vy", "0"));
+  await setNumber("obstacle-vx", -4);
+  assert.equal((await pointsOf("path-optimizer")).length, 12, "planned again");
+  assert.equal(await page.locator('#errors [data-source="optimizer"]').count(), 0);
+  // Back to still: no velocity is sent (and a still centre must be in the corridor again).
+  await setNumber("obstacle-vx", 0);
+  assert.equal(lastPlan().obstacles[0].velocity, undefined, "velocity zero is not sent");
+  assert.match(await page.textContent('#errors [data-source="optimizer"]'), /\/obstacles\/0\/x/);
+  await setNumber("obstacle-vx", -4);
+  assert.deepEqual((await state()).obstacles[0], CYCLIST);
+  assert.equal(await page.locator('#errors [data-source="optimizer"]').count(), 0);
+});
+
+test("dragging a velocity arrow out of an obstacle's centre gives it a velocity; dragging the obstacle moves where it is at the clock", async () => {
+  await page.focus("#time");
+  await page.keyboard.press("Home");
+  assert.equal(await drawnClock(), 0);
+  await clickEmpty(-1.8, 5);
+  const i = 1;
+  assert.equal((await state()).selected, i);
+  // The selected still obstacle has a knob beside it: drag it to 1 m below its centre, an arrow of 1 s.
+  const knob = page.locator(`[data-velocity='${i}']`);
+  assert.ok(await knob.isVisible(), "the selected still obstacle shows a velocity knob");
+  assert.match(await knob.getAttribute("class"), /still/);
+  const o = (await state()).obstacles[i];
+  const from = await toScreen(Number(await knob.getAttribute("cx")), -Number(await knob.getAttribute("cy")));
+  const to = await toScreen(o.x, o.y - 1);
+  await redraw(async () => {
+    await page.mouse.move(from.x, from.y);
+    await page.mouse.down();
+    await page.mouse.move(to.x, to.y, { steps: 8 });
+    await page.mouse.up();
+  });
+  let s = await state();
+  assert.equal(s.selected, i);
+  assert.deepEqual([s.obstacles[i].vx, s.obstacles[i].vy], [0, -1], "the arrow's 1 s of travel is the velocity (0.1 m/s steps)");
+  near(s.obstacles[i].x, o.x, 1e-9, "the centre stays");
+  near(s.obstacles[i].y, o.y, 1e-9, "the centre stays");
+  assert.deepEqual(lastPlan().obstacles[i].velocity, { x: 0, y: -1 }, "the dragged velocity is sent");
+  assert.equal(await page.inputValue("#obstacle-vy"), "-1", "the typed fields show it");
+  near(Number(await knob.getAttribute("cy")), -(o.y - 1), 1e-9, "the knob at the arrow's tip");
+
+  // At a later clock, dragging the obstacle moves where it is drawn then: its clock-0 centre follows.
+  const tau = await setClock(4);
+  const at = { x: o.x, y: o.y - tau };
+  const start = await toScreen(at.x, at.y);
+  const [dx, dy] = [40, -30]; // pixels: +x, and up the screen (+y)
+  const m = await metresPerPixel();
+  await redraw(async () => {
+    await page.mouse.move(start.x, start.y);
+    await page.mouse.down();
+    await page.mouse.move(start.x + dx, start.y + dy, { steps: 5 });
+    await page.mouse.up();
+  });
+  s = await state();
+  near(s.obstacles[i].x + tau * s.obstacles[i].vx, at.x + dx * m, 0.02, "drawn where it was dropped");
+  near(s.obstacles[i].y + tau * s.obstacles[i].vy, at.y - dy * m, 0.02, "drawn where it was dropped");
+  near(s.obstacles[i].y, at.y - dy * m + tau, 0.02, "its clock-0 centre is that less 4 s of travel");
+  assert.deepEqual([s.obstacles[i].vx, s.obstacles[i].vy], [0, -1], "a move keeps the velocity");
+  await assertDrawnAtClock("after the drag");
+
+  // Shift-drag from the centre pulls out an arrow too; dragged back to the centre, the obstacle stops.
+  const here = await toScreen(s.obstacles[i].x, s.obstacles[i].y - tau);
+  await page.keyboard.down("Shift");
+  await redraw(async () => {
+    await page.mouse.move(here.x, here.y);
+    await page.mouse.down();
+    await page.mouse.move(here.x + 50, here.y, { steps: 4 });
+    await page.mouse.move(here.x + 1, here.y + 1, { steps: 4 });
+    await page.mouse.up();
+  });
+  await page.keyboard.up("Shift");
+  s = await state();
+  assert.deepEqual([s.obstacles[i].vx, s.obstacles[i].vy], [0, 0], "dragged back to its centre, it stands still");
+  near(s.obstacles[i].y, at.y - dy * m, 0.03, "where it was drawn");
+  assert.equal(lastPlan().obstacles[i].velocity, undefined);
+  // The oncoming walker of the crossing scene, typed.
+  for (const [id, v] of [["obstacle-vy", ONCOMING.vy], ["obstacle-x", ONCOMING.x], ["obstacle-y", ONCOMING.y], ["radius", ONCOMING.radius], ["danger", ONCOMING.danger]]) {
+    await setNumber(id, v);
+  }
+  s = await state();
+  assert.deepEqual(s.obstacles, [CYCLIST, ONCOMING]);
+  assert.deepEqual(lastPlan("optimizer").obstacles, [
+    { x: 34.34, y: 0, radius: 1, danger: 0.9, velocity: { x: -4, y: 0 } },
+    { x: -1.8, y: 19.4, radius: 0.8, danger: 0.7, velocity: { x: 0, y: -1 } },
+  ]);
+  assert.equal(await page.locator('#errors [data-source="optimizer"]').count(), 0);
+  await assertDrawnAtClock("the crossing scene");
+});
+
+test("the clearance table gives the clearance in space and time: from where each obstacle is when the walker gets there", async () => {
+  assert.match(await page.textContent("#obstacle-table caption"), /in space and time/);
+  const res = await page.evaluate(() => JSON.parse(JSON.stringify(results)));
+  const planners = ["policy", "optimizer", "sfm"].filter((c) => res[c]);
+  await assertClearances(planners);
+  const s = await state();
+  // The planners' path times are the metrics' sample times at the nodes (§10.4); the SFM's are its own walk's.
+  for (const c of planners.filter((c) => c !== "sfm")) {
+    const path = res[c].path;
+    for (const [i, o] of s.obstacles.entries()) {
+      // The samples include the 12 nodes, each reached at its t: the clearance is at most the nodes' own.
+      const atNodes = Math.min(...path.map((p) => Math.hypot(p.x - (o.x + p.t * o.vx), p.y - (o.y + p.t * o.vy)) - o.radius));
+      const still = Math.min(...path.map((p) => Math.hypot(p.x - o.x, p.y - o.y) - o.radius));
+      const shown = res[c].metrics.obstacle_clearances_m[i];
+      assert.ok(shown <= atNodes + 1e-9, `${c}, obstacle ${i}: ${shown} ≤ ${atNodes} (space and time at the nodes)`);
+      if (i === 0) assert.ok(Math.abs(shown - still) > 1, `${c}: not the clearance from the cyclist's clock-0 centre (${still})`);
+    }
+  }
+});
+
+test("the departure time is sent as depart_s and shifts every t; the clock runs from it; a bad one shows the API's 422", async () => {
+  await setNumber("depart", 3);
+  assert.equal(lastPlan("optimizer").depart_s, 3);
+  const timed = await timedResults();
+  for (const [c, pts] of Object.entries(timed)) near(pts[0].t, 3, 1e-9, `${c} leaves at 3 s`);
+  assert.equal(await page.getAttribute("#time", "min"), "3", "the slider starts at the departure");
+  assert.ok((await drawnClock()) >= 3);
+  const walk = await page.locator('#breakdown [data-metric="walking_time_s"] td').allTextContents();
+  const opt = timed.optimizer;
+  assert.ok(walk.includes((opt.at(-1).t - 3).toFixed(1)), `walking time is arrival less departure: ${walk}`);
+  await setClock(3);
+  await assertDrawnAtClock("at the departure of 3 s");
+  assert.equal(Number(await page.getAttribute("#walker-optimizer", "cy")), 12, "on the start line at its departure");
+  await setClock(9.5);
+  await assertDrawnAtClock("at 9.5 s");
+  // Out of range: the API's problem, naming /depart_s.
+  await setNumber("depart", -1);
+  const text = await page.textContent('#errors [data-source="optimizer"]');
+  assert.match(text, /\/depart_s/);
+  assert.match(text, /422/);
+  assert.equal((await pointsOf("path-optimizer")).length, 0);
+  // Back to 0: not sent.
+  await setNumber("depart", 0);
+  assert.equal(lastPlan("optimizer").depart_s, undefined, "a departure at 0 is not sent");
+  assert.equal(await page.locator('#errors [data-source="optimizer"]').count(), 0);
+  assert.equal(await page.getAttribute("#time", "min"), "0");
+});
+
+test("play runs the clock to the last arrival, the walkers and obstacles moving with it; the crossing scene is saved as a screenshot", async () => {
+  await page.focus("#time");
+  await page.keyboard.press("Home");
+  const sentBefore = planRequests.length;
+  await page.selectOption("#play-speed", "4");
+  await page.click("#play");
+  assert.equal(await page.getAttribute("body", "data-playing"), "true");
+  assert.equal(await page.textContent("#play"), "Pause");
+  await page.waitForFunction(() => Number(document.getElementById("scene").dataset.time) > 2, null, { timeout: 10_000 });
+  // One frame's drawing, read at once: the cyclist and the walker agree with the clock.
+  const frame = await page.evaluate(() => ({
+    tau: Number(document.getElementById("scene").dataset.time),
+    cx: Number(document.querySelector("#obstacles [data-obstacle='0'] circle").getAttribute("cx")),
+    walker: Number(document.getElementById("walker-optimizer").getAttribute("cy")),
+  }));
+  near(frame.cx, CYCLIST.x + frame.tau * CYCLIST.vx, 1e-9, `the cyclist at ${frame.tau} s while playing`);
+  near(frame.walker, -walkerOn((await timedResults()).optimizer, frame.tau).y, 1e-9, "the walker while playing");
+  await page.click("#play");
+  assert.equal(await page.getAttribute("body", "data-playing"), "false");
+  const paused = await drawnClock();
+  await page.waitForTimeout(300);
+  assert.equal(await drawnClock(), paused, "paused");
+  await assertDrawnAtClock("paused");
+  // Played to the end, it stops at the last arrival.
+  await page.click("#play");
+  await page.waitForFunction(() => document.body.dataset.playing === "false", null, { timeout: 30_000 });
+  const timed = await timedResults();
+  const t1 = Math.max(...Object.values(timed).map((p) => p.at(-1).t));
+  near(await drawnClock(), t1, 1e-9, "stopped at the last arrival");
+  await assertDrawnAtClock("at the end of play");
+  assert.equal(planRequests.length, sentBefore, "playing does not replan");
+
+  // The screenshot: the moment the cyclist crosses the optimiser's path, the walker behind it.
+  const opt = timed.optimizer;
+  const k = opt.findIndex((p) => p.y >= 0);
+  const crossX = opt[k].x; // the optimiser's path where it crosses the cyclist's line y = 0
+  const meet = (crossX - CYCLIST.x) / CYCLIST.vx;
+  await page.keyboard.press("Escape");
+  const tau = await setClock(meet);
+  await assertDrawnAtClock("the screenshot");
+  const walker = walkerOn(opt, tau);
+  console.log(`# crossing: the cyclist crosses the optimiser's path at ${tau.toFixed(2)} s; the optimiser's walker is then at y ${walker.y.toFixed(2)} m, reaching y = 0 at ${opt[k].t.toFixed(2)} s`);
+  await page.focus("body");
+  mkdirSync(dirname(MOVING_SCREENSHOT), { recursive: true });
+  await page.screenshot({ path: MOVING_SCREENSHOT });
+  console.log(`# screenshot: ${MOVING_SCREENSHOT}`);
   const unexpected = consoleErrors.filter((e) => !EXPECTED.test(e));
   assert.deepEqual(unexpected, []);
 });
