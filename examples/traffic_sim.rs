@@ -1,18 +1,25 @@
 //! A traffic simulation as an integrator would drive pedplan: a stream of
 //! pedestrians enters a corridor placed in the simulator's own world (at an
-//! angle, docs/model.md §10) with three obstacles of different danger; every
-//! simulation tick the new arrivals are planned in one `POST /v1/plan/batch`
-//! in the world frame, and every walker then advances along its planned
-//! 12-point path by the path's own times `t` (its personality's `speed_mps`).
-//! All positions are world positions, written to a CSV, one row per walker
-//! per tick.
+//! angle, docs/model.md §10) with three obstacles of different danger, and a
+//! stream of cyclists crosses it (docs/model.md §10.4); every simulation tick
+//! the new arrivals are planned in one `POST /v1/plan/batch` in the world
+//! frame, each told the cyclists where they are now with their world
+//! velocities (the tick is clock 0 of its queries), and every walker then
+//! advances along its planned 12-point path by the path's own times `t` (its
+//! personality's `speed_mps`). All positions are world positions, written to
+//! a CSV, one row per walker and per cyclist per tick.
+//!
+//! `--planner auto` (the default) plans with the policy when the server's
+//! default model reads motion and a query's counting obstacles fit it, else
+//! with the optimiser; `--cyclist-every-s 0` sends still scenes only.
 //!
 //! ```text
 //! pedplan serve &                       # on 127.0.0.1:8080 with models/
 //! cargo run --example traffic_sim -- --url http://127.0.0.1:8080 --ticks 120 --out trajectories.csv
 //! ```
 //!
-//! CSV columns: `tick,t_s,walker,preset,x_m,y_m,done`.
+//! CSV columns: `tick,t_s,walker,preset,x_m,y_m,done` (a cyclist's `walker`
+//! is `cyclist-<k>`, its `preset` `cyclist`).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -36,9 +43,12 @@ struct Args {
     /// Mean new pedestrians per tick.
     #[arg(long, default_value_t = 3.0)]
     arrivals_per_tick: f64,
-    /// `policy` or `optimizer`.
-    #[arg(long, default_value = "policy")]
+    /// `auto`, `policy` or `optimizer`.
+    #[arg(long, default_value = "auto")]
     planner: String,
+    /// Seconds between two cyclists crossing the corridor (0: none).
+    #[arg(long, default_value_t = 4.0)]
+    cyclist_every_s: f64,
     /// Output CSV.
     #[arg(long, default_value = "trajectories.csv")]
     out: PathBuf,
@@ -90,6 +100,58 @@ impl Walker {
     }
 }
 
+/// The cyclists: crossing the corridor along its line `y = CYCLIST_Y_M`
+/// from `x = CYCLIST_FROM_M` to `-CYCLIST_FROM_M` at `CYCLIST_SPEED_MPS`,
+/// felt radius and danger as given.
+const CYCLIST_Y_M: f64 = 2.0;
+const CYCLIST_FROM_M: f64 = 30.0;
+const CYCLIST_SPEED_MPS: f64 = 4.5;
+const CYCLIST_RADIUS_M: f64 = 1.5;
+const CYCLIST_DANGER: f64 = 0.9;
+
+/// The cyclists on the road at `t_s`: `(k, corridor x)` of each.
+fn cyclists_at(every_s: f64, t_s: f64) -> Vec<(usize, f64)> {
+    if every_s <= 0.0 {
+        return Vec::new();
+    }
+    let crossing_s = 2.0 * CYCLIST_FROM_M / CYCLIST_SPEED_MPS;
+    let first = ((t_s - crossing_s) / every_s).ceil().max(0.0) as usize;
+    let last = (t_s / every_s).floor() as usize;
+    (first..=last)
+        .map(|k| {
+            (
+                k,
+                CYCLIST_FROM_M - (t_s - k as f64 * every_s) * CYCLIST_SPEED_MPS,
+            )
+        })
+        .collect()
+}
+
+/// The world vector of a corridor-frame vector (rotation alone).
+fn to_world_vector(heading_deg: f64, (x, y): (f64, f64)) -> (f64, f64) {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    (x * s + y * c, -x * c + y * s)
+}
+
+/// Whether the default model reads motion, and how many obstacles it takes.
+async fn default_model(client: &reqwest::Client, url: &str) -> anyhow::Result<(bool, usize)> {
+    let models: Value = client
+        .get(format!("{url}/v1/models"))
+        .send()
+        .await?
+        .json()
+        .await?;
+    let card = models["models"]
+        .as_array()
+        .and_then(|m| m.iter().find(|m| m["id"] == models["default_model"]))
+        .map(|m| m["card"].clone())
+        .unwrap_or(Value::Null);
+    Ok((
+        card["moving_obstacles"].as_bool().unwrap_or(false),
+        card["max_obstacles"].as_u64().unwrap_or(0) as usize,
+    ))
+}
+
 const PRESETS: [&str; 5] = [
     "default",
     "law_abiding",
@@ -118,6 +180,8 @@ async fn main() -> anyhow::Result<()> {
         json!({"x": x, "y": y, "radius": radius, "danger": danger})
     })
     .collect();
+    let (reads_motion, max_obstacles) = default_model(&client, &args.url).await?;
+    let w_cyclist = to_world_vector(args.heading_deg, (-CYCLIST_SPEED_MPS, 0.0));
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&args.out)?);
     writeln!(csv, "tick,t_s,walker,preset,x_m,y_m,done")?;
     let mut walkers: Vec<Walker> = Vec::new();
@@ -128,6 +192,21 @@ async fn main() -> anyhow::Result<()> {
         let n = (0..10)
             .filter(|_| rng.random_bool((args.arrivals_per_tick / 10.0).min(1.0)))
             .count();
+        let t_s = tick as f64 * args.tick_s;
+        let cyclists = cyclists_at(args.cyclist_every_s, t_s);
+        // This tick is clock 0 of its queries: each cyclist where it is now.
+        let mut scene_obstacles = obstacles.clone();
+        scene_obstacles.extend(cyclists.iter().map(|(_, cx)| {
+            let (x, y) = world((*cx, CYCLIST_Y_M));
+            json!({"x": x, "y": y, "radius": CYCLIST_RADIUS_M, "danger": CYCLIST_DANGER,
+                   "velocity": {"x": w_cyclist.0, "y": w_cyclist.1}})
+        }));
+        let planner = match args.planner.as_str() {
+            "auto" if reads_motion && scene_obstacles.len() <= max_obstacles => "policy",
+            "auto" if cyclists.is_empty() && scene_obstacles.len() <= max_obstacles => "policy",
+            "auto" => "optimizer",
+            other => other,
+        };
         if n > 0 {
             let presets: Vec<&'static str> = (0..n)
                 .map(|_| PRESETS[rng.random_range(0..PRESETS.len())])
@@ -138,7 +217,7 @@ async fn main() -> anyhow::Result<()> {
                     let (sx, sy) = world((rng.random_range(-4.5..4.5), -12.0));
                     let (gx, gy) = world((rng.random_range(-4.5..4.5), 10.0));
                     json!({"frame": frame, "start": {"x": sx, "y": sy}, "goal": {"x": gx, "y": gy},
-                           "obstacles": obstacles, "personality": {"preset": preset}, "planner": args.planner})
+                           "obstacles": scene_obstacles, "personality": {"preset": preset}, "planner": planner})
                 })
                 .collect();
             let response = client
@@ -173,8 +252,11 @@ async fn main() -> anyhow::Result<()> {
                 planned += 1;
             }
         }
+        for (k, cx) in &cyclists {
+            let (x, y) = world((*cx, CYCLIST_Y_M));
+            writeln!(csv, "{tick},{t_s:.2},cyclist-{k},cyclist,{x:.4},{y:.4},0")?;
+        }
         // Move and record everyone; walkers that arrived are written once more and dropped.
-        let t_s = tick as f64 * args.tick_s;
         walkers.retain_mut(|w| {
             let (x, y) = w.position();
             let done = w.done();
