@@ -79,10 +79,16 @@ const SLOT_LAYOUT: [&str; SLOT_DIM] = [
 
 /// Names of the observation's entries, in order (written to model cards).
 pub fn obs_layout() -> Vec<String> {
+    layout_of(&SLOT_LAYOUT)
+}
+
+/// The entries' names of a layout whose slots hold `slot` (v3 and v4 share
+/// the start and goal before the slots and the weight ratios after them).
+pub(super) fn layout_of(slot: &[&str]) -> Vec<String> {
     let mut names = vec!["start_x/5".to_string(), "goal_x/5".to_string()];
-    for slot in 0..OBS_SLOTS {
-        for f in SLOT_LAYOUT {
-            names.push(format!("obstacle slot {slot} (by y): {f}"));
+    for k in 0..OBS_SLOTS {
+        for f in slot {
+            names.push(format!("obstacle slot {k} (by y): {f}"));
         }
     }
     for key in PerComponent::KEYS.without_shortest_path() {
@@ -104,17 +110,16 @@ pub fn counting_obstacles(
     scene: &Scene,
     rho_obstacle: f64,
 ) -> ([(Obstacle, Sighting); MAX_OBSTACLES], usize) {
-    let none = Obstacle {
-        center: Point::new(0.0, 0.0),
-        radius_m: 1.0,
-        danger: 0.0,
-        velocity: crate::scene::Velocity::zeros(),
+    let (list, n) = crate::reward::counting_obstacle_array(scene, rho_obstacle);
+    // Only the counting obstacles are sighted; the slots past them stay unseen.
+    let unseen = Sighting {
+        center: Point::origin(),
+        offset: Vector::zeros(),
+        per_metre: Vector::zeros(),
     };
-    let mut out = [(none, Sighting::of(scene, &none)); MAX_OBSTACLES];
-    let mut n = 0;
-    for o in crate::reward::counting_obstacles(scene, rho_obstacle) {
-        out[n] = (*o, Sighting::of(scene, o));
-        n += 1;
+    let mut out = list.map(|o| (o, unseen));
+    for (o, seen) in out[..n].iter_mut() {
+        *seen = Sighting::of(scene, o);
     }
     // A stable sort keeps the client's order among equal (y, x).
     out[..n].sort_by(|(_, a), (_, b)| {

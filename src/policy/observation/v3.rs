@@ -6,7 +6,6 @@
 //! the obstacles it sees stand still and are slotted by centre `y`, then `x`.
 
 use super::{SLOT_BASE, obstacle_gate, straight_x};
-use crate::components::PerComponent;
 use crate::scene::{Obstacle, Scene, WALL_X_M};
 
 /// Its version string.
@@ -32,16 +31,7 @@ const SLOT_LAYOUT: [&str; SLOT_DIM] = [
 
 /// Names of its entries, in order (as v3 cards list them).
 pub fn layout() -> Vec<String> {
-    let mut names = vec!["start_x/5".to_string(), "goal_x/5".to_string()];
-    for slot in 0..super::OBS_SLOTS {
-        for f in SLOT_LAYOUT {
-            names.push(format!("obstacle slot {slot} (by y): {f}"));
-        }
-    }
-    for key in PerComponent::KEYS.without_shortest_path() {
-        names.push(format!("rho_{key}/2"));
-    }
-    names
+    super::layout_of(&SLOT_LAYOUT)
 }
 
 /// One obstacle's slot.
