@@ -2,8 +2,9 @@
 //! regret and collisions by scene kind and personality.
 //!
 //! `cargo run --release --example regret_breakdown -- models/default.onnx [queries]`
-//! (`PROBE_SEED=<n>` draws the held-out queries with another seed).
-use pedplan::eval::{HELD_OUT_SEED, held_out_set, optimum_paths};
+//! (`PROBE_SEED=<n>` draws the held-out queries with another seed;
+//! `PROBE_MOVING=1` takes the held-out set with moving obstacles).
+use pedplan::eval::{HELD_OUT_SEED, held_out_moving_set, held_out_set, optimum_paths};
 use pedplan::path::{Path, straight_free_nodes};
 use pedplan::plan::PolicyPlanner;
 use pedplan::reward::{evaluate, total_reward};
@@ -16,7 +17,11 @@ fn main() -> anyhow::Result<()> {
     let seed = std::env::var("PROBE_SEED")
         .ok()
         .map_or(HELD_OUT_SEED, |s| s.parse().unwrap());
-    let queries = held_out_set(n, seed, &card.weight_ranges);
+    let queries = if std::env::var_os("PROBE_MOVING").is_some() {
+        held_out_moving_set(n, seed, &card.weight_ranges)
+    } else {
+        held_out_set(n, seed, &card.weight_ranges)
+    };
     let pol = runtime.plan(Some(&id), &queries)?.1;
     let opt = optimum_paths(&queries, &pol);
     // group -> (count, sum regret, sum best gain, collisions, dangerous)
@@ -38,11 +43,22 @@ fn main() -> anyhow::Result<()> {
         let coll = avoidable.iter().any(|&k| m.obstacle_clearances_m[k] < 0.0);
         if coll {
             let rho = pedplan::policy::observation::weight_ratios(&p.weights).unwrap();
+            let round = |v: &[f64]| {
+                v.iter()
+                    .map(|x| (x * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>()
+            };
             println!(
-                "COLL #{i} clearances {:?} opt clearances {:?} dangers {:?} rho_obs {:.2} regret {:.4}",
-                m.obstacle_clearances_m,
-                mo.obstacle_clearances_m,
+                "COLL #{i} clearances {:?} opt clearances {:?} dangers {:?} speeds {:?} rho_obs {:.2} regret {:.4}",
+                round(&m.obstacle_clearances_m),
+                round(&mo.obstacle_clearances_m),
                 s.obstacles().iter().map(|o| o.danger).collect::<Vec<_>>(),
+                round(
+                    &s.obstacles()
+                        .iter()
+                        .map(|o| o.velocity.norm())
+                        .collect::<Vec<_>>()
+                ),
                 rho[4],
                 ro - r
             );

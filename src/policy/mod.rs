@@ -17,6 +17,7 @@
 //! - [`testing`] — seeded random models for tests and benchmarks.
 
 pub mod card;
+pub mod compose;
 pub mod graph;
 pub mod observation;
 pub mod onnx;

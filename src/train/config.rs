@@ -106,6 +106,18 @@ pub struct PpoConfig {
     pub weight_ranges: WeightRanges,
     /// Worker threads for rewards and rollouts (0: all cores).
     pub threads: usize,
+    /// A trained policy (`.onnx`) whose actor the run starts from instead of
+    /// drawn weights (`super::warm_start`): same hidden widths, candidates
+    /// and offset scale; a `pedplan-obs-v3` policy is widened to read motion.
+    /// A relative path is read from the working directory.
+    #[serde(default)]
+    pub init_from: Option<std::path::PathBuf>,
+    /// A trained policy (`.onnx`) that the exported model carries beside
+    /// the trained network (`crate::policy::compose::side_by_side`): its
+    /// candidates first, then the network's, every one scored by the exact
+    /// reward. Same hidden depth, prior and offset scale; v3 is widened.
+    #[serde(default)]
+    pub companion: Option<std::path::PathBuf>,
 }
 
 /// The baseline of the advantage `A = R - b`.
@@ -183,6 +195,8 @@ impl PpoConfig {
             default_ratio_probability: 0.2,
             weight_ranges: default_weight_ranges(),
             threads: 0,
+            init_from: None,
+            companion: None,
         }
     }
 

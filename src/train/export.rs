@@ -8,22 +8,31 @@ use anyhow::Result;
 use super::config::PpoConfig;
 use super::ppo::Trained;
 use crate::policy::card::{ModelCard, RewardCurve, RewardPoint, TrainingInfo};
+use crate::policy::compose::{side_by_side, widened};
+use crate::policy::graph::PolicyGraph;
 use crate::policy::onnx::write_model;
 
 /// At most this many points of the reward curve go into the card (the CSV
 /// beside it holds every update).
 const CARD_CURVE_POINTS: usize = 100;
 
-/// Writes the model and its card; returns the card as written.
+/// Writes the model and its card; returns the card as written. With a
+/// `companion` (the config's), the model answers its candidates first, then
+/// the trained network's.
 pub fn export(
     dir: &FsPath,
     id: &str,
     config: &PpoConfig,
     trained: &Trained,
+    companion: Option<&PolicyGraph>,
     curve_file: &str,
     created_by: &str,
 ) -> Result<ModelCard> {
-    let graph = trained.model.to_graph()?;
+    let mut graph = trained.model.to_graph()?;
+    if let Some(first) = companion {
+        let first = widened(first).map_err(|e| anyhow::anyhow!("companion: {e}"))?;
+        graph = side_by_side(&first, &graph).map_err(|e| anyhow::anyhow!("companion: {e}"))?;
+    }
     let steps = trained.log.last().map_or(0, |r| r.global_step) as u64;
     let mut card = ModelCard::new(
         config.weight_ranges,

@@ -48,6 +48,8 @@ pub mod mixture;
 pub mod network;
 #[cfg(feature = "train")]
 pub mod ppo;
+#[cfg(feature = "train")]
+pub mod warm_start;
 
 #[cfg(feature = "train")]
 use std::path::Path as FsPath;
@@ -222,6 +224,23 @@ pub fn run_cli(args: &TrainArgs) -> Result<()> {
     train_and_export(&job)
 }
 
+/// The policy a config's `setting` (`init_from`, `companion`) names, read
+/// from its ONNX file.
+#[cfg(feature = "train")]
+fn read_policy(
+    setting: &str,
+    path: Option<&PathBuf>,
+) -> Result<Option<crate::policy::graph::PolicyGraph>> {
+    let Some(path) = path else {
+        return Ok(None);
+    };
+    let bytes = std::fs::read(path)
+        .with_context(|| format!("{setting}: reading the policy {}", path.display()))?;
+    let graph = crate::policy::onnx::graph_from_onnx(&bytes)
+        .map_err(|e| anyhow::anyhow!("{setting} {}: {e}", path.display()))?;
+    Ok(Some(graph))
+}
+
 #[cfg(feature = "train")]
 fn train_and_export(job: &TrainJob) -> Result<()> {
     run(job).map(|_| ())
@@ -258,7 +277,9 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
         .progress_chars("=> "),
     );
     let quiet_every = (derived.num_iterations / 10).max(1);
-    let trained = train(&job.config, |row| {
+    let start = read_policy("init_from", job.config.init_from.as_ref())?;
+    let companion = read_policy("companion", job.config.companion.as_ref())?;
+    let trained = ppo::train_from(&job.config, start.as_ref(), |row| {
         if !job.progress && row.iteration % quiet_every == 0 {
             eprintln!(
                 "step {:>9}  mean reward {:+.4}  det. {:+.4}  collisions {:.3}  std {:.3}  {:.0} steps/s",
@@ -295,6 +316,7 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
         &job.id,
         &job.config,
         &trained,
+        companion.as_ref(),
         &format!("{}.curve.csv", job.id),
         &std::env::args().collect::<Vec<_>>().join(" "),
     )?;

@@ -71,6 +71,23 @@ impl Mlp {
             .collect()
     }
 
+    /// Sets every layer to `layers` (row-major `[out][in]`, as [`Self::to_dense`]
+    /// gives them); refuses layers of other shapes.
+    fn set_from_dense(&self, layers: &[Dense]) -> Result<()> {
+        anyhow::ensure!(
+            layers.len() == self.layers.len(),
+            "expected {} layers",
+            self.layers.len()
+        );
+        for ((w, b), d) in self.layers.iter().zip(layers) {
+            let dev = w.as_tensor().device();
+            let weight = Tensor::from_vec(d.weight.clone(), (d.out_dim, d.in_dim), dev)?;
+            w.set(&weight.t()?.contiguous()?)?;
+            b.set(&Tensor::from_vec(d.bias.clone(), d.out_dim, dev)?)?;
+        }
+        Ok(())
+    }
+
     /// The layers as `PolicyGraph` dense layers (row-major `[out][in]`).
     fn to_dense(&self) -> Result<Vec<Dense>> {
         self.layers
@@ -180,6 +197,20 @@ impl ActorCritic {
             basis,
             device,
         })
+    }
+
+    /// Sets the actor to compute `graph`'s candidates ([`super::warm_start`]);
+    /// the critic and the log standard deviation stay as drawn.
+    pub fn warm_start(&self, graph: &PolicyGraph, config: &PpoConfig) -> Result<()> {
+        let layers = super::warm_start::actor_layers(
+            graph,
+            &config.hidden,
+            self.modes,
+            self.offset_scale_m,
+            &self.basis,
+        )
+        .map_err(anyhow::Error::msg)?;
+        self.actor.set_from_dense(&layers)
     }
 
     /// Every trainable variable, in the optimiser's order: the actor's

@@ -38,6 +38,7 @@ use super::env::{BatchEnv, SafetyMargin, SceneDistribution};
 use super::mixture::{SharedStd, SharedStdTensor, log_density_tensor};
 use super::network::{ActorCritic, squash};
 use crate::path::FREE_NODES;
+use crate::policy::graph::PolicyGraph;
 use crate::policy::observation::OBS_DIM;
 
 /// One row of the training log (the CSV beside the model).
@@ -116,8 +117,11 @@ struct Learner {
 impl Learner {
     /// A fresh network (weights drawn from `rng`) and Adam (`eps` 1e-5, no
     /// weight decay, as cleanrl).
-    fn new(config: &PpoConfig, rng: &mut impl Rng) -> Result<Self> {
+    fn new(config: &PpoConfig, start: Option<&PolicyGraph>, rng: &mut impl Rng) -> Result<Self> {
         let model = ActorCritic::new(config, rng)?;
+        if let Some(graph) = start {
+            model.warm_start(graph, config)?;
+        }
         let vars = model.vars();
         let optimizer = AdamW::new(
             vars.clone(),
@@ -174,11 +178,21 @@ fn worker_threads(threads: usize) -> usize {
 ///
 /// Each iteration is cleanrl's: anneal the learning rate, collect a rollout,
 /// compute the advantages, run the minibatch updates, log.
-pub fn train(config: &PpoConfig, mut progress: impl FnMut(&LogRow)) -> Result<Trained> {
+pub fn train(config: &PpoConfig, progress: impl FnMut(&LogRow)) -> Result<Trained> {
+    train_from(config, None, progress)
+}
+
+/// As [`train`], the actor starting from `start` (the policy of the
+/// config's `init_from`, read by the caller) when given.
+pub fn train_from(
+    config: &PpoConfig,
+    start: Option<&PolicyGraph>,
+    mut progress: impl FnMut(&LogRow),
+) -> Result<Trained> {
     let derived = config.derive().map_err(anyhow::Error::msg)?;
     let threads = worker_threads(config.threads);
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut learner = Learner::new(config, &mut rng)?;
+    let mut learner = Learner::new(config, start, &mut rng)?;
     let mut env = training_env(config, threads, rng.random());
     let mut reward_stats = RunningStats::default();
     let started = Instant::now();

@@ -51,7 +51,7 @@ pub const OBS_SLOTS: usize = 4;
 /// Features per obstacle slot.
 pub const SLOT_DIM: usize = 13;
 /// Where the slots begin.
-pub(super) const SLOT_BASE: usize = 2;
+pub const SLOT_BASE: usize = 2;
 /// Where the five weight ratios begin.
 const RHO_BASE: usize = SLOT_BASE + OBS_SLOTS * SLOT_DIM;
 /// Observation width `D`.

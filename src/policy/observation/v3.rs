@@ -11,7 +11,7 @@ use crate::scene::{Obstacle, Scene, WALL_X_M};
 /// Its version string.
 pub const VERSION: &str = "pedplan-obs-v3";
 /// Features per obstacle slot.
-const SLOT_DIM: usize = 9;
+pub const SLOT_DIM: usize = 9;
 /// Where the five weight ratios begin.
 const RHO_BASE: usize = SLOT_BASE + super::OBS_SLOTS * SLOT_DIM;
 /// Its width.
