@@ -13,7 +13,7 @@ use pedplan::train::{PpoConfig, TrainJob, run};
 fn small_config() -> PpoConfig {
     PpoConfig {
         seed: 7,
-        total_timesteps: 16 * 4096,
+        total_timesteps: 20 * 4096,
         learning_rate: 3e-3,
         anneal_lr: false,
         num_envs: 64,

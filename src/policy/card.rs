@@ -103,6 +103,14 @@ pub struct ActionSpec {
     /// exact reward is answered, the candidate itself when no repair beats it.
     #[serde(default)]
     pub repair: bool,
+    /// When set, a query none of whose obstacles that can change the reward
+    /// moves is answered from the first `still_candidates` candidates alone
+    /// (and their repairs): a model that carries a still-scene policy's
+    /// candidates first (`pedplan train`'s `companion`) answers still scenes
+    /// exactly as that policy does, and every candidate competes where
+    /// something moves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub still_candidates: Option<usize>,
     /// What the numbers mean.
     pub description: String,
 }
@@ -118,6 +126,7 @@ impl Default for ActionSpec {
             dim: FREE_NODES,
             candidates: 1,
             repair: false,
+            still_candidates: None,
             description: "deterministic action: x (metres, corridor frame, keep-left) of the free \
                           nodes P_1..P_10 at y = -10, -8, ..., 8, clipped to [-5, 5]; keep-right \
                           queries are mirrored x -> -x before and after"
@@ -251,6 +260,14 @@ impl ModelCard {
         if !(1..=64).contains(&self.action.candidates) {
             return Err(format!(
                 "action.candidates must lie in 1..=64; got {}",
+                self.action.candidates
+            ));
+        }
+        if let Some(m) = self.action.still_candidates
+            && !(1..=self.action.candidates).contains(&m)
+        {
+            return Err(format!(
+                "action.still_candidates must lie in 1..={} (the candidates); got {m}",
                 self.action.candidates
             ));
         }

@@ -48,6 +48,8 @@ pub fn export(
     // training is declared to plan them.
     card.moving_obstacles = config.moving_probability > 0.0;
     card.action.candidates = graph.candidate_count();
+    // The companion's candidates come first and answer still scenes alone.
+    card.action.still_candidates = companion.map(PolicyGraph::candidate_count);
     // The trainer's models are served with the repairs of docs/model.md §7.1:
     // its safety margin teaches a berth, the repairs the last centimetres.
     card.action.repair = true;

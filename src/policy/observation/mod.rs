@@ -57,10 +57,11 @@ const RHO_BASE: usize = SLOT_BASE + OBS_SLOTS * SLOT_DIM;
 /// Observation width `D`.
 pub const OBS_DIM: usize = RHO_BASE + 5;
 /// Names of one slot's features (`g` the slot's gate).
-/// `c` is the obstacle's centre when the straight-line walker comes nearest
-/// (clamped to [-15, 15] × [-24, 22]), `u = w/v` its velocity over the
-/// walking speed, `squash(u) = u / (1 + |u|/4)`, and `rel` the offset from
-/// that walker to `c` (each coordinate clamped to ±20 m).
+/// `c` is the obstacle's still image when the straight-line walker comes
+/// nearest ([`Sighting::image`]; a still obstacle's centre), clamped to
+/// [-15, 15] × [-24, 22]; `u = w/v` its velocity over the walking speed,
+/// `squash(u) = u / (1 + |u|/4)`, and `rel` the offset from that walker to
+/// the obstacle's centre then (each coordinate clamped to ±20 m).
 const SLOT_LAYOUT: [&str; SLOT_DIM] = [
     "g",
     "g * c_x/5",
@@ -114,6 +115,8 @@ pub fn counting_obstacles(
     // Only the counting obstacles are sighted; the slots past them stay unseen.
     let unseen = Sighting {
         center: Point::origin(),
+        image: Point::origin(),
+        out_of_reach: true,
         offset: Vector::zeros(),
         per_metre: Vector::zeros(),
     };
@@ -123,10 +126,9 @@ pub fn counting_obstacles(
     }
     // A stable sort keeps the client's order among equal (y, x).
     out[..n].sort_by(|(_, a), (_, b)| {
-        a.center
-            .y
-            .total_cmp(&b.center.y)
-            .then(a.center.x.total_cmp(&b.center.x))
+        (a.out_of_reach.cmp(&b.out_of_reach))
+            .then(a.image.y.total_cmp(&b.image.y))
+            .then(a.image.x.total_cmp(&b.image.x))
     });
     (out, n)
 }
@@ -138,6 +140,19 @@ pub fn counting_obstacles(
 pub struct Sighting {
     /// The obstacle's centre at that moment.
     pub center: Point,
+    /// Its still image: the point beside the walker then, on the obstacle's
+    /// side of the walk (the right when straight ahead or behind), as far
+    /// from the walker as the obstacle is. A still obstacle passed at that
+    /// place would come exactly as near; for a still obstacle it is the
+    /// centre itself. The slot's position entries read it, so a moving
+    /// obstacle that never comes near looks like a still one far beside the
+    /// path, not one on it. Held between the walls (where the policy's still
+    /// obstacles are).
+    pub image: Point,
+    /// Whether the image lies wholly beyond a wall: the obstacle never comes
+    /// near the walk, and its slot is left empty (after the others). Never
+    /// for a still obstacle.
+    pub out_of_reach: bool,
     /// The offset from the walker to that centre then.
     pub offset: Vector,
     /// The obstacle's velocity over the walking speed (`w/v`).
@@ -158,12 +173,28 @@ impl Sighting {
         let rel0 = at_departure - s;
         let rel_v = per_metre - (g - s) / length;
         let a = (-rel0.dot(&rel_v) / rel_v.norm_squared().max(1e-12)).clamp(0.0, length);
+        let (center, offset) = (at_departure + per_metre * a, rel0 + rel_v * a);
+        let image = if o.is_moving() {
+            still_image(center - offset, offset, (g - s) / length)
+        } else {
+            center
+        };
         Sighting {
-            center: at_departure + per_metre * a,
-            offset: rel0 + rel_v * a,
+            center,
+            image: Point::new(image.x.clamp(-WALL_X_M, WALL_X_M), image.y),
+            out_of_reach: o.is_moving() && image.x.abs() >= WALL_X_M + o.radius_m,
+            offset,
             per_metre,
         }
     }
+}
+
+/// The point `‖offset‖` from `walker`, square to the walk's direction `d`,
+/// on the side `offset` points to (the right of the walk when along it).
+fn still_image(walker: Point, offset: Vector, d: Vector) -> Point {
+    let right = Vector::new(d.y, -d.x);
+    let side = if right.dot(&offset) < 0.0 { -1.0 } else { 1.0 };
+    walker + right * (side * offset.norm())
 }
 
 /// How many obstacles of `scene` count for personality `p` (see [`counts`]).
@@ -344,8 +375,8 @@ fn slot_features(
 ) -> [f64; SLOT_DIM] {
     let g = obstacle_gate(ob.danger, rho_obstacle);
     let (cx, cy) = (
-        seen.center.x.clamp(-15.0, 15.0),
-        seen.center.y.clamp(-24.0, 22.0),
+        seen.image.x.clamp(-15.0, 15.0),
+        seen.image.y.clamp(-24.0, 22.0),
     );
     let u = seen.per_metre / (1.0 + seen.per_metre.norm() / 4.0);
     let rel = seen.offset.map(|d| d.clamp(-20.0, 20.0));
@@ -374,7 +405,10 @@ pub fn observe(scene: &Scene, rho: &[f64; 5]) -> [f32; OBS_DIM] {
     o[0] = scene.start().x / WALL_X_M;
     o[1] = scene.goal().x / WALL_X_M;
     let (slots, n) = counting_obstacles(scene, rho[4]);
-    for (slot, (ob, seen)) in slots[..n.min(OBS_SLOTS)].iter().enumerate() {
+    let shown = slots[..n.min(OBS_SLOTS)]
+        .iter()
+        .filter(|(_, seen)| !seen.out_of_reach);
+    for (slot, (ob, seen)) in shown.enumerate() {
         let b = SLOT_BASE + slot * SLOT_DIM;
         o[b..b + SLOT_DIM].copy_from_slice(&slot_features(scene, ob, seen, rho[4]));
     }
@@ -531,6 +565,35 @@ mod tests {
         let seen = Sighting::of(&timed(still, 3.0, 1.1), &still);
         assert_eq!(seen.center, still.center);
         assert!(seen.per_metre.norm() == 0.0 && seen.offset.x > 2.9);
+    }
+
+    #[test]
+    fn a_moving_obstacle_is_drawn_beside_the_walk_as_near_as_it_comes() {
+        // It passes 2 m ahead of the walker (from (-1, -12) at 1 m/s, leaving
+        // at 0), crossing y = 0 right to left: nearest when the walker is at
+        // y = -2, the obstacle 2 m ahead on the line. Its image stands 2 m to
+        // the walker's right then (the right when straight ahead).
+        let (s, g) = (Point::new(-1.0, -12.0), Point::new(-2.0, 10.0));
+        let d = (g - s) / (g - s).norm();
+        let walk_10 = s + d * 10.0;
+        let ahead = walk_10 + d * 2.0;
+        // At 10 s it is 2 m ahead of the walker, moving along x at 0.2 m/s.
+        let o = Obstacle::moving(ahead.x - 2.0, ahead.y, 1.0, 0.8, 0.2, 0.0).unwrap();
+        let seen = Sighting::of(&timed(o, 0.0, 1.0), &o);
+        let walker = seen.center - seen.offset;
+        let dist = seen.offset.norm();
+        assert!((seen.image - walker).norm() - dist < 1e-9);
+        assert!(
+            (seen.image - walker).dot(&d).abs() < 1e-9,
+            "square to the walk"
+        );
+        assert!(seen.image.x > walker.x && !seen.out_of_reach, "{seen:?}");
+        // One that never comes within 9 m lies beyond the wall: its slot is empty.
+        let gone = Obstacle::moving(-1.0, 0.0, 1.0, 0.9, 3.0, 0.0).unwrap();
+        let scene = timed(gone, 0.0, 1.34);
+        assert!(Sighting::of(&scene, &gone).out_of_reach);
+        let none = Scene::timed(-1.0, -2.0, &[], scene.clock(), "/obstacles", true).unwrap();
+        assert_eq!(observe(&scene, &[1.0; 5]), observe(&none, &[1.0; 5]));
     }
 
     #[test]

@@ -16,8 +16,10 @@ use crate::error::ValidationError;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
-use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
-use crate::policy::observation::{Encoded, Layout, counting_obstacle_count, decode, encode_as};
+use crate::policy::card::{ActionSpec, INPUT_NAME, OUTPUT_NAME};
+use crate::policy::observation::{
+    Encoded, Layout, counting_obstacle_count, decode, encode_as, weight_ratios,
+};
 use crate::scene::Scene;
 
 impl PolicyRuntime {
@@ -96,6 +98,22 @@ pub fn best_candidate(
     best_path(paths, scene, personality, repair)
 }
 
+/// How many of a query's candidates are scored: all of them, or the card's
+/// `still_candidates` when none of the obstacles that can change the
+/// reward moves.
+pub fn candidates_used(action: &ActionSpec, scene: &Scene, personality: &Personality) -> usize {
+    match action.still_candidates {
+        Some(m) if !moving_obstacle_counts(scene, personality) => m.min(action.candidates),
+        _ => action.candidates,
+    }
+}
+
+/// Whether an obstacle that can change the reward for `personality` moves.
+fn moving_obstacle_counts(scene: &Scene, personality: &Personality) -> bool {
+    let rho_obstacle = weight_ratios(&personality.weights).map_or(0.0, |r| r[4]);
+    crate::reward::counting_obstacles(scene, rho_obstacle).any(|o| o.is_moving())
+}
+
 /// Refuses a query with more obstacles that can change the reward than the
 /// model takes (its card's `max_obstacles`), pointing at the optimiser.
 pub fn check_obstacle_count(
@@ -172,11 +190,12 @@ impl PolicyRuntime {
             encoded.push(e);
         }
         let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
-        let k = entry.loaded.card.action.candidates;
-        let repair = entry.loaded.card.action.repair;
+        let action = &entry.loaded.card.action;
+        let (k, repair) = (action.candidates, action.repair);
         let pick = |i: usize| {
             let (scene, personality) = &queries[i];
-            let rows = &out[i * k * FREE_NODES..(i + 1) * k * FREE_NODES];
+            let used = candidates_used(action, scene, personality);
+            let rows = &out[i * k * FREE_NODES..(i * k + used) * FREE_NODES];
             best_candidate(&encoded[i], rows, scene, personality, repair)
         };
         Ok(
