@@ -1,29 +1,56 @@
-//! Two trained policies as one model file whose candidates are the first's,
-//! then the second's (`pedplan::policy::compose::side_by_side`); the card is
-//! the second's, with the candidate count of the pair.
+//! Model files made from trained ones (`pedplan::policy::compose`):
 //!
-//! `cargo run --release --example compose_models -- first.onnx second.onnx out_dir id`
+//! - one model: the same network reading this build's observation
+//!   (`pedplan-obs-v4`; a v3 network is widened, its motion entries at zero
+//!   weight), its card declaring `moving_obstacles`: it sees each moving
+//!   obstacle through its still image, and the server scores its candidates
+//!   and repairs in space and time (docs/model.md §7.1);
+//! - two models: one file whose candidates are the first's, then the
+//!   second's (`side_by_side`), the first's alone answering still scenes
+//!   (`still_candidates`); the card is the second's.
+//!
+//! `cargo run --release --example compose_models -- first.onnx [second.onnx] out_dir id`
 //! (each `.onnx` with its card `.json` beside it).
-use pedplan::policy::card::ModelCard;
+use pedplan::policy::card::{ModelCard, ObservationSpec};
 use pedplan::policy::compose::{side_by_side, widened};
 use pedplan::policy::onnx::{graph_from_onnx, write_model};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    anyhow::ensure!(args.len() == 4, "usage: first.onnx second.onnx out_dir id");
+    anyhow::ensure!(
+        (3..=4).contains(&args.len()),
+        "usage: first.onnx [second.onnx] out_dir id"
+    );
+    let (models, out) = args.split_at(args.len() - 2);
     let read = |p: &str| -> anyhow::Result<_> {
         let g = graph_from_onnx(&std::fs::read(p)?).map_err(anyhow::Error::msg)?;
         widened(&g).map_err(anyhow::Error::msg)
     };
-    let both = side_by_side(&read(&args[0])?, &read(&args[1])?).map_err(anyhow::Error::msg)?;
-    let card_path = std::path::Path::new(&args[1]).with_extension("json");
-    let mut card: ModelCard = serde_json::from_str(&std::fs::read_to_string(card_path)?)?;
-    card.action.candidates = both.candidate_count();
+    let first = read(&models[0])?;
+    let card_of = |p: &str| -> anyhow::Result<ModelCard> {
+        let path = std::path::Path::new(p).with_extension("json");
+        Ok(serde_json::from_str(&std::fs::read_to_string(path)?)?)
+    };
+    let (graph, mut card) = match models.get(1) {
+        Some(second) => {
+            let both = side_by_side(&first, &read(second)?).map_err(anyhow::Error::msg)?;
+            let mut card = card_of(second)?;
+            card.action.still_candidates = Some(first.candidate_count());
+            (both, card)
+        }
+        None => {
+            let mut card = card_of(&models[0])?;
+            card.moving_obstacles = true;
+            (first, card)
+        }
+    };
+    card.observation = ObservationSpec::current();
+    card.action.candidates = graph.candidate_count();
     card.created_by = std::env::args().collect::<Vec<_>>().join(" ");
-    let card = write_model(std::path::Path::new(&args[2]), &args[3], &both, &card)?;
+    let card = write_model(std::path::Path::new(&out[0]), &out[1], &graph, &card)?;
     println!(
         "wrote {}/{}.onnx ({} candidates, sha256 {})",
-        args[2], args[3], card.action.candidates, card.onnx_sha256
+        out[0], out[1], card.action.candidates, card.onnx_sha256
     );
     Ok(())
 }

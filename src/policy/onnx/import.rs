@@ -285,7 +285,7 @@ mod tests {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default.onnx");
         let bytes = std::fs::read(&path).unwrap();
         let g = graph_from_onnx(&bytes).unwrap();
-        assert_eq!(g.candidate_count(), 8);
+        assert_eq!(g.candidate_count(), 4);
         assert!(
             graph_to_onnx(&g) == bytes,
             "models/default.onnx is not the exporter's output: re-export it (examples/reexport.rs)"
