@@ -12,24 +12,12 @@
 use crate::path::FREE_NODES;
 use crate::policy::compose::widened;
 use crate::policy::graph::{Dense, PolicyGraph};
+use crate::train::network::mix_rows;
 
 /// A candidate's folded rows (`W' = Qᵀ W`, `b' = Qᵀ b`) back in the
 /// Gaussian's coordinates: `W = Q W'`, `b = Q b'`.
-fn unfold(d: &Dense, q: &[[f64; FREE_NODES]; FREE_NODES]) -> (Vec<f32>, Vec<f32>) {
-    let in_dim = d.in_dim;
-    let mut weight = vec![0f32; FREE_NODES * in_dim];
-    let mut bias = vec![0f32; FREE_NODES];
-    for j in 0..FREE_NODES {
-        for i in 0..in_dim {
-            weight[j * in_dim + i] = (0..FREE_NODES)
-                .map(|k| q[j][k] * d.weight[k * in_dim + i] as f64)
-                .sum::<f64>() as f32;
-        }
-        bias[j] = (0..FREE_NODES)
-            .map(|k| q[j][k] * d.bias[k] as f64)
-            .sum::<f64>() as f32;
-    }
-    (weight, bias)
+fn unfold(d: &Dense, q: &[[f64; FREE_NODES]; FREE_NODES]) -> Dense {
+    mix_rows(d, |j, k| q[j][k])
 }
 
 /// The actor's layers (row-major `[out][in]`, the output layer's rows the
@@ -80,9 +68,9 @@ pub fn actor_layers(
         bias: Vec::with_capacity(out_dim),
     };
     for candidate in std::iter::once(last).chain(&graph.candidate_means) {
-        let (w, b) = unfold(candidate, q);
-        out.weight.extend(w);
-        out.bias.extend(b);
+        let rows = unfold(candidate, q);
+        out.weight.extend(rows.weight);
+        out.bias.extend(rows.bias);
     }
     out.weight.resize(out_dim * in_dim, 0.0);
     out.bias.resize(out_dim, 0.0);

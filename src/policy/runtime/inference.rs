@@ -255,3 +255,33 @@ impl PolicyPlanner for PolicyRuntime {
         Ok((entry.model_ref.clone(), paths))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Obstacle;
+
+    #[test]
+    fn still_scenes_score_the_still_candidates_and_moving_ones_all() {
+        let action = ActionSpec {
+            candidates: 8,
+            still_candidates: Some(4),
+            ..ActionSpec::default()
+        };
+        let p = Personality::default();
+        let still = Obstacle::new(-1.0, 0.0, 1.0, 0.8).unwrap();
+        let moving = Obstacle::moving(-1.0, 0.0, 1.0, 0.8, 1.0, 0.0).unwrap();
+        let harmless = Obstacle::moving(-1.0, 0.0, 1.0, 0.0, 1.0, 0.0).unwrap();
+        let scene = |o: &[Obstacle]| Scene::new(-1.0, -2.0, o).unwrap();
+        assert_eq!(candidates_used(&action, &scene(&[]), &p), 4);
+        assert_eq!(candidates_used(&action, &scene(&[still]), &p), 4);
+        assert_eq!(candidates_used(&action, &scene(&[still, moving]), &p), 8);
+        // An obstacle that cannot change the reward does not change the answer.
+        assert_eq!(candidates_used(&action, &scene(&[still, harmless]), &p), 4);
+        let all = ActionSpec {
+            candidates: 8,
+            ..ActionSpec::default()
+        };
+        assert_eq!(candidates_used(&all, &scene(&[still]), &p), 8);
+    }
+}
