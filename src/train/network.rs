@@ -353,7 +353,7 @@ impl ActorCritic {
         };
         // Fold the basis into a mean's layer: `W' = Qᵀ W`, `b' = Qᵀ b`.
         let q = &self.basis;
-        let fold = |d: Dense| mix_rows(&d, |k, j| q[j][k]);
+        let fold = |d: Dense| super::warm_start::mix_rows(&d, |k, j| q[j][k]);
         layers.push(fold(rows(0, FREE_NODES)));
         // Every further component is a candidate path; the gate is not
         // exported (the server picks by the exact reward).
@@ -369,30 +369,6 @@ impl ActorCritic {
             alternative: None,
             candidate_means,
         })
-    }
-}
-
-/// A 10-row layer whose row `r` is `Σ_k coef(r, k) · row k` of `d` (weights
-/// and bias): the basis folded into a mean's layer, or back out of it.
-pub(super) fn mix_rows(d: &Dense, coef: impl Fn(usize, usize) -> f64) -> Dense {
-    let in_dim = d.in_dim;
-    let mut weight = vec![0f32; FREE_NODES * in_dim];
-    let mut bias = vec![0f32; FREE_NODES];
-    for r in 0..FREE_NODES {
-        for i in 0..in_dim {
-            weight[r * in_dim + i] = (0..FREE_NODES)
-                .map(|k| coef(r, k) * d.weight[k * in_dim + i] as f64)
-                .sum::<f64>() as f32;
-        }
-        bias[r] = (0..FREE_NODES)
-            .map(|k| coef(r, k) * d.bias[k] as f64)
-            .sum::<f64>() as f32;
-    }
-    Dense {
-        in_dim,
-        out_dim: FREE_NODES,
-        weight,
-        bias,
     }
 }
 

@@ -12,7 +12,30 @@
 use crate::path::FREE_NODES;
 use crate::policy::compose::widened;
 use crate::policy::graph::{Dense, PolicyGraph};
-use crate::train::network::mix_rows;
+
+/// A 10-row layer whose row `r` is `Σ_k coef(r, k) · row k` of `d` (weights
+/// and bias): the basis folded into a mean's layer, or back out of it.
+pub(super) fn mix_rows(d: &Dense, coef: impl Fn(usize, usize) -> f64) -> Dense {
+    let in_dim = d.in_dim;
+    let mut weight = vec![0f32; FREE_NODES * in_dim];
+    let mut bias = vec![0f32; FREE_NODES];
+    for r in 0..FREE_NODES {
+        for i in 0..in_dim {
+            weight[r * in_dim + i] = (0..FREE_NODES)
+                .map(|k| coef(r, k) * d.weight[k * in_dim + i] as f64)
+                .sum::<f64>() as f32;
+        }
+        bias[r] = (0..FREE_NODES)
+            .map(|k| coef(r, k) * d.bias[k] as f64)
+            .sum::<f64>() as f32;
+    }
+    Dense {
+        in_dim,
+        out_dim: FREE_NODES,
+        weight,
+        bias,
+    }
+}
 
 /// A candidate's folded rows (`W' = Qᵀ W`, `b' = Qᵀ b`) back in the
 /// Gaussian's coordinates: `W = Q W'`, `b = Q b'`.
