@@ -5,7 +5,7 @@
 //! implementation of docs/model.md §3 gets the same bits.
 
 use crate::error::{ValidationError, check_range};
-use crate::scene::{GOAL_Y_M, Point, START_Y_M, Scene, WALL_X_M};
+use crate::scene::{Clock, GOAL_Y_M, Point, START_Y_M, Scene, WALL_X_M};
 
 /// Points on a path: start, ten nodes, goal.
 pub const NODE_COUNT: usize = 12;
@@ -165,6 +165,74 @@ pub(crate) fn sample_of(nodes: &[Point; NODE_COUNT], j: usize) -> Point {
     nodes[i] + p * t
 }
 
+/// When the walker on a 12-point polyline reaches its samples (docs/model.md
+/// §13), sample by sample: with `L_i = ‖p_i‖` and `C_i` the length before
+/// segment `i`, sample `j = 20i + k` at `τ0 + (C_i + (k/20)·L_i) / v`, the
+/// goal sample at `τ0 + C_11 / v`.
+#[derive(Debug, Clone, Copy)]
+pub struct Timing {
+    clock: Clock,
+    /// `C_0..C_11`.
+    before: [f64; NODE_COUNT],
+    /// `L_0..L_10`.
+    length: [f64; SEGMENT_COUNT],
+    /// The clock time of each segment's first sample (`j = 20i`), and of the
+    /// goal sample.
+    start: [f64; NODE_COUNT],
+}
+
+impl Timing {
+    /// The timing of `nodes` walked on `clock`.
+    pub fn of(nodes: &[Point; NODE_COUNT], clock: Clock) -> Self {
+        let mut before = [0.0; NODE_COUNT];
+        let mut length = [0.0; SEGMENT_COUNT];
+        for i in 0..SEGMENT_COUNT {
+            length[i] = (nodes[i + 1] - nodes[i]).norm();
+            before[i + 1] = before[i] + length[i];
+        }
+        // `(C_i + 0·L_i) / v` is `C_i / v` bit for bit.
+        let start = before.map(|c| clock.depart_s + c / clock.speed_mps);
+        Timing {
+            clock,
+            before,
+            length,
+            start,
+        }
+    }
+
+    /// The clock time of sample `j`.
+    #[inline]
+    pub fn at(&self, j: usize) -> f64 {
+        let c = &self.clock;
+        if j >= N {
+            return self.start[SEGMENT_COUNT];
+        }
+        let (i, k) = (j / SAMPLES_PER_SEGMENT, j % SAMPLES_PER_SEGMENT);
+        if k == 0 {
+            return self.start[i];
+        }
+        let f = k as f64 / SAMPLES_PER_SEGMENT as f64;
+        c.depart_s + (self.before[i] + f * self.length[i]) / c.speed_mps
+    }
+
+    /// The clock time of segment `i`'s first sample (`at(20·i)`).
+    #[inline]
+    pub fn segment_start(&self, i: usize) -> f64 {
+        self.start[i]
+    }
+
+    /// `L_i`, the length of segment `i`.
+    #[inline]
+    pub fn length(&self, i: usize) -> f64 {
+        self.length[i]
+    }
+
+    /// The clock the path is walked on.
+    pub fn clock(&self) -> Clock {
+        self.clock
+    }
+}
+
 /// The node positions of the straight line S→G: `x_s + (x_g - x_s)·k/11`.
 pub fn straight_free_nodes(scene: &Scene) -> [f64; FREE_NODES] {
     let (xs, xg) = (scene.start().x, scene.goal().x);
@@ -180,6 +248,35 @@ mod tests {
 
     fn scene() -> Scene {
         Scene::new(-1.0, 2.0, &[]).unwrap()
+    }
+
+    #[test]
+    fn sample_times_follow_the_formula_of_section_13_bit_for_bit() {
+        let clock = Clock {
+            depart_s: 37.25,
+            speed_mps: 1.3,
+        };
+        let u = [0.3, -1.7, 2.2, 4.9, -4.4, 0.0, 1.1, -0.6, 3.3, -2.8];
+        let scene = Scene::new(-1.0, 2.0, &[]).unwrap();
+        let nodes = *Path::from_free_nodes(&scene, &u).unwrap().nodes();
+        let timing = Timing::of(&nodes, clock);
+        let mut before = 0.0;
+        for i in 0..SEGMENT_COUNT {
+            let length = (nodes[i + 1] - nodes[i]).norm();
+            for k in 0..SAMPLES_PER_SEGMENT {
+                let f = k as f64 / SAMPLES_PER_SEGMENT as f64;
+                let literal = clock.depart_s + (before + f * length) / clock.speed_mps;
+                assert_eq!(
+                    timing.at(i * SAMPLES_PER_SEGMENT + k).to_bits(),
+                    literal.to_bits()
+                );
+            }
+            assert_eq!(timing.segment_start(i), timing.at(i * SAMPLES_PER_SEGMENT));
+            assert_eq!(timing.length(i), length);
+            before += length;
+        }
+        let goal = clock.depart_s + before / clock.speed_mps;
+        assert_eq!(timing.at(N).to_bits(), goal.to_bits());
     }
 
     #[test]

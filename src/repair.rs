@@ -10,9 +10,9 @@
 //! result with the exact reward beside its own candidates and answers the
 //! best, so a pushed path is answered only when the reward prefers it.
 
-use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT, sample_of};
+use crate::path::{FREE_NODES, N, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, Timing, sample_of};
 use crate::personality::{Personality, WalkingSide};
-use crate::reward::sample_times;
+use crate::reward::moving_runs;
 use crate::scene::{MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene, WALL_X_M};
 
 /// How far outside an obstacle's edge a pushed sample lands, metres.
@@ -86,21 +86,23 @@ pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f6
 }
 
 /// Calls `f(j, sample, centre)` for the samples (docs/model.md §3) that lie
-/// strictly inside `o` where it is at their time (`times`, docs/model.md
-/// §13; `centre` is where it is then). For a still obstacle only the samples
+/// strictly inside `o` where it is at their time (`timing`, docs/model.md
+/// §13, needed for a moving `o`; `centre` is where it is then). For a still obstacle only the samples
 /// of the segments that come within its radius are computed.
 fn for_each_inside(
     o: &Obstacle,
     nodes: &[Point; NODE_COUNT],
-    times: &[f64; SAMPLE_COUNT],
+    timing: Option<&Timing>,
     mut f: impl FnMut(usize, Point, Point),
 ) {
-    if o.is_moving() {
+    if let (true, Some(timing)) = (o.is_moving(), timing) {
         let r2 = o.radius_m * o.radius_m;
-        for (j, tau) in times.iter().enumerate() {
-            let (s, c) = (sample_of(nodes, j), o.center_at(*tau));
-            if (s - c).norm_squared() < r2 {
-                f(j, s, c);
+        for run in moving_runs(nodes, timing, o) {
+            for j in run {
+                let (s, c) = (sample_of(nodes, j), o.center_at(timing.at(j)));
+                if (s - c).norm_squared() < r2 {
+                    f(j, s, c);
+                }
             }
         }
         return;
@@ -175,6 +177,45 @@ fn choose_sides(
     }
 }
 
+/// The move of each node that takes the samples inside (`hits`: obstacle,
+/// sample index, sample, centre) out of their obstacles on the chosen
+/// `side`s: the largest that a sample next to it needs (both ends of its
+/// segment move by that much; a free node next to the fixed start or goal
+/// moves that much more).
+fn node_shifts(
+    obstacles: &[Obstacle],
+    side: &[Option<f64>; MAX_OBSTACLES],
+    hits: &[(usize, usize, Point, Point)],
+) -> [f64; NODE_COUNT] {
+    let mut shift = [0.0f64; NODE_COUNT];
+    for &(k, j, p, c) in hits {
+        let Some(s) = side[k] else { continue };
+        let r2 = obstacles[k].radius_m * obstacles[k].radius_m;
+        let (i, t) = if j >= N {
+            (NODE_COUNT - 2, 1.0)
+        } else {
+            let i = j / SAMPLES_PER_SEGMENT;
+            (
+                i,
+                (j % SAMPLES_PER_SEGMENT) as f64 / SAMPLES_PER_SEGMENT as f64,
+            )
+        };
+        let dy = p.y - c.y;
+        let need = s * ((r2 - dy * dy).max(0.0).sqrt() + MARGIN_M) - (p.x - c.x);
+        for (node, w, other) in [(i, 1.0 - t, i + 1), (i + 1, t, i)] {
+            if node == 0 || node == NODE_COUNT - 1 || w <= 1e-12 {
+                continue;
+            }
+            let other_fixed = other == 0 || other == NODE_COUNT - 1;
+            let amount = if other_fixed { need / w } else { need }.clamp(-MAX_MOVE_M, MAX_MOVE_M);
+            if amount.abs() > shift[node].abs() {
+                shift[node] = amount;
+            }
+        }
+    }
+    shift
+}
+
 /// `u` pushed out of every obstacle it enters that can change the reward, or
 /// `None` when it enters none. Walls can keep a sample inside (an obstacle
 /// against a wall has no room on that side); the path is then answered as
@@ -199,58 +240,35 @@ pub fn push_out(
     let mut side = [None::<f64>; MAX_OBSTACLES];
     let mut v = *u;
     let mut moved = false;
+    // Each round's samples inside: (obstacle, sample index, sample, centre).
+    let mut hits: Vec<(usize, usize, Point, Point)> = Vec::new();
     for round in 0..=ROUNDS {
         let nodes = *Path::from_free_nodes_unchecked(scene, &v).nodes();
-        let times = if moving {
-            sample_times(&nodes, scene.clock())
-        } else {
-            [0.0; SAMPLE_COUNT]
-        };
-        // Per obstacle: the sum of dx and the count of the samples inside.
-        let mut lean = [(0.0, 0usize); MAX_OBSTACLES];
-        for (o, l) in obstacles.iter().zip(lean.iter_mut()) {
-            for_each_inside(o, &nodes, &times, |_, s, c| {
-                l.0 += s.x - c.x;
-                l.1 += 1;
+        let timing = moving.then(|| Timing::of(&nodes, scene.clock()));
+        hits.clear();
+        for (k, o) in obstacles.iter().enumerate() {
+            for_each_inside(o, &nodes, timing.as_ref(), |j, s, c| {
+                hits.push((k, j, s, c))
             });
         }
-        let lean = &lean[..n];
-        if lean.iter().all(|l| l.1 == 0) || round == ROUNDS {
+        if hits.is_empty() || round == ROUNDS {
             break;
         }
-        choose_sides(obstacles, lean, sides, preferred, round == 0, &mut side);
-        // The move of each node: the largest that a sample next to it needs
-        // (both ends of its segment move by that much; a free node next to
-        // the fixed start or goal moves that much more).
-        let mut shift = [0.0f64; NODE_COUNT];
-        for (k, o) in obstacles.iter().enumerate() {
-            let Some(s) = side[k] else { continue };
-            let r2 = o.radius_m * o.radius_m;
-            for_each_inside(o, &nodes, &times, |j, p, c| {
-                let (i, t) = if j >= N {
-                    (NODE_COUNT - 2, 1.0)
-                } else {
-                    let i = j / SAMPLES_PER_SEGMENT;
-                    (
-                        i,
-                        (j % SAMPLES_PER_SEGMENT) as f64 / SAMPLES_PER_SEGMENT as f64,
-                    )
-                };
-                let dy = p.y - c.y;
-                let need = s * ((r2 - dy * dy).max(0.0).sqrt() + MARGIN_M) - (p.x - c.x);
-                for (node, w, other) in [(i, 1.0 - t, i + 1), (i + 1, t, i)] {
-                    if node == 0 || node == NODE_COUNT - 1 || w <= 1e-12 {
-                        continue;
-                    }
-                    let other_fixed = other == 0 || other == NODE_COUNT - 1;
-                    let amount =
-                        if other_fixed { need / w } else { need }.clamp(-MAX_MOVE_M, MAX_MOVE_M);
-                    if amount.abs() > shift[node].abs() {
-                        shift[node] = amount;
-                    }
-                }
-            });
+        // Per obstacle: the sum of dx and the count of the samples inside.
+        let mut lean = [(0.0, 0usize); MAX_OBSTACLES];
+        for &(k, _, s, c) in &hits {
+            lean[k].0 += s.x - c.x;
+            lean[k].1 += 1;
         }
+        choose_sides(
+            obstacles,
+            &lean[..n],
+            sides,
+            preferred,
+            round == 0,
+            &mut side,
+        );
+        let shift = node_shifts(obstacles, &side, &hits);
         for (k, x) in v.iter_mut().enumerate() {
             if shift[k + 1] != 0.0 {
                 let to = (*x + shift[k + 1]).clamp(-WALL_X_M, WALL_X_M);

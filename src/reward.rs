@@ -15,7 +15,7 @@ use utoipa::{PartialSchema, ToSchema};
 use crate::components::{PerComponent, object_schema};
 use crate::path::{
     FREE_NODES, N, NODE_COUNT, NODE_SPACING_M, Path, SAMPLE_COUNT, SAMPLES_PER_SEGMENT,
-    SEGMENT_COUNT, sample_of,
+    SEGMENT_COUNT, Timing, sample_of,
 };
 use crate::personality::{Personality, WalkingSide};
 use crate::scene::{Clock, MAX_OBSTACLES, Obstacle, Point, START_Y_M, Scene};
@@ -350,19 +350,58 @@ fn nearest_sample_dist2(
 /// `C_i` the length before segment `i`, sample `j = 20i + k` at
 /// `τ0 + (C_i + (k/20)·L_i) / v`, the goal sample at `τ0 + C_11 / v`.
 pub fn sample_times(nodes: &[Point; NODE_COUNT], clock: Clock) -> [f64; SAMPLE_COUNT] {
-    let mut times = [0.0; SAMPLE_COUNT];
-    let mut before = 0.0;
-    for i in 0..SEGMENT_COUNT {
-        let length = (nodes[i + 1] - nodes[i]).norm();
-        for k in 0..SAMPLES_PER_SEGMENT {
-            let f = k as f64 / SAMPLES_PER_SEGMENT as f64;
-            times[i * SAMPLES_PER_SEGMENT + k] =
-                clock.depart_s + (before + f * length) / clock.speed_mps;
+    let timing = Timing::of(nodes, clock);
+    std::array::from_fn(|j| timing.at(j))
+}
+
+/// The runs of samples (indices `j`, one per segment, possibly empty) that
+/// can lie inside the moving obstacle `o` on the polyline `nodes` walked
+/// with `timing`: every sample
+/// outside them is strictly outside the obstacle where it is at that
+/// sample's time.
+///
+/// On segment `i` the sample and the obstacle's centre both move linearly
+/// in the sample's index `k` (`s = P_i + (k/20)·p_i` and
+/// `τ = τ_{20i} + (k/20)·L_i/v`), so their squared distance is a quadratic
+/// in `k`; a run is the `k` where it falls below `(r + 1 µm)²`, widened by a
+/// sample at each end for the rounding of the sample and time formulas.
+pub(crate) fn moving_runs(
+    nodes: &[Point; NODE_COUNT],
+    timing: &Timing,
+    o: &Obstacle,
+) -> [std::ops::Range<usize>; SEGMENT_COUNT] {
+    let per_sample_s = 1.0 / (SAMPLES_PER_SEGMENT as f64 * timing.clock().speed_mps);
+    let reach = o.radius_m + 1e-6;
+    let n = SAMPLES_PER_SEGMENT as f64;
+    std::array::from_fn(|i| {
+        let base = i * SAMPLES_PER_SEGMENT;
+        // The last segment also holds the goal sample, at k = 20.
+        let k_max = if i == SEGMENT_COUNT - 1 { n } else { n - 1.0 };
+        let p = nodes[i + 1] - nodes[i];
+        let rel = nodes[i] - o.center_at(timing.segment_start(i));
+        // (The rounding of p·(1/20) against p/20 is far inside the widening.)
+        let step = p * (1.0 / n) - o.velocity * (timing.length(i) * per_sample_s);
+        let (qa, qb) = (step.norm_squared(), rel.dot(&step));
+        let qc = rel.norm_squared() - reach * reach;
+        let (k1, k2) = if qa > 0.0 {
+            let disc = qb * qb - qa * qc;
+            if disc < 0.0 {
+                return base..base;
+            }
+            let root = disc.sqrt();
+            ((-qb - root) / qa, (-qb + root) / qa)
+        } else if qc < 0.0 {
+            (0.0, k_max)
+        } else {
+            return base..base;
+        };
+        if k2 < -1.0 || k1 > k_max + 1.0 {
+            return base..base;
         }
-        before += length;
-    }
-    times[N] = clock.depart_s + before / clock.speed_mps;
-    times
+        let lo = (k1.floor() - 1.0).clamp(0.0, k_max) as usize;
+        let hi = (k2.ceil() + 1.0).clamp(0.0, k_max) as usize;
+        base + lo..base + hi + 1
+    })
 }
 
 /// A moving obstacle's R6 terms summed over every sample, each against
@@ -556,14 +595,21 @@ pub fn ranking_reward(scene: &Scene, personality: &Personality, u: &[f64; FREE_N
         }
     }
     let mut r6 = 0.0;
-    let times = scene
+    let timing = scene
         .has_moving_obstacles()
-        .then(|| sample_times(nodes, scene.clock()));
+        .then(|| Timing::of(nodes, scene.clock()));
     for o in scene.obstacles() {
-        if let (true, Some(times)) = (o.is_moving(), &times) {
-            for (j, tau) in times.iter().enumerate() {
-                r6 += obstacle_term_at(&sample_of(nodes, j), &o.center_at(*tau), o).0;
+        if let (true, Some(timing)) = (o.is_moving(), &timing) {
+            // Only the samples of its runs can be inside; the others add
+            // 0.01·d² each (counted, not computed).
+            let mut computed = 0;
+            for run in moving_runs(nodes, timing, o) {
+                computed += run.len();
+                for j in run {
+                    r6 += obstacle_term_at(&sample_of(nodes, j), &o.center_at(timing.at(j)), o).0;
+                }
             }
+            r6 += (SAMPLE_COUNT - computed) as f64 * OUTSIDE_OBSTACLE_REWARD * o.danger * o.danger;
             continue;
         }
         let rows = obstacle_rows(o);
@@ -842,6 +888,71 @@ mod tests {
             assert!((exact - fast).abs() < 1e-12, "{exact} vs {fast}");
             checked += 1;
         }
+    }
+
+    #[test]
+    fn every_sample_on_or_inside_a_moving_obstacle_lies_in_its_runs() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let mut near_edge = 0;
+        for case in 0..4000 {
+            let clock = Clock {
+                depart_s: rng.random_range(0.0..5_000.0),
+                speed_mps: rng.random_range(0.3..2.5),
+            };
+            let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-5.0..5.0));
+            let scene = Scene::timed(0.0, -1.0, &[], clock, "/obstacles", true).unwrap();
+            let nodes = *Path::from_free_nodes_unchecked(&scene, &u).nodes();
+            let timing = Timing::of(&nodes, clock);
+            let times = sample_times(&nodes, clock);
+            // A velocity up to 15 m/s; every fourth case moves with the
+            // walker along a segment (the distance is then constant in k).
+            let j = rng.random_range(0..SAMPLE_COUNT);
+            let w = if case % 4 == 0 {
+                let i = (j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1);
+                let p = nodes[i + 1] - nodes[i];
+                p * (clock.speed_mps / p.norm())
+            } else {
+                let (a, m) = (
+                    rng.random_range(0.0..std::f64::consts::TAU),
+                    rng.random_range(0.0..15.0),
+                );
+                nalgebra::Vector2::new(m * a.cos(), m * a.sin())
+            };
+            // Its centre at sample j's time: about r away from the sample,
+            // exactly r up to rounding in half the cases.
+            let r = rng.random_range(0.5..2.0);
+            let a = rng.random_range(0.0..std::f64::consts::TAU);
+            let d = if case % 2 == 0 {
+                r
+            } else {
+                r * rng.random_range(0.5..1.5)
+            };
+            let s = sample_of(&nodes, j);
+            let at = s + nalgebra::Vector2::new(a.cos(), a.sin()) * d;
+            let o = Obstacle::moving(
+                at.x - times[j] * w.x,
+                at.y - times[j] * w.y,
+                r,
+                0.9,
+                w.x,
+                w.y,
+            )
+            .unwrap();
+            let runs = moving_runs(&nodes, &timing, &o);
+            for (k, t) in times.iter().enumerate() {
+                let c = o.center_at(*t);
+                let delta = (sample_of(&nodes, k) - c).norm_squared() - r * r;
+                near_edge += usize::from(delta.abs() < 1e-9);
+                if delta <= 0.0 {
+                    assert!(
+                        runs.iter().any(|run| run.contains(&k)),
+                        "case {case}: sample {k} (δ = {delta:e}) outside every run {runs:?}"
+                    );
+                }
+            }
+        }
+        assert!(near_edge > 1000, "{near_edge} samples near an edge");
     }
 
     #[test]
