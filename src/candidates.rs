@@ -3,20 +3,25 @@
 //! A policy with `K` candidate paths per query (docs/model.md §9) leaves the
 //! choice among the ways around the obstacles to the reward itself: every
 //! candidate is scored, and with repair the repairs of the best of them
-//! ([`crate::repair::repairs`]) are scored beside them. This is planning, not
+//! ([`crate::repair::repairs`]) are scored beside them (in a scene where an
+//! obstacle moves, more: [`best_path`]). This is planning, not
 //! inference: it knows paths, scenes, personalities and the reward, and
 //! nothing of the network that proposed the candidates.
 
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
-use crate::repair::repairs;
-use crate::reward::{ranking_reward, total_reward};
-use crate::scene::Scene;
+use crate::polish::{nodes_inside, polish};
+use crate::repair::{pushes, repairs};
+use crate::reward::{counting_obstacles, ranking_reward, total_reward};
+use crate::scene::{Obstacle, Scene};
 
 /// Of the candidate `paths` (the free nodes' x in `scene`'s frame), the one
 /// with the best exact reward; the first of equals. With `repair`, the
-/// repairs of the best of them are scored too, after the candidates. One
-/// candidate without repair is answered as it is, unscored.
+/// repairs of the best of them are scored too, after the candidates; where
+/// an obstacle that counts moves, also the other candidates pushed out of
+/// the obstacles they enter ([`pushes`]) and, when the best of all still
+/// enters one, that path polished ([`polish`]). One candidate without
+/// repair is answered as it is, unscored.
 ///
 /// The paths are ranked by [`ranking_reward`] (the exact reward up to
 /// about 1e-15 relative, several times faster with obstacles); when other
@@ -40,14 +45,52 @@ pub fn best_path(
         .iter()
         .map(|u| ranking_reward(scene, personality, u))
         .collect();
-    if repair {
-        let best = first_best(&fast);
-        for u in repairs(scene, personality, &paths[best]) {
-            fast.push(ranking_reward(scene, personality, &u));
-            paths.push(u);
-        }
+    if !repair {
+        return pick_exact(&paths, &fast, scene, personality);
     }
     let best = first_best(&fast);
+    let moving = counting_obstacles(scene, personality.weights.obstacle).any(Obstacle::is_moving);
+    let mut extra = repairs(scene, personality, &paths[best]);
+    // Where an obstacle that counts moves, the other candidates are pushed
+    // out too: a moving obstacle is passed ahead of it or behind it, and
+    // the best candidate may be on the wrong one.
+    if moving {
+        for (i, u) in paths.iter().enumerate() {
+            if i != best {
+                extra.extend(pushes(scene, personality, u));
+            }
+        }
+    }
+    for u in extra {
+        fast.push(ranking_reward(scene, personality, &u));
+        paths.push(u);
+    }
+    // And the best of all, if it still enters an obstacle, is polished
+    // by the reward's own slope out of it (crate::polish).
+    let best = first_best(&fast);
+    let free = if moving {
+        nodes_inside(scene, personality, &paths[best])
+    } else {
+        Vec::new()
+    };
+    if !free.is_empty() {
+        let (v, r) = polish(scene, personality, &paths[best], &free);
+        if r > fast[best] {
+            fast.push(r);
+            paths.push(v);
+        }
+    }
+    pick_exact(&paths, &fast, scene, personality)
+}
+
+/// Of `paths` ranked `fast`, the one the exact reward picks (see [`best_path`]).
+fn pick_exact(
+    paths: &[[f64; FREE_NODES]],
+    fast: &[f64],
+    scene: &Scene,
+    personality: &Personality,
+) -> [f64; FREE_NODES] {
+    let best = first_best(fast);
     let tol = 1e-9 * fast[best].abs().max(1.0);
     let close: Vec<usize> = (0..paths.len())
         .filter(|&i| fast[best] - fast[i] <= tol)

@@ -46,6 +46,7 @@ pub mod personality;
 pub mod plan;
 pub mod plot;
 pub mod policy;
+pub mod polish;
 pub mod repair;
 pub mod reward;
 pub mod scene;

@@ -60,16 +60,8 @@ pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f6
             out.push(v);
         }
     };
-    if let Some(v) = push_out(scene, p, u, Sides::Nearest) {
+    for v in pushes(scene, p, u) {
         add(v, &mut out);
-        if let Some(w) = push_out(scene, p, u, Sides::FlipDeepest) {
-            add(w, &mut out);
-        }
-        if scene.obstacles().iter().any(crosses)
-            && let Some(w) = push_out(scene, p, u, Sides::Behind)
-        {
-            add(w, &mut out);
-        }
     }
     for both_sides in [false, true] {
         if let Some(v) = snap_to_lines(p, u, SNAP_BAND_M, both_sides) {
@@ -81,6 +73,21 @@ pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f6
             }
             add(v, &mut out);
         }
+    }
+    out
+}
+
+/// `u` pushed out of the obstacles it enters ([`push_out`]): on the nearest
+/// sides, with the most entered one flipped, and (with an obstacle that
+/// crosses the corridor) behind the crossing ones. None when it enters none.
+pub fn pushes(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f64; FREE_NODES]> {
+    let Some(v) = push_out(scene, p, u, Sides::Nearest) else {
+        return Vec::new();
+    };
+    let mut out = vec![v];
+    out.extend(push_out(scene, p, u, Sides::FlipDeepest));
+    if scene.obstacles().iter().any(crosses) {
+        out.extend(push_out(scene, p, u, Sides::Behind));
     }
     out
 }

@@ -18,7 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["scene", "personality"],
     &["path", "frame"],
     &["reward", "sfm"],
-    &["optimizer", "repair"],
+    &["optimizer", "repair", "polish"],
     &["api"],
     &["plan", "candidates"],
     &["policy"],

@@ -1,0 +1,165 @@
+//! Polishing a planned path that enters an obstacle, by the reward itself.
+//!
+//! Inside an obstacle R6 rises towards its edge (`g = (δ/r²)·d²`, docs/model.md
+//! §4) and jumps to `+0.01·d²` just outside it, so from a path that grazes an
+//! obstacle the reward's own slope leads out. [`polish`] follows it: node by
+//! node, small moves that raise the reward are kept, at three step sizes in
+//! turn, until none does. It knows nothing of networks or candidates.
+
+use crate::path::{
+    FREE_NODES, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, Timing, sample_of,
+};
+use crate::personality::Personality;
+use crate::reward::{counting_obstacle_array, moving_runs, ranking_reward};
+use crate::scene::{Obstacle, Point, Scene, WALL_X_M};
+
+/// The step sizes of the polish, metres, largest first.
+const STEPS_M: [f64; 3] = [0.1, 0.03, 0.01];
+/// At most this many sweeps over the ten nodes at one step size.
+const SWEEPS: usize = 3;
+
+/// The free nodes (`0..10` for `u_1..u_10`) at the ends of the segments of
+/// `u` that have a sample strictly inside an obstacle that can change the
+/// reward, where it is at that sample's time; empty when it enters none.
+pub fn nodes_inside(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<usize> {
+    let (list, n) = counting_obstacle_array(scene, p.weights.obstacle);
+    let nodes: [Point; NODE_COUNT] = *Path::from_free_nodes_unchecked(scene, u).nodes();
+    let timing = Timing::of(&nodes, scene.clock());
+    let mut entered = [false; SEGMENT_COUNT];
+    for o in &list[..n] {
+        mark_entered(o, &nodes, &timing, &mut entered);
+    }
+    (0..FREE_NODES)
+        .filter(|&k| entered[k] || entered[k + 1])
+        .collect()
+}
+
+/// Marks the segments with a sample strictly inside `o`.
+fn mark_entered(
+    o: &Obstacle,
+    nodes: &[Point; NODE_COUNT],
+    timing: &Timing,
+    entered: &mut [bool; SEGMENT_COUNT],
+) {
+    let r2 = o.radius_m * o.radius_m;
+    for j in moving_runs(nodes, timing, o).into_iter().flatten() {
+        let s = sample_of(nodes, j);
+        if (s - o.center_at(timing.at(j))).norm_squared() < r2 {
+            entered[(j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1)] = true;
+        }
+    }
+}
+
+/// `u` with its nodes `free` moved one by one while the ranking reward
+/// rises; with the reward it reached.
+pub fn polish(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+    free: &[usize],
+) -> ([f64; FREE_NODES], f64) {
+    let mut v = *u;
+    let mut best = ranking_reward(scene, p, &v);
+    for h in STEPS_M {
+        for _ in 0..SWEEPS {
+            let mut improved = false;
+            for &k in free {
+                for dir in [1.0, -1.0] {
+                    let mut w = v;
+                    w[k] = (w[k] + dir * h).clamp(-WALL_X_M, WALL_X_M);
+                    if w[k] == v[k] {
+                        continue;
+                    }
+                    let r = ranking_reward(scene, p, &w);
+                    if r > best {
+                        (v, best, improved) = (w, r, true);
+                        break;
+                    }
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+    }
+    (v, best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::personality::Preset;
+    use crate::reward::total_reward;
+    use crate::scene::Clock;
+
+    /// A crossing obstacle at (a)'s y = 0 when the straight walker gets
+    /// there, and a straight path through it.
+    fn crossing() -> (Scene, [f64; FREE_NODES]) {
+        let clock = Clock::default();
+        let t = 12.0 / clock.speed_mps;
+        let o = Obstacle::moving(-1.2 + 1.5 * t, 0.0, 1.0, 0.9, -1.5, 0.0).unwrap();
+        let scene = Scene::timed(-1.0, -1.0, &[o], clock, "/obstacles", true).unwrap();
+        (scene, [-1.0; FREE_NODES])
+    }
+
+    #[test]
+    fn the_nodes_of_the_entered_segments_are_found() {
+        let (scene, u) = crossing();
+        let p = Preset::Default.personality();
+        // The obstacle is at y = 0 (node 6, u_6) when the walker gets there.
+        assert!(nodes_inside(&scene, &p, &u).contains(&5));
+        // As every sample, where the obstacle is then, says.
+        let o = scene.obstacles()[0];
+        for x in [-4.9, -3.0, -1.0, 0.0, 2.0, 4.9] {
+            let u = [x; FREE_NODES];
+            let nodes = *Path::from_free_nodes_unchecked(&scene, &u).nodes();
+            let times = crate::reward::sample_times(&nodes, scene.clock());
+            let mut entered = [false; SEGMENT_COUNT];
+            for (j, t) in times.iter().enumerate() {
+                if (sample_of(&nodes, j) - o.center_at(*t)).norm() < o.radius_m {
+                    entered[(j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1)] = true;
+                }
+            }
+            let want: Vec<usize> = (0..FREE_NODES)
+                .filter(|&k| entered[k] || entered[k + 1])
+                .collect();
+            assert_eq!(nodes_inside(&scene, &p, &u), want, "x = {x}");
+        }
+    }
+
+    #[test]
+    fn a_polished_path_never_scores_lower_and_grazes_less() {
+        let (scene, u) = crossing();
+        let p = Preset::Default.personality();
+        let free = nodes_inside(&scene, &p, &u);
+        let (v, r) = polish(&scene, &p, &u, &free);
+        assert!(r > ranking_reward(&scene, &p, &u));
+        assert!((r - total_reward(&scene, &p, &v)).abs() < 1e-12);
+        // Only the nodes it was given move.
+        for k in 0..FREE_NODES {
+            if !free.contains(&k) {
+                assert_eq!(v[k], u[k]);
+            }
+        }
+        // From a path that grazes the edge, the polish leaves the obstacle.
+        let (mut graze, mut best) = (u, f64::NEG_INFINITY);
+        for shift in 0..400 {
+            let mut w = u;
+            for k in &free {
+                w[*k] = u[*k] - 0.01 * f64::from(shift);
+            }
+            let f = nodes_inside(&scene, &p, &w);
+            if f.is_empty() {
+                break;
+            }
+            let r = ranking_reward(&scene, &p, &w);
+            if r > best {
+                (graze, best) = (w, r);
+            }
+        }
+        let f = nodes_inside(&scene, &p, &graze);
+        let (out, r) = polish(&scene, &p, &graze, &f);
+        assert!(r >= best);
+        assert!(r > best || nodes_inside(&scene, &p, &out).is_empty());
+    }
+}
