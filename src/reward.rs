@@ -364,7 +364,9 @@ pub fn sample_times(nodes: &[Point; NODE_COUNT], clock: Clock) -> [f64; SAMPLE_C
 /// in the sample's index `k` (`s = P_i + (k/20)·p_i` and
 /// `τ = τ_{20i} + (k/20)·L_i/v`), so their squared distance is a quadratic
 /// in `k`; a run is the `k` where it falls below `(r + 1 µm)²`, widened by a
-/// sample at each end for the rounding of the sample and time formulas.
+/// sample at each end for the rounding of the sample and time formulas (a
+/// segment whose box lies farther from that of the centre's places than
+/// the reach is passed over without it).
 pub(crate) fn moving_runs(
     nodes: &[Point; NODE_COUNT],
     timing: &Timing,
@@ -373,12 +375,24 @@ pub(crate) fn moving_runs(
     let per_sample_s = 1.0 / (SAMPLES_PER_SEGMENT as f64 * timing.clock().speed_mps);
     let reach = o.radius_m + 1e-6;
     let n = SAMPLES_PER_SEGMENT as f64;
+    // Where the obstacle is as the walker starts each segment (and arrives).
+    let at: [Point; NODE_COUNT] = std::array::from_fn(|i| o.center_at(timing.segment_start(i)));
     std::array::from_fn(|i| {
         let base = i * SAMPLES_PER_SEGMENT;
+        // Over the segment the samples stay in the box of its ends, the
+        // centre in the box of its two places: boxes farther apart than the
+        // reach in x or y leave every sample outside.
+        let apart = |s0: f64, s1: f64, c0: f64, c1: f64| {
+            s0.min(s1) > c0.max(c1) + reach || s0.max(s1) < c0.min(c1) - reach
+        };
+        let (a, b, c0, c1) = (nodes[i], nodes[i + 1], at[i], at[i + 1]);
+        if apart(a.y, b.y, c0.y, c1.y) || apart(a.x, b.x, c0.x, c1.x) {
+            return base..base;
+        }
         // The last segment also holds the goal sample, at k = 20.
         let k_max = if i == SEGMENT_COUNT - 1 { n } else { n - 1.0 };
-        let p = nodes[i + 1] - nodes[i];
-        let rel = nodes[i] - o.center_at(timing.segment_start(i));
+        let p = b - a;
+        let rel = a - c0;
         // (The rounding of p·(1/20) against p/20 is far inside the widening.)
         let step = p * (1.0 / n) - o.velocity * (timing.length(i) * per_sample_s);
         let (qa, qb) = (step.norm_squared(), rel.dot(&step));
