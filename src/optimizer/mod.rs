@@ -41,7 +41,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::path::{FREE_NODES, SEGMENT_COUNT};
 use crate::personality::Personality;
-use crate::reward::total_reward;
+use crate::reward::{ranking_reward, total_reward};
 use crate::scene::{Scene, WALL_X_M};
 use chain::Chain;
 use dp::Dp;
@@ -247,24 +247,29 @@ pub fn optimize_until(
 /// down to the config's finest).
 const PLAIN_MIN_STEP_M: f64 = 1e-3;
 
-/// Coordinate search on the exact reward from `best`: each node in turn
-/// tries a step either way, kept when the total rises; the step halves
-/// whenever no node moves, from 0.25 m down to `min_step`. What the chain's
-/// estimated times miss (where a moving obstacle really is) the exact
-/// reward sees.
+/// Coordinate search on the reward from `best`: each node in turn tries a
+/// step either way, kept when the total rises; the step halves whenever no
+/// node moves, from 0.25 m down to `min_step`. What the chain's estimated
+/// times miss (where a moving obstacle really is) the reward sees. The
+/// tries are ranked by [`ranking_reward`] (the exact reward to about 1e-15
+/// relative, a moving obstacle checked only where samples can reach it);
+/// the path found is scored with [`total_reward`], and kept only if that
+/// is no lower than `best`'s.
 fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, min_step: f64) {
     let mut step = 0.25;
     let mut evaluations = 0;
+    let mut u_best = best.free_nodes;
+    let mut r_best = ranking_reward(scene, personality, &u_best);
     while step >= min_step.max(1e-7) {
         let mut moved = false;
         for k in 0..FREE_NODES {
             for dir in [-1.0, 1.0] {
-                let mut u = best.free_nodes;
+                let mut u = u_best;
                 u[k] = (u[k] + dir * step).clamp(-WALL_X_M, WALL_X_M);
-                let total = total_reward(scene, personality, &u);
+                let r = ranking_reward(scene, personality, &u);
                 evaluations += 1;
-                if total > best.total {
-                    (best.free_nodes, best.total) = (u, total);
+                if r > r_best {
+                    (u_best, r_best) = (u, r);
                     moved = true;
                 }
             }
@@ -274,6 +279,12 @@ fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, mi
         }
     }
     best.evaluations += evaluations;
+    if u_best != best.free_nodes {
+        let total = total_reward(scene, personality, &u_best);
+        if total >= best.total {
+            (best.free_nodes, best.total) = (u_best, total);
+        }
+    }
 }
 
 /// `scene` with every moving obstacle frozen: where it is at clock 0, and
