@@ -9,7 +9,7 @@
 use crate::path::{
     FREE_NODES, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, Timing, sample_of,
 };
-use crate::personality::Personality;
+use crate::personality::{Personality, WalkingSide};
 use crate::reward::{counting_obstacle_array, moving_runs, ranking_reward};
 use crate::scene::{Obstacle, Point, Scene, WALL_X_M};
 
@@ -58,23 +58,33 @@ pub fn polish(
     u: &[f64; FREE_NODES],
     free: &[usize],
 ) -> ([f64; FREE_NODES], f64) {
+    // Both ways are tried and the better kept, the walking side's on a
+    // tie, so a keep-right query is polished as the mirror image of the
+    // keep-left one.
+    let toward = match p.walking_side {
+        WalkingSide::Left => -1.0,
+        WalkingSide::Right => 1.0,
+    };
     let mut v = *u;
     let mut best = ranking_reward(scene, p, &v);
     for h in STEPS_M {
         for _ in 0..SWEEPS {
             let mut improved = false;
             for &k in free {
-                for dir in [1.0, -1.0] {
+                let mut pick: Option<([f64; FREE_NODES], f64)> = None;
+                for dir in [toward, -toward] {
                     let mut w = v;
                     w[k] = (w[k] + dir * h).clamp(-WALL_X_M, WALL_X_M);
                     if w[k] == v[k] {
                         continue;
                     }
                     let r = ranking_reward(scene, p, &w);
-                    if r > best {
-                        (v, best, improved) = (w, r, true);
-                        break;
+                    if r > pick.map_or(best, |(_, b)| b) {
+                        pick = Some((w, r));
                     }
+                }
+                if let Some((w, r)) = pick {
+                    (v, best, improved) = (w, r, true);
                 }
             }
             if !improved {
@@ -100,6 +110,51 @@ mod tests {
         let o = Obstacle::moving(-1.2 + 1.5 * t, 0.0, 1.0, 0.9, -1.5, 0.0).unwrap();
         let scene = Scene::timed(-1.0, -1.0, &[o], clock, "/obstacles", true).unwrap();
         (scene, [-1.0; FREE_NODES])
+    }
+
+    #[test]
+    fn a_keep_right_query_is_polished_as_the_mirror_image_of_the_keep_left_one() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut polished = 0;
+        for _ in 0..300 {
+            let clock = Clock::default();
+            let obstacles: Vec<Obstacle> = (0..rng.random_range(1..4))
+                .map(|_| {
+                    let (vx, vy) = (rng.random_range(-5.0..5.0), rng.random_range(-3.0..3.0));
+                    let t = rng.random_range(0.0..16.0);
+                    let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-9.0..7.0));
+                    Obstacle::moving(
+                        x - t * vx,
+                        y - t * vy,
+                        rng.random_range(0.5..2.0),
+                        0.9,
+                        vx,
+                        vy,
+                    )
+                    .unwrap()
+                })
+                .collect();
+            let (xs, xg) = (rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0));
+            let Ok(scene) = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true) else {
+                continue;
+            };
+            let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-4.0..4.0));
+            let left = Preset::Default.personality();
+            let right = left.with_side(WalkingSide::Right);
+            let free = nodes_inside(&scene, &left, &u);
+            let (mirror, mu) = (scene.mirrored(), u.map(|x| -x));
+            assert_eq!(nodes_inside(&mirror, &right, &mu), free);
+            if free.is_empty() {
+                continue;
+            }
+            let (v, r) = polish(&scene, &left, &u, &free);
+            let (w, q) = polish(&mirror, &right, &mu, &free);
+            assert_eq!(v.map(|x| (-x).to_bits()), w.map(f64::to_bits));
+            assert_eq!(r.to_bits(), q.to_bits());
+            polished += 1;
+        }
+        assert!(polished > 50, "{polished} polished");
     }
 
     #[test]
