@@ -6,12 +6,11 @@
 //! node, small moves that raise the reward are kept, at three step sizes in
 //! turn, until none does. It knows nothing of networks or candidates.
 
-use crate::path::{
-    FREE_NODES, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, Timing, sample_of,
-};
+use crate::path::{FREE_NODES, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, Timing};
 use crate::personality::{Personality, WalkingSide};
-use crate::reward::{counting_obstacle_array, moving_runs, ranking_reward};
-use crate::scene::{Obstacle, Point, Scene, WALL_X_M};
+use crate::repair::for_each_inside;
+use crate::reward::{counting_obstacle_array, ranking_reward};
+use crate::scene::{Point, Scene, WALL_X_M};
 
 /// The step sizes of the polish, metres, largest first.
 const STEPS_M: [f64; 3] = [0.1, 0.03, 0.01];
@@ -27,27 +26,13 @@ pub fn nodes_inside(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Ve
     let timing = Timing::of(&nodes, scene.clock());
     let mut entered = [false; SEGMENT_COUNT];
     for o in &list[..n] {
-        mark_entered(o, &nodes, &timing, &mut entered);
+        for_each_inside(o, &nodes, Some(&timing), |j, _, _| {
+            entered[(j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1)] = true;
+        });
     }
     (0..FREE_NODES)
         .filter(|&k| entered[k] || entered[k + 1])
         .collect()
-}
-
-/// Marks the segments with a sample strictly inside `o`.
-fn mark_entered(
-    o: &Obstacle,
-    nodes: &[Point; NODE_COUNT],
-    timing: &Timing,
-    entered: &mut [bool; SEGMENT_COUNT],
-) {
-    let r2 = o.radius_m * o.radius_m;
-    for j in moving_runs(nodes, timing, o).into_iter().flatten() {
-        let s = sample_of(nodes, j);
-        if (s - o.center_at(timing.at(j))).norm_squared() < r2 {
-            entered[(j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1)] = true;
-        }
-    }
 }
 
 /// `u` with its nodes `free` moved one by one while the ranking reward
@@ -98,9 +83,10 @@ pub fn polish(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::path::sample_of;
     use crate::personality::Preset;
     use crate::reward::total_reward;
-    use crate::scene::Clock;
+    use crate::scene::{Clock, Obstacle};
 
     /// A crossing obstacle at (a)'s y = 0 when the straight walker gets
     /// there, and a straight path through it.

@@ -96,7 +96,7 @@ pub fn pushes(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f64
 /// strictly inside `o` where it is at their time (`timing`, docs/model.md
 /// §13, needed for a moving `o`; `centre` is where it is then). For a still obstacle only the samples
 /// of the segments that come within its radius are computed.
-fn for_each_inside(
+pub(crate) fn for_each_inside(
     o: &Obstacle,
     nodes: &[Point; NODE_COUNT],
     timing: Option<&Timing>,
