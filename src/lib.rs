@@ -15,6 +15,7 @@
 //! - [`personality`] — weights, bias, walking side and the named presets (docs/model.md §6).
 //! - [`path`] — the 12-point path and its 221 index-based samples (docs/model.md §2–§3).
 //! - [`frame`] — the world frame of docs/model.md §10: a simulator's coordinates to and from the corridor's.
+//! - [`frozen`] — a moving scene frozen along one path, as that path's walker meets its obstacles.
 //! - [`reward`] — the six reward components, their breakdown and the metrics (docs/model.md §4–§5).
 //! - [`sfm`] — the Social Force Model baseline (docs/model.md §7.3).
 //! - [`optimizer`] — the per-request reward optimiser, the reference optimum (docs/model.md §7.2).
@@ -40,6 +41,7 @@ pub mod distribution;
 pub mod error;
 pub mod eval;
 pub mod frame;
+pub mod frozen;
 pub mod optimizer;
 pub mod path;
 pub mod personality;

@@ -2,9 +2,12 @@
 //!
 //! Inside an obstacle R6 rises towards its edge (`g = (δ/r²)·d²`, docs/model.md
 //! §4) and jumps to `+0.01·d²` just outside it, so from a path that grazes an
-//! obstacle the reward's own slope leads out. [`polish`] follows it: node by
-//! node, small moves that raise the reward are kept, at three step sizes in
-//! turn, until none does. It knows nothing of networks or candidates.
+//! obstacle the reward's own slope leads out. [`polish`] follows it: a node,
+//! a node with its neighbours, or the whole path at a time, small sideways
+//! moves that raise the reward are kept, at three step sizes in turn, until
+//! none does. It knows nothing of networks or candidates.
+
+use std::ops::Range;
 
 use crate::path::{FREE_NODES, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, Timing};
 use crate::personality::{Personality, WalkingSide};
@@ -35,8 +38,24 @@ pub fn nodes_inside(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Ve
         .collect()
 }
 
-/// `u` with its nodes `free` moved one by one while the ranking reward
-/// rises; with the reward it reached.
+/// The moves of the polish around the nodes `free`: each node alone, each
+/// with its two neighbours, then all ten nodes together (a graze that one
+/// node cannot leave without a bend or a longer path costing more, a
+/// stretch of the path leaves sideways as a whole).
+fn moves(free: &[usize]) -> Vec<Range<usize>> {
+    let alone = free.iter().map(|&k| k..k + 1);
+    let with_neighbours = free
+        .iter()
+        .map(|&k| k.saturating_sub(1)..(k + 2).min(FREE_NODES));
+    alone
+        .chain(with_neighbours)
+        .chain(std::iter::once(0..FREE_NODES))
+        .collect()
+}
+
+/// `u` with the nodes of each move ([`moves`] around `free`) shifted
+/// sideways together while the ranking reward rises; with the reward it
+/// reached.
 pub fn polish(
     scene: &Scene,
     p: &Personality,
@@ -52,15 +71,18 @@ pub fn polish(
     };
     let mut v = *u;
     let mut best = ranking_reward(scene, p, &v);
+    let moves = moves(free);
     for h in STEPS_M {
         for _ in 0..SWEEPS {
             let mut improved = false;
-            for &k in free {
+            for m in &moves {
                 let mut pick: Option<([f64; FREE_NODES], f64)> = None;
                 for dir in [toward, -toward] {
                     let mut w = v;
-                    w[k] = (w[k] + dir * h).clamp(-WALL_X_M, WALL_X_M);
-                    if w[k] == v[k] {
+                    for k in m.clone() {
+                        w[k] = (w[k] + dir * h).clamp(-WALL_X_M, WALL_X_M);
+                    }
+                    if w == v {
                         continue;
                     }
                     let r = ranking_reward(scene, p, &w);
@@ -176,11 +198,14 @@ mod tests {
         let (v, r) = polish(&scene, &p, &u, &free);
         assert!(r > ranking_reward(&scene, &p, &u));
         assert!((r - total_reward(&scene, &p, &v)).abs() < 1e-12);
-        // Only the nodes it was given move.
-        for k in 0..FREE_NODES {
-            if !free.contains(&k) {
-                assert_eq!(v[k], u[k]);
-            }
+        // A node that is neither given nor next to one moves only with the
+        // whole path: all such nodes by the same amount.
+        let far: Vec<usize> = (0..FREE_NODES)
+            .filter(|k| free.iter().all(|f| f.abs_diff(*k) > 1))
+            .collect();
+        assert!(!far.is_empty());
+        for k in &far {
+            assert!((v[*k] - u[*k] - (v[far[0]] - u[far[0]])).abs() < 1e-9);
         }
         // From a path that grazes the edge, the polish leaves the obstacle.
         let (mut graze, mut best) = (u, f64::NEG_INFINITY);

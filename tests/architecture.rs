@@ -16,7 +16,7 @@ const LAYERS: &[&[&str]] = &[
     &["error"],
     &["components"],
     &["scene", "personality"],
-    &["path", "frame"],
+    &["path", "frame", "frozen"],
     &["reward", "sfm"],
     &["optimizer", "repair", "polish"],
     &["api"],

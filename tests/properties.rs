@@ -167,7 +167,7 @@ proptest! {
         // as a graph's output in the keep-left frame), with and without the
         // repairs of docs/model.md §7.1.
         use pedplan::policy::observation::encode;
-        use pedplan::policy::runtime::best_candidate;
+        use pedplan::policy::answer::best_candidate;
         prop_assume!(p.weights.shortest_path > 0.0);
         let e = encode(&scene, &p).unwrap();
         let plain = best_candidate(&e, &rows, &scene, &p, false);

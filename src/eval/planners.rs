@@ -37,26 +37,43 @@ pub fn optimum_paths(
 }
 
 /// A batch planner running a `PolicyGraph` in plain Rust (the trainer's
-/// export, before ONNX): encode, forward, decode, mirroring included, and
-/// the repairs when `repair` (as the server does for a card that asks).
-pub fn graph_planner(
-    graph: &crate::policy::graph::PolicyGraph,
-    repair: bool,
-) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + '_ {
+/// export, before ONNX) as the server runs a model with `card`: encode, forward, and the answers made of its output
+/// ([`crate::policy::answer`]: mirroring, the candidates the card uses and
+/// their repairs, and where an obstacle moves the second look).
+pub fn graph_planner<'a>(
+    graph: &'a crate::policy::graph::PolicyGraph,
+    card: &'a crate::policy::card::ModelCard,
+) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a {
+    use crate::policy::answer::{best_candidate, candidates_used, look_again};
+    use crate::policy::observation::{Layout, encode_as};
+    let forward = |obs: &[f32], n: usize| -> anyhow::Result<Vec<f32>> {
+        let dim = obs.len() / n.max(1);
+        Ok(obs
+            .chunks_exact(dim)
+            .flat_map(|o| graph.forward(o))
+            .collect())
+    };
+    let action = &card.action;
     move |queries| {
-        queries
+        let mut answers = queries
             .iter()
             .map(|(s, p)| {
-                let e = crate::policy::observation::encode(s, p)
+                let e = encode_as(Layout::V4, s, p)
                     .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))?;
-                Ok(crate::policy::runtime::best_candidate(
+                let rows = graph.forward(e.features());
+                let used = candidates_used(action, s, p).min(rows.len() / FREE_NODES);
+                Ok(best_candidate(
                     &e,
-                    &graph.forward(e.features()),
+                    &rows[..used * FREE_NODES],
                     s,
                     p,
-                    repair,
+                    action.repair,
                 ))
             })
-            .collect()
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        if card.moving_obstacles {
+            look_again(Layout::V4, action, queries, &mut answers, false, forward)?;
+        }
+        Ok(answers)
     }
 }

@@ -4,6 +4,9 @@
 //!   mirroring, the weight-ratio ranges, and the mapping of its output to nodes.
 //! - [`graph`] — the network as plain numbers with a plain-Rust `forward`,
 //!   and the check that its dimensions fit.
+//! - [`answer`] — the network's output made an answer, whatever ran it: the
+//!   candidates decoded and chosen by the reward, and the second look where
+//!   an obstacle moves.
 //! - [`card`] — the model card `models/<id>.json`, and the graph's input and
 //!   output names it promises.
 //! - [`onnx`] — ONNX model files: the protobuf schema (hand-written, no
@@ -16,6 +19,7 @@
 //!   ([`crate::candidates`]).
 //! - [`testing`] — seeded random models for tests and benchmarks.
 
+pub mod answer;
 pub mod card;
 pub mod compose;
 pub mod graph;

@@ -24,7 +24,7 @@ use tokio::sync::{mpsc, oneshot};
 use super::metrics;
 use crate::api::{PlanQuery, PlanResponse};
 use crate::plan::{PARALLEL_POLICY_ANSWERS, PlanError, PolicyPlanner, plan_batch, plan_one};
-use crate::policy::runtime::PARALLEL_SCORING_QUERIES;
+use crate::policy::answer::PARALLEL_SCORING_QUERIES;
 
 /// Most queries planned together: fewer than the policy runtime's and
 /// `plan_batch`'s thresholds for spreading work over rayon's pool, so that

@@ -328,7 +328,7 @@ pub fn run(job: &TrainJob) -> Result<Trained> {
     );
     if job.eval_queries > 0 {
         let graph = trained.model.to_graph()?;
-        let planner = crate::eval::graph_planner(&graph, card.action.repair);
+        let planner = crate::eval::graph_planner(&graph, &card);
         let queries = crate::eval::held_out_set(
             job.eval_queries,
             crate::eval::HELD_OUT_SEED,

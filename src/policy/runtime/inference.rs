@@ -11,15 +11,13 @@ use rayon::prelude::*;
 
 use super::loading::{ModelEntry, PolicyRuntime};
 use crate::api::ModelRef;
-use crate::candidates::best_path;
 use crate::error::ValidationError;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
-use crate::policy::card::{ActionSpec, INPUT_NAME, OUTPUT_NAME};
-use crate::policy::observation::{
-    Encoded, Layout, counting_obstacle_count, decode, encode_as, weight_ratios,
-};
+use crate::policy::answer::{best_candidate, candidates_used, look_again, map_queries};
+use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
+use crate::policy::observation::{Layout, counting_obstacle_count, encode_as};
 use crate::scene::Scene;
 
 impl PolicyRuntime {
@@ -66,52 +64,6 @@ impl PolicyRuntime {
             Ok(data.to_vec())
         })
     }
-}
-
-/// Queries per rayon task when a batch's candidates are scored in parallel.
-const CANDIDATE_QUERIES_PER_TASK: usize = 32;
-
-/// The fewest queries whose candidates [`PolicyPlanner::plan`] scores in
-/// parallel on rayon's global pool; a smaller batch is scored on the
-/// caller's thread alone.
-pub const PARALLEL_SCORING_QUERIES: usize = 2 * CANDIDATE_QUERIES_PER_TASK;
-
-/// The best of the `K` candidates in `rows` (the graph's output for one
-/// query, each candidate 10 wide, in the encoded frame), decoded: see
-/// [`best_path`], which scores them (and with `repair` the repairs of the
-/// best) with the exact reward. One candidate without repair is decoded and
-/// answered as it is.
-pub fn best_candidate(
-    e: &Encoded,
-    rows: &[f32],
-    scene: &Scene,
-    personality: &Personality,
-    repair: bool,
-) -> [f64; FREE_NODES] {
-    if rows.len() <= FREE_NODES && !repair {
-        return decode(e, &rows[..FREE_NODES]);
-    }
-    let paths = rows
-        .chunks_exact(FREE_NODES)
-        .map(|row| decode(e, row))
-        .collect();
-    best_path(paths, scene, personality, repair)
-}
-
-/// How many of a query's candidates are scored: all of them, or the card's
-/// `still_candidates` when none of the obstacles that can change the
-/// reward moves.
-pub fn candidates_used(action: &ActionSpec, scene: &Scene, personality: &Personality) -> usize {
-    match action.still_candidates {
-        Some(m) if !moving_obstacle_counts(scene, personality) => m.min(action.candidates),
-        _ => action.candidates,
-    }
-}
-
-/// Whether an obstacle that can change the reward for `personality` moves.
-fn moving_obstacle_counts(scene: &Scene, personality: &Personality) -> bool {
-    let rho_obstacle = weight_ratios(&personality.weights).map_or(0.0, |r| r[4]);
-    crate::reward::counting_obstacles(scene, rho_obstacle).any(|o| o.is_moving())
 }
 
 /// Refuses a query with more obstacles that can change the reward than the
@@ -191,24 +143,19 @@ impl PolicyRuntime {
         }
         let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
         let action = &entry.loaded.card.action;
-        let (k, repair) = (action.candidates, action.repair);
-        let pick = |i: usize| {
+        let k = action.candidates;
+        let mut answers = map_queries(queries.len(), parallel && (k > 1 || action.repair), |i| {
             let (scene, personality) = &queries[i];
             let used = candidates_used(action, scene, personality);
             let rows = &out[i * k * FREE_NODES..(i * k + used) * FREE_NODES];
-            best_candidate(&encoded[i], rows, scene, personality, repair)
-        };
-        Ok(
-            if parallel && (k > 1 || repair) && queries.len() >= PARALLEL_SCORING_QUERIES {
-                (0..queries.len())
-                    .into_par_iter()
-                    .with_min_len(CANDIDATE_QUERIES_PER_TASK)
-                    .map(pick)
-                    .collect()
-            } else {
-                (0..queries.len()).map(pick).collect()
-            },
-        )
+            best_candidate(&encoded[i], rows, scene, personality, action.repair)
+        });
+        if entry.loaded.card.moving_obstacles {
+            look_again(layout, action, queries, &mut answers, parallel, |obs, n| {
+                self.infer(Some(&entry.loaded.id), obs, n)
+            })?;
+        }
+        Ok(answers)
     }
 }
 
@@ -253,35 +200,5 @@ impl PolicyPlanner for PolicyRuntime {
             self.plan_chunk(entry, queries, true)?
         };
         Ok((entry.model_ref.clone(), paths))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scene::Obstacle;
-
-    #[test]
-    fn still_scenes_score_the_still_candidates_and_moving_ones_all() {
-        let action = ActionSpec {
-            candidates: 8,
-            still_candidates: Some(4),
-            ..ActionSpec::default()
-        };
-        let p = Personality::default();
-        let still = Obstacle::new(-1.0, 0.0, 1.0, 0.8).unwrap();
-        let moving = Obstacle::moving(-1.0, 0.0, 1.0, 0.8, 1.0, 0.0).unwrap();
-        let harmless = Obstacle::moving(-1.0, 0.0, 1.0, 0.0, 1.0, 0.0).unwrap();
-        let scene = |o: &[Obstacle]| Scene::new(-1.0, -2.0, o).unwrap();
-        assert_eq!(candidates_used(&action, &scene(&[]), &p), 4);
-        assert_eq!(candidates_used(&action, &scene(&[still]), &p), 4);
-        assert_eq!(candidates_used(&action, &scene(&[still, moving]), &p), 8);
-        // An obstacle that cannot change the reward does not change the answer.
-        assert_eq!(candidates_used(&action, &scene(&[still, harmless]), &p), 4);
-        let all = ActionSpec {
-            candidates: 8,
-            ..ActionSpec::default()
-        };
-        assert_eq!(candidates_used(&all, &scene(&[still]), &p), 8);
     }
 }

@@ -7,9 +7,9 @@
 //!   refuse, each model into a pool of sessions (`sessions`).
 //! - [`inference`] — [`PolicyRuntime`] implements
 //!   [`PolicyPlanner`](crate::plan::PolicyPlanner): encode the queries
-//!   (keep-right mirrored), one batched `Session::run`, decode, and choose
-//!   each query's candidate with the reward ([`crate::candidates`], planning
-//!   rather than runtime).
+//!   (keep-right mirrored), one batched `Session::run`, and the answers
+//!   made of its output ([`crate::policy::answer`]: the candidates chosen by
+//!   the reward, and where an obstacle moves a second look).
 //! - [`error`] — [`RuntimeError`], why the runtime could not start or load.
 //!
 //! Inference is synchronous and CPU-bound; an async server calls it from
@@ -22,6 +22,6 @@ pub mod loading;
 mod sessions;
 
 pub use error::RuntimeError;
-pub use inference::{PARALLEL_SCORING_QUERIES, best_candidate, check_obstacle_count};
+pub use inference::check_obstacle_count;
 pub use library::{ORT_FETCHED_PATH, ORT_VERSION, init_ort, resolve_ort_library};
 pub use loading::{LoadedModel, PolicyRuntime, RuntimeConfig};
