@@ -81,13 +81,18 @@ pub fn repairs(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f6
 /// sides, with the most entered one flipped, and (with an obstacle that
 /// crosses the corridor) behind the crossing ones. None when it enters none.
 pub fn pushes(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f64; FREE_NODES]> {
-    let Some(v) = push_out(scene, p, u, Sides::Nearest) else {
+    // The three start from the same samples inside: found once.
+    let Some(pusher) = Pusher::new(scene, p) else {
+        return Vec::new();
+    };
+    let first = pusher.hits(u);
+    let Some(v) = pusher.push(u, &first, Sides::Nearest) else {
         return Vec::new();
     };
     let mut out = vec![v];
-    out.extend(push_out(scene, p, u, Sides::FlipDeepest));
+    out.extend(pusher.push(u, &first, Sides::FlipDeepest));
     if scene.obstacles().iter().any(crosses) {
-        out.extend(push_out(scene, p, u, Sides::Behind));
+        out.extend(pusher.push(u, &first, Sides::Behind));
     }
     out
 }
@@ -233,58 +238,112 @@ pub fn push_out(
     u: &[f64; FREE_NODES],
     sides: Sides,
 ) -> Option<[f64; FREE_NODES]> {
-    let (list, n) = crate::reward::counting_obstacle_array(scene, p.weights.obstacle);
-    let obstacles = &list[..n];
-    if obstacles.is_empty() {
-        return None;
+    let pusher = Pusher::new(scene, p)?;
+    let first = pusher.hits(u);
+    pusher.push(u, &first, sides)
+}
+
+/// A sample inside an obstacle: (obstacle, sample index, sample, centre).
+type Hit = (usize, usize, Point, Point);
+
+/// What pushing a path out in one scene for one personality needs: the
+/// obstacles that can change the reward and the walking side.
+struct Pusher<'a> {
+    scene: &'a Scene,
+    obstacles: [Obstacle; MAX_OBSTACLES],
+    n: usize,
+    preferred: f64,
+    moving: bool,
+}
+
+impl<'a> Pusher<'a> {
+    /// `None` when no obstacle can change the reward.
+    fn new(scene: &'a Scene, p: &Personality) -> Option<Self> {
+        let (obstacles, n) = crate::reward::counting_obstacle_array(scene, p.weights.obstacle);
+        let preferred = match p.walking_side {
+            WalkingSide::Left => -1.0,
+            WalkingSide::Right => 1.0,
+        };
+        let moving = obstacles[..n].iter().any(Obstacle::is_moving);
+        (n > 0).then_some(Pusher {
+            scene,
+            obstacles,
+            n,
+            preferred,
+            moving,
+        })
     }
-    let preferred = match p.walking_side {
-        WalkingSide::Left => -1.0,
-        WalkingSide::Right => 1.0,
-    };
-    let moving = obstacles.iter().any(Obstacle::is_moving);
-    // The side of each obstacle, fixed the first time the path enters it.
-    let mut side = [None::<f64>; MAX_OBSTACLES];
-    let mut v = *u;
-    let mut moved = false;
-    // Each round's samples inside: (obstacle, sample index, sample, centre).
-    let mut hits: Vec<(usize, usize, Point, Point)> = Vec::new();
-    for round in 0..=ROUNDS {
-        let nodes = *Path::from_free_nodes_unchecked(scene, &v).nodes();
-        let timing = moving.then(|| Timing::of(&nodes, scene.clock()));
-        hits.clear();
-        for (k, o) in obstacles.iter().enumerate() {
+
+    /// The samples of the path with free nodes `v` strictly inside an
+    /// obstacle that counts, where it is at their time.
+    fn hits(&self, v: &[f64; FREE_NODES]) -> Vec<Hit> {
+        let nodes = *Path::from_free_nodes_unchecked(self.scene, v).nodes();
+        let timing = self.moving.then(|| Timing::of(&nodes, self.scene.clock()));
+        let mut hits = Vec::new();
+        for (k, o) in self.obstacles[..self.n].iter().enumerate() {
             for_each_inside(o, &nodes, timing.as_ref(), |j, s, c| {
                 hits.push((k, j, s, c))
             });
         }
-        if hits.is_empty() || round == ROUNDS {
-            break;
-        }
-        // Per obstacle: the sum of dx and the count of the samples inside.
-        let mut lean = [(0.0, 0usize); MAX_OBSTACLES];
-        for &(k, _, s, c) in &hits {
-            lean[k].0 += s.x - c.x;
-            lean[k].1 += 1;
-        }
-        choose_sides(
-            obstacles,
-            &lean[..n],
-            sides,
-            preferred,
-            round == 0,
-            &mut side,
-        );
-        let shift = node_shifts(obstacles, &side, &hits);
-        for (k, x) in v.iter_mut().enumerate() {
-            if shift[k + 1] != 0.0 {
-                let to = (*x + shift[k + 1]).clamp(-WALL_X_M, WALL_X_M);
-                moved |= to != *x;
-                *x = to;
-            }
-        }
+        hits
     }
-    moved.then_some(v)
+
+    /// `u`, whose samples inside are `first`, pushed out on `sides` (see
+    /// [`push_out`]).
+    fn push(
+        &self,
+        u: &[f64; FREE_NODES],
+        first: &[Hit],
+        sides: Sides,
+    ) -> Option<[f64; FREE_NODES]> {
+        let obstacles = &self.obstacles[..self.n];
+        // The side of each obstacle, fixed the first time the path enters it.
+        let mut side = [None::<f64>; MAX_OBSTACLES];
+        let mut v = *u;
+        let mut moved = false;
+        let mut later;
+        let mut hits = first;
+        for round in 0..=ROUNDS {
+            if round > 0 {
+                later = self.hits(&v);
+                hits = &later;
+            }
+            if hits.is_empty() || round == ROUNDS {
+                break;
+            }
+            // Per obstacle: the sum of dx and the count of the samples inside.
+            let mut lean = [(0.0, 0usize); MAX_OBSTACLES];
+            for &(k, _, s, c) in hits {
+                lean[k].0 += s.x - c.x;
+                lean[k].1 += 1;
+            }
+            let first_round = round == 0;
+            choose_sides(
+                obstacles,
+                &lean[..self.n],
+                sides,
+                self.preferred,
+                first_round,
+                &mut side,
+            );
+            let shift = node_shifts(obstacles, &side, hits);
+            let mut this_round = false;
+            for (k, x) in v.iter_mut().enumerate() {
+                if shift[k + 1] != 0.0 {
+                    let to = (*x + shift[k + 1]).clamp(-WALL_X_M, WALL_X_M);
+                    this_round |= to != *x;
+                    *x = to;
+                }
+            }
+            // A round that moves nothing (the walls hold every node) would
+            // find the same samples inside and move nothing again.
+            if !this_round {
+                break;
+            }
+            moved = true;
+        }
+        moved.then_some(v)
+    }
 }
 
 /// How far a snapped node stays on the good side of its line, metres: far
