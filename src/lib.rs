@@ -20,6 +20,7 @@
 //! - [`sfm`] — the Social Force Model baseline (docs/model.md §7.3).
 //! - [`optimizer`] — the per-request reward optimiser, the reference optimum (docs/model.md §7.2).
 //! - [`repair`] — a policy path pushed out of the obstacles it enters and snapped onto lines (§7.1).
+//! - [`polish`] — a policy path that still grazes an obstacle moved sideways by the reward's own slope (§7.1).
 //! - [`api`] — the JSON of docs/model.md §11 and its parsing into the types above.
 //! - [`candidates`] — the best of a policy's candidate paths and their repairs, by the exact reward.
 //! - [`plan`] — requests to answers for every planner; the policy behind a trait.
