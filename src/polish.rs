@@ -53,7 +53,7 @@ fn moves(free: &[usize]) -> Vec<Range<usize>> {
         .collect()
 }
 
-/// `u` with the nodes of each move ([`moves`] around `free`) shifted
+/// `u` with the nodes of each move (around `free`: each alone, with its neighbours, all ten) shifted
 /// sideways together while the ranking reward rises; with the reward it
 /// reached.
 pub fn polish(

@@ -77,14 +77,31 @@ pub fn moving_obstacle_counts(scene: &Scene, personality: &Personality) -> bool 
     crate::reward::counting_obstacles(scene, rho_obstacle).any(|o| o.is_moving())
 }
 
+/// The `x` of the plain paths the second look scores beside the network's
+/// candidates, metres.
+const PLAIN_XS: [f64; 5] = [-4.0, -2.0, 0.0, 2.0, 4.0];
+
+/// Plain paths along the corridor, every free node at one of [`PLAIN_XS`],
+/// from the walking side across (so that a keep-right query lists the
+/// mirror images of a keep-left one's, in the same order). Where a moving
+/// obstacle is met depends on how far across the walker is, and pushed out
+/// of what they enter, these find timings the network's candidates miss.
+fn plain_paths(p: &Personality) -> impl Iterator<Item = [f64; FREE_NODES]> {
+    let toward = match p.walking_side {
+        crate::personality::WalkingSide::Left => 1.0,
+        crate::personality::WalkingSide::Right => -1.0,
+    };
+    PLAIN_XS.into_iter().map(move |x| [toward * x; FREE_NODES])
+}
+
 /// One more look at each query of `queries` where an obstacle that can
 /// change the reward moves, for a card with `repair`: its scene frozen
 /// along its answer ([`frozen_along`]: each moving obstacle still where the
 /// walker on that path meets it) goes through the network (`infer`:
 /// row-major observations of `layout` and their count to `K × 10` numbers
 /// per observation, one run for all of them), and its answer becomes the
-/// best of itself and the network's candidates for the frozen scene, all
-/// scored in space and time on the query's own scene with the repairs
+/// best of itself, the network's candidates for the frozen scene and five
+/// plain paths ([`plain_paths`]), all scored in space and time on the query's own scene with the repairs
 /// ([`best_path`]). The answer can only gain reward by it. Other queries
 /// keep their answers.
 pub fn look_again<E>(
@@ -120,6 +137,7 @@ pub fn look_again<E>(
         let rows = &out[n * k * FREE_NODES..(n * k + used) * FREE_NODES];
         let mut paths = vec![answers[*i]];
         paths.extend(rows.chunks_exact(FREE_NODES).map(|row| decode(e, row)));
+        paths.extend(plain_paths(personality));
         best_path(paths, scene, personality, true)
     });
     for ((i, _, _), u) in looked.iter().zip(better) {
@@ -206,6 +224,41 @@ mod tests {
         )
         .unwrap();
         assert_eq!(untouched, vec![through; 2]);
+    }
+
+    #[test]
+    fn a_keep_right_query_is_looked_at_again_as_the_mirror_image_of_the_keep_left_one() {
+        use crate::personality::WalkingSide;
+        let (scene, left) = queries()[0];
+        let right = left.with_side(WalkingSide::Right);
+        let mirrored = [(scene, left), (scene.mirrored(), right)];
+        let u = [-1.0, -1.2, -0.8, -0.5, -1.0, -1.5, -1.0, -0.7, -1.1, -1.0];
+        let mut answers = vec![u, u.map(|x| -x)];
+        let action = ActionSpec {
+            candidates: 2,
+            repair: true,
+            ..ActionSpec::default()
+        };
+        // The two observations are the same (keep-right is mirrored into
+        // keep-left), so the network's rows are too.
+        let rows: [f32; 2 * FREE_NODES] = std::array::from_fn(|k| (k as f32 * 0.37).sin() * 2.0);
+        look_again(
+            Layout::V4,
+            &action,
+            &mirrored,
+            &mut answers,
+            false,
+            |obs: &[f32], n| {
+                assert_eq!(obs[..obs.len() / 2], obs[obs.len() / 2..]);
+                Ok::<_, ()>(rows.repeat(n))
+            },
+        )
+        .unwrap();
+        assert_ne!(answers[0], u);
+        assert_eq!(
+            answers[1].map(f64::to_bits),
+            answers[0].map(|x| (-x).to_bits())
+        );
     }
 
     #[test]
