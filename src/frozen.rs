@@ -15,9 +15,10 @@ use crate::scene::{GOAL_Y_M, Obstacle, START_Y_M, Scene, WALL_X_M};
 /// radius and danger, centred where it is at the sample of the path with
 /// free nodes `u` that comes nearest to it in space and time (the first of
 /// equals). An obstacle whose frozen centre lies outside the corridor's
-/// bounds for a still centre (docs/model.md §1), or puts the start or the
-/// goal inside it, is away from the walk then and left out. Still
-/// obstacles stay as they are, in the client's order.
+/// bounds for a still centre (docs/model.md §1) is left out, as it is away
+/// from the corridor then, and so is one that would hold the start or the
+/// goal, which a still scene cannot. Still obstacles stay as they are, in
+/// the client's order.
 pub fn frozen_along(scene: &Scene, u: &[f64; FREE_NODES]) -> Scene {
     let path = Path::from_free_nodes_unchecked(scene, u);
     let timing = Timing::of(path.nodes(), scene.clock());

@@ -101,9 +101,9 @@ fn plain_paths(p: &Personality) -> impl Iterator<Item = [f64; FREE_NODES]> {
 /// row-major observations of `layout` and their count to `K × 10` numbers
 /// per observation, one run for all of them), and its answer becomes the
 /// best of itself, the network's candidates for the frozen scene and five
-/// plain paths ([`plain_paths`]), all scored in space and time on the query's own scene with the repairs
-/// ([`best_path`]). The answer can only gain reward by it. Other queries
-/// keep their answers.
+/// plain paths ([`plain_paths`]), all scored in space and time on the
+/// query's own scene with the repairs ([`best_path`]). The answer can only
+/// gain reward by it. Other queries keep their answers.
 pub fn look_again<E>(
     layout: Layout,
     action: &ActionSpec,
