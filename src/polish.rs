@@ -53,9 +53,9 @@ fn moves(free: &[usize]) -> Vec<Range<usize>> {
         .collect()
 }
 
-/// `u` with the nodes of each move (around `free`: each alone, with its neighbours, all ten) shifted
-/// sideways together while the ranking reward rises; with the reward it
-/// reached.
+/// `u` with the nodes of each move (around `free`: each alone, each with
+/// its neighbours, all ten) shifted sideways together while the ranking
+/// reward rises; with the reward it reached.
 pub fn polish(
     scene: &Scene,
     p: &Personality,

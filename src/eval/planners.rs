@@ -37,9 +37,10 @@ pub fn optimum_paths(
 }
 
 /// A batch planner running a `PolicyGraph` in plain Rust (the trainer's
-/// export, before ONNX) as the server runs a model with `card`: encode, forward, and the answers made of its output
-/// ([`crate::policy::answer`]: mirroring, the candidates the card uses and
-/// their repairs, and where an obstacle moves the second look).
+/// export, before ONNX) as the server runs a model with `card`: encode,
+/// forward, and the answers made of its output ([`crate::policy::answer`]:
+/// mirroring, the candidates the card uses and their repairs, and where an
+/// obstacle moves the second look).
 pub fn graph_planner<'a>(
     graph: &'a crate::policy::graph::PolicyGraph,
     card: &'a crate::policy::card::ModelCard,
