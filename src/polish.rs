@@ -12,13 +12,51 @@ use std::ops::Range;
 use crate::path::{FREE_NODES, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, Timing};
 use crate::personality::{Personality, WalkingSide};
 use crate::repair::for_each_inside;
-use crate::reward::{counting_obstacle_array, ranking_reward};
+use crate::reward::{counting_obstacle_array, ranking_reward, total_reward};
 use crate::scene::{Point, Scene, WALL_X_M};
 
 /// The step sizes of the polish, metres, largest first.
 const STEPS_M: [f64; 3] = [0.1, 0.03, 0.01];
 /// At most this many sweeps over the ten nodes at one step size.
 const SWEEPS: usize = 3;
+
+/// Danger from which a sample inside an obstacle is a collision
+/// (docs/model.md §8.3).
+pub const COLLISION_DANGER: f64 = 0.3;
+
+/// Whether `u` collides: a sample strictly inside an obstacle of danger ≥
+/// [`COLLISION_DANGER`] that can change the reward, where it is at that
+/// sample's time (docs/model.md §8.3, §13).
+pub fn collides(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> bool {
+    let (list, n) = counting_obstacle_array(scene, p.weights.obstacle);
+    let nodes: [Point; NODE_COUNT] = *Path::from_free_nodes_unchecked(scene, u).nodes();
+    let timing = Timing::of(&nodes, scene.clock());
+    let mut hit = false;
+    for o in list[..n].iter().filter(|o| o.danger >= COLLISION_DANGER) {
+        for_each_inside(o, &nodes, Some(&timing), |_, _, _| hit = true);
+    }
+    hit
+}
+
+/// `u`, or where it collides ([`collides`]) `u` polished with every node
+/// free ([`polish`]) when that raises the exact reward: a graze the
+/// entered nodes alone cannot leave, the path as a whole may.
+pub fn polish_collision(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+) -> [f64; FREE_NODES] {
+    if !collides(scene, p, u) {
+        return *u;
+    }
+    let every: Vec<usize> = (0..FREE_NODES).collect();
+    let (v, _) = polish(scene, p, u, &every);
+    if total_reward(scene, p, &v) > total_reward(scene, p, u) {
+        v
+    } else {
+        *u
+    }
+}
 
 /// The free nodes (`0..10` for `u_1..u_10`) at the ends of the segments of
 /// `u` that have a sample strictly inside an obstacle that can change the
@@ -107,7 +145,6 @@ mod tests {
     use super::*;
     use crate::path::sample_of;
     use crate::personality::Preset;
-    use crate::reward::total_reward;
     use crate::scene::{Clock, Obstacle};
 
     /// A crossing obstacle at (a)'s y = 0 when the straight walker gets
@@ -160,6 +197,9 @@ mod tests {
             let (w, q) = polish(&mirror, &right, &mu, &free);
             assert_eq!(v.map(|x| (-x).to_bits()), w.map(f64::to_bits));
             assert_eq!(r.to_bits(), q.to_bits());
+            let v = polish_collision(&scene, &left, &u);
+            let w = polish_collision(&mirror, &right, &mu);
+            assert_eq!(v.map(|x| (-x).to_bits()), w.map(f64::to_bits));
             polished += 1;
         }
         assert!(polished > 50, "{polished} polished");
@@ -188,6 +228,56 @@ mod tests {
                 .collect();
             assert_eq!(nodes_inside(&scene, &p, &u), want, "x = {x}");
         }
+    }
+
+    #[test]
+    fn a_collision_is_a_sample_inside_a_dangerous_obstacle_where_it_is_then() {
+        let (scene, u) = crossing();
+        let p = Preset::Default.personality();
+        assert!(collides(&scene, &p, &u));
+        // Far to the right of where the walker meets it, no sample is inside.
+        assert!(!collides(&scene, &p, &[4.5; FREE_NODES]));
+        // Below the collision danger, or where obstacles cannot change the
+        // reward, entering is no collision.
+        let o = scene.obstacles()[0];
+        for (danger, weight) in [(COLLISION_DANGER - 0.01, 1.0), (0.9, 0.0)] {
+            let soft = Obstacle::moving(o.center.x, 0.0, 1.0, danger, -1.5, 0.0).unwrap();
+            let s = Scene::timed(-1.0, -1.0, &[soft], scene.clock(), "/obstacles", true).unwrap();
+            let mut q = p;
+            q.weights.obstacle = weight;
+            assert!(!collides(&s, &q, &u), "danger {danger}, weight {weight}");
+        }
+    }
+
+    #[test]
+    fn a_path_that_collides_is_polished_from_every_node_and_one_that_does_not_is_kept() {
+        let (scene, u) = crossing();
+        let p = Preset::Default.personality();
+        let clear = [4.5; FREE_NODES];
+        assert_eq!(polish_collision(&scene, &p, &clear), clear);
+        // A graze: the entered nodes shifted left until one more
+        // centimetre would leave the obstacle.
+        let free = nodes_inside(&scene, &p, &u);
+        let mut graze = u;
+        for shift in 1..400 {
+            let w: [f64; FREE_NODES] = std::array::from_fn(|k| {
+                u[k] - if free.contains(&k) {
+                    0.01 * f64::from(shift)
+                } else {
+                    0.0
+                }
+            });
+            if !collides(&scene, &p, &w) {
+                break;
+            }
+            graze = w;
+        }
+        let u = graze;
+        let v = polish_collision(&scene, &p, &u);
+        assert!(total_reward(&scene, &p, &v) > total_reward(&scene, &p, &u));
+        assert!(!collides(&scene, &p, &v));
+        // Every node may move, not only those of the entered segments.
+        assert!((0..FREE_NODES).any(|k| !free.contains(&k) && v[k] != u[k]));
     }
 
     #[test]

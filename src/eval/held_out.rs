@@ -28,8 +28,7 @@ use crate::sfm::{SfmParams, simulate};
 
 /// The seed of the held-out set (never used by the trainer's configs).
 pub const HELD_OUT_SEED: u64 = 0x4e1d_0e57;
-/// Danger from which a collision counts.
-pub const COLLISION_DANGER: f64 = 0.3;
+pub use crate::polish::COLLISION_DANGER;
 
 /// The most obstacles of a held-out scene (counts 0..=4 equally likely).
 pub const HELD_OUT_MAX_OBSTACLES: usize = 4;

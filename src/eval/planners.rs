@@ -45,36 +45,34 @@ pub fn graph_planner<'a>(
     graph: &'a crate::policy::graph::PolicyGraph,
     card: &'a crate::policy::card::ModelCard,
 ) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a {
-    use crate::policy::answer::{best_candidate, candidates_used, look_again};
+    use crate::policy::answer::answers;
     use crate::policy::observation::{Layout, encode_as};
-    let forward = |obs: &[f32], n: usize| -> anyhow::Result<Vec<f32>> {
-        let dim = obs.len() / n.max(1);
-        Ok(obs
-            .chunks_exact(dim)
-            .flat_map(|o| graph.forward(o))
-            .collect())
-    };
-    let action = &card.action;
     move |queries| {
-        let mut answers = queries
+        let encoded = queries
             .iter()
             .map(|(s, p)| {
-                let e = encode_as(Layout::V4, s, p)
-                    .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))?;
-                let rows = graph.forward(e.features());
-                let used = candidates_used(action, s, p).min(rows.len() / FREE_NODES);
-                Ok(best_candidate(
-                    &e,
-                    &rows[..used * FREE_NODES],
-                    s,
-                    p,
-                    action.repair,
-                ))
+                encode_as(Layout::V4, s, p)
+                    .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
-        if card.moving_obstacles {
-            look_again(Layout::V4, action, queries, &mut answers, false, forward)?;
-        }
-        Ok(answers)
+        let out: Vec<f32> = encoded
+            .iter()
+            .flat_map(|e| graph.forward(e.features()))
+            .collect();
+        answers(
+            card,
+            Layout::V4,
+            queries,
+            &encoded,
+            &out,
+            false,
+            |obs, n| {
+                let dim = obs.len() / n.max(1);
+                Ok(obs
+                    .chunks_exact(dim)
+                    .flat_map(|o| graph.forward(o))
+                    .collect())
+            },
+        )
     }
 }

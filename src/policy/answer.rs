@@ -10,8 +10,9 @@ use crate::candidates::best_path;
 use crate::frozen::frozen_along;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
-use crate::policy::card::ActionSpec;
+use crate::policy::card::{ActionSpec, ModelCard};
 use crate::policy::observation::{Encoded, Layout, decode, encode_as, weight_ratios};
+use crate::polish::polish_collision;
 use crate::scene::Scene;
 
 /// Queries per rayon task when a batch's candidates are scored in parallel.
@@ -59,6 +60,35 @@ pub fn best_candidate(
         .map(|row| decode(e, row))
         .collect();
     best_path(paths, scene, personality, repair)
+}
+
+/// The answers to `queries` made of the network's output `out` for their
+/// encodings `encoded` (of `layout`; `K × 10` numbers a query, row-major):
+/// the best of the candidates `card` uses ([`best_candidate`]) and, for a
+/// card that reads motion, the second look ([`look_again`], `infer` running
+/// the network once more). Scored on rayon's pool when `parallel` and the
+/// batch is large enough.
+pub fn answers<E>(
+    card: &ModelCard,
+    layout: Layout,
+    queries: &[(Scene, Personality)],
+    encoded: &[Encoded],
+    out: &[f32],
+    parallel: bool,
+    infer: impl FnOnce(&[f32], usize) -> Result<Vec<f32>, E>,
+) -> Result<Vec<[f64; FREE_NODES]>, E> {
+    let action = &card.action;
+    let k = out.len() / (queries.len() * FREE_NODES).max(1);
+    let mut answers = map_queries(queries.len(), parallel && (k > 1 || action.repair), |i| {
+        let (scene, personality) = &queries[i];
+        let used = candidates_used(action, scene, personality).min(k);
+        let rows = &out[i * k * FREE_NODES..(i * k + used) * FREE_NODES];
+        best_candidate(&encoded[i], rows, scene, personality, action.repair)
+    });
+    if card.moving_obstacles {
+        look_again(layout, action, queries, &mut answers, parallel, infer)?;
+    }
+    Ok(answers)
 }
 
 /// How many of a query's candidates are scored: all of them, or the card's
@@ -138,7 +168,11 @@ pub fn look_again<E>(
         let mut paths = vec![answers[*i]];
         paths.extend(rows.chunks_exact(FREE_NODES).map(|row| decode(e, row)));
         paths.extend(plain_paths(personality));
-        best_path(paths, scene, personality, true)
+        polish_collision(
+            scene,
+            personality,
+            &best_path(paths, scene, personality, true),
+        )
     });
     for ((i, _, _), u) in looked.iter().zip(better) {
         answers[*i] = u;

@@ -15,7 +15,7 @@ use crate::error::ValidationError;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
-use crate::policy::answer::{best_candidate, candidates_used, look_again, map_queries};
+use crate::policy::answer::answers;
 use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
 use crate::policy::observation::{Layout, counting_obstacle_count, encode_as};
 use crate::scene::Scene;
@@ -142,20 +142,10 @@ impl PolicyRuntime {
             encoded.push(e);
         }
         let out = self.infer(Some(&entry.loaded.id), &obs, queries.len())?;
-        let action = &entry.loaded.card.action;
-        let k = action.candidates;
-        let mut answers = map_queries(queries.len(), parallel && (k > 1 || action.repair), |i| {
-            let (scene, personality) = &queries[i];
-            let used = candidates_used(action, scene, personality);
-            let rows = &out[i * k * FREE_NODES..(i * k + used) * FREE_NODES];
-            best_candidate(&encoded[i], rows, scene, personality, action.repair)
-        });
-        if entry.loaded.card.moving_obstacles {
-            look_again(layout, action, queries, &mut answers, parallel, |obs, n| {
-                self.infer(Some(&entry.loaded.id), obs, n)
-            })?;
-        }
-        Ok(answers)
+        let card = &entry.loaded.card;
+        answers(card, layout, queries, &encoded, &out, parallel, |obs, n| {
+            self.infer(Some(&entry.loaded.id), obs, n)
+        })
     }
 }
 
