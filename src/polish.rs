@@ -5,7 +5,9 @@
 //! obstacle the reward's own slope leads out. [`polish`] follows it: a node,
 //! a node with its neighbours, or the whole path at a time, small sideways
 //! moves that raise the reward are kept, at three step sizes in turn, until
-//! none does. It knows nothing of networks or candidates.
+//! none does. [`polish_collision`] does the same with every node free, from
+//! half-metre steps, for a path that still collides with a dangerous
+//! obstacle. It knows nothing of networks or candidates.
 
 use std::ops::Range;
 
@@ -19,6 +21,12 @@ use crate::scene::{Point, Scene, WALL_X_M};
 const STEPS_M: [f64; 3] = [0.1, 0.03, 0.01];
 /// At most this many sweeps over the ten nodes at one step size.
 const SWEEPS: usize = 3;
+/// The step sizes of the polish of a path that collides, metres: from half
+/// a metre, so that a path caught against an obstacle can move off as a
+/// whole before it settles.
+const COLLISION_STEPS_M: [f64; 5] = [0.5, 0.2, 0.1, 0.03, 0.01];
+/// Sweeps at one step size of the polish of a path that collides.
+const COLLISION_SWEEPS: usize = 2;
 
 /// Danger from which a sample inside an obstacle is a collision
 /// (docs/model.md §8.3).
@@ -39,7 +47,8 @@ pub fn collides(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> bool {
 }
 
 /// `u`, or where it collides ([`collides`]) `u` polished with every node
-/// free ([`polish`]) when that raises the exact reward: a graze the
+/// free, from steps of half a metre down to a centimetre
+/// ([`COLLISION_STEPS_M`]), when that raises the exact reward: a graze the
 /// entered nodes alone cannot leave, the path as a whole may.
 pub fn polish_collision(
     scene: &Scene,
@@ -50,7 +59,14 @@ pub fn polish_collision(
         return *u;
     }
     let every: Vec<usize> = (0..FREE_NODES).collect();
-    let (v, _) = polish(scene, p, u, &every);
+    let (v, _) = climb(
+        scene,
+        p,
+        u,
+        &moves(&every),
+        &COLLISION_STEPS_M,
+        COLLISION_SWEEPS,
+    );
     if total_reward(scene, p, &v) > total_reward(scene, p, u) {
         v
     } else {
@@ -93,12 +109,27 @@ fn moves(free: &[usize]) -> Vec<Range<usize>> {
 
 /// `u` with the nodes of each move (around `free`: each alone, each with
 /// its neighbours, all ten) shifted sideways together while the ranking
-/// reward rises; with the reward it reached.
+/// reward rises, at 0.1, 0.03 and 0.01 m ([`STEPS_M`]); with the reward it
+/// reached.
 pub fn polish(
     scene: &Scene,
     p: &Personality,
     u: &[f64; FREE_NODES],
     free: &[usize],
+) -> ([f64; FREE_NODES], f64) {
+    climb(scene, p, u, &moves(free), &STEPS_M, SWEEPS)
+}
+
+/// `u` with the nodes of each of `moves` shifted sideways together while
+/// the ranking reward rises, at each of `steps` in turn (at most `sweeps`
+/// sweeps over the moves at each); with the reward it reached.
+fn climb(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+    moves: &[Range<usize>],
+    steps: &[f64],
+    sweeps: usize,
 ) -> ([f64; FREE_NODES], f64) {
     // Both ways are tried and the better kept, the walking side's on a
     // tie, so a keep-right query is polished as the mirror image of the
@@ -109,11 +140,10 @@ pub fn polish(
     };
     let mut v = *u;
     let mut best = ranking_reward(scene, p, &v);
-    let moves = moves(free);
-    for h in STEPS_M {
-        for _ in 0..SWEEPS {
+    for &h in steps {
+        for _ in 0..sweeps {
             let mut improved = false;
-            for m in &moves {
+            for m in moves {
                 let mut pick: Option<([f64; FREE_NODES], f64)> = None;
                 for dir in [toward, -toward] {
                     let mut w = v;
