@@ -16,7 +16,9 @@ use crate::reward::{
     BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, counting_obstacles,
     segment_heaviside_counts,
 };
-use crate::scene::{Clock, Obstacle, Scene};
+use crate::scene::{Obstacle, Scene};
+
+use super::mover::Mover;
 
 /// `x.floor()` for the row arithmetic of [`Chain::one_obstacle`] (|x| far
 /// below 2⁶³), without the libm call that x86-64's baseline makes of it.
@@ -45,13 +47,8 @@ pub(super) fn delta_sum(i1: f64, i2: f64, qa: f64, qb: f64, c0: f64) -> f64 {
     qa * s2 / (n * n) + qb * s1 / n + c0 * count
 }
 
-/// One obstacle that can change the reward, as the chain uses it.
-///
-/// A moving obstacle is seen from each segment's estimated start time
-/// `T_i` (the chain's `times`): in segment `i` its centre is at
-/// `o + T_i·w + f·L·(w/v)` when the walker is at the fraction `f` of the
-/// segment of length `L`, which is where the reward places it when `T_i` is
-/// the walker's true time there. Its sample terms stay a quadratic in `f`.
+/// One still obstacle that can change the reward, as the chain uses it
+/// (a moving one is a [`Mover`]).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct ChainObstacle {
     pub(super) x: f64,
@@ -59,12 +56,6 @@ pub(super) struct ChainObstacle {
     pub(super) r: f64,
     pub(super) r2: f64,
     pub(super) d2: f64,
-    /// Whether it moves (then `centres` and `drift` hold its motion).
-    pub(super) moving: bool,
-    /// Its centre at each node's estimated time `T_i`.
-    pub(super) centres: [(f64, f64); NODE_COUNT],
-    /// How far it moves per metre walked, `w / v`.
-    pub(super) drift: (f64, f64),
     /// Per segment, the rows (sample offsets `first..=last`) that can come
     /// within the radius in `y`; `None` where the obstacle cannot reach the
     /// segment (its R6 terms there are the constant `0.01·d²` each).
@@ -78,15 +69,21 @@ pub(super) struct Chain {
     /// The weights `κ1..κ6`.
     pub(super) w: Weights,
     side: WalkingSide,
-    /// Each obstacle that can change the reward ([`counting_obstacles`]);
-    /// the others add exactly 0.
+    /// Each still obstacle that can change the reward
+    /// ([`counting_obstacles`]); the others add exactly 0.
     pub(super) obstacles: Vec<ChainObstacle>,
-    /// Per segment, the obstacles (indices into `obstacles`) that can reach
-    /// it; every other obstacle adds a constant there.
+    /// Each moving obstacle that can change the reward: its terms depend on
+    /// the length walked before a segment, so they are kept apart from the
+    /// still terms ([`Chain::segment`]) and added by [`Chain::mover_terms`].
+    pub(super) movers: Vec<Mover>,
+    /// Per segment, the still obstacles (indices into `obstacles`) that can
+    /// reach it; every other still obstacle adds a constant there.
     pub(super) near: [Vec<usize>; SEGMENT_COUNT],
-    /// Per segment, the weighted R6 terms of the obstacles that cannot reach it.
+    /// Per segment, the weighted R6 terms of the still obstacles that cannot
+    /// reach it.
     pub(super) far_constant: [f64; SEGMENT_COUNT],
-    /// Terms that no node moves: `κ1·b` and the last sample `s_N = G`.
+    /// Terms that no node moves: `κ1·b` and the last sample `s_N = G` (its
+    /// still obstacles' terms; the movers' depend on when it is reached).
     pub(super) constant: f64,
     /// `cos²(30°)` for the sqrt-free angle test.
     cos2_limit: f64,
@@ -95,98 +92,45 @@ pub(super) struct Chain {
 }
 
 /// The longest a segment can be, `√(10² + 2²)` m.
-const LONGEST_SEGMENT_M: f64 = 10.198_039_027_185_569;
+pub(super) const LONGEST_SEGMENT_M: f64 = 10.198_039_027_185_569;
 
 impl ChainObstacle {
-    /// `o` as the chain sees it, moving obstacles from the node times `times`.
-    fn new(o: &Obstacle, times: &[f64; NODE_COUNT], speed_mps: f64) -> Self {
-        let (r, moving) = (o.radius_m, o.is_moving());
-        let centres = std::array::from_fn(|k| {
-            let c = o.center_at(times[k]);
-            (c.x, c.y)
-        });
-        let drift = (o.velocity.x / speed_mps, o.velocity.y / speed_mps);
-        let mut out = ChainObstacle {
+    /// The still obstacle `o` as the chain sees it.
+    fn new(o: &Obstacle) -> Self {
+        let r = o.radius_m;
+        ChainObstacle {
             x: o.center.x,
             y: o.center.y,
             r,
             r2: r * r,
             d2: o.danger * o.danger,
-            moving,
-            centres,
-            drift,
-            rows: [None; SEGMENT_COUNT],
-        };
-        out.rows = std::array::from_fn(|i| match moving {
-            false => Chain::obstacle_rows(i, o.center.y, r),
-            true => out
-                .reaches_segment(i)
-                .then_some((0, SAMPLES_PER_SEGMENT - 1)),
-        });
-        out
+            rows: std::array::from_fn(|i| Chain::obstacle_rows(i, o.center.y, r)),
+        }
     }
 
-    /// The range of the centre's coordinate (`x` for 0, `y` for 1) while the
-    /// walker is on segment `i`, in the chain's model of a moving obstacle.
-    fn range_on_segment(&self, i: usize, axis: usize) -> (f64, f64) {
-        let (c, d) = match axis {
-            0 => (self.centres[i].0, self.drift.0),
-            _ => (self.centres[i].1, self.drift.1),
-        };
-        let end = c + LONGEST_SEGMENT_M * d;
-        (c.min(end), c.max(end))
-    }
-
-    /// Whether a moving obstacle can come within its radius of segment
-    /// `i`'s band of `y` in the chain's model.
-    fn reaches_segment(&self, i: usize) -> bool {
-        let (lo, hi) = self.range_on_segment(i, 1);
-        let (y0, y1) = (node_y(i), node_y(i + 1));
-        hi + self.r + 1e-6 >= y0 && lo - self.r - 1e-6 <= y1
-    }
-
-    /// The `x` outside which no sample of segment `i` can be inside the
-    /// obstacle (its disc, with 1 µm to spare, over the segment's time).
-    pub(super) fn x_band(&self, i: usize) -> (f64, f64) {
-        let (lo, hi) = if self.moving {
-            self.range_on_segment(i, 0)
-        } else {
-            (self.x, self.x)
-        };
-        (lo - self.r - 1e-6, hi + self.r + 1e-6)
+    /// The `x` outside which no sample of a segment can be inside the
+    /// obstacle (its disc, with 1 µm to spare).
+    pub(super) fn x_band(&self) -> (f64, f64) {
+        (self.x - self.r - 1e-6, self.x + self.r + 1e-6)
     }
 }
 
-/// The clock time at each node of the path with nodes at `x` (the walker
-/// on `clock` along the polyline): `T_k = τ0 + C_k / v`.
-pub(super) fn node_times(x: &[f64; NODE_COUNT], clock: Clock) -> [f64; NODE_COUNT] {
-    let mut times = [clock.depart_s; NODE_COUNT];
-    let mut before = 0.0;
-    for k in 1..NODE_COUNT {
-        let dx = x[k] - x[k - 1];
-        before += (dx * dx + NODE_SPACING_M * NODE_SPACING_M).sqrt();
-        times[k] = clock.depart_s + before / clock.speed_mps;
-    }
-    times
+/// The length of a segment whose nodes are `dx` apart across the corridor.
+#[inline]
+pub(super) fn segment_length(dx: f64) -> f64 {
+    (dx * dx + NODE_SPACING_M * NODE_SPACING_M).sqrt()
 }
 
 impl Chain {
-    /// The chain of `scene`'s reward for `p`, moving obstacles seen from
-    /// the node times of the straight line S→G.
+    /// The chain of `scene`'s reward for `p`.
     pub(super) fn new(scene: &Scene, p: &Personality) -> Self {
-        let (a, b) = (scene.start().x, scene.goal().x);
-        let straight: [f64; NODE_COUNT] =
-            std::array::from_fn(|k| a + (b - a) * k as f64 / (NODE_COUNT - 1) as f64);
-        Self::timed(scene, p, &node_times(&straight, scene.clock()))
-    }
-
-    /// The chain of `scene`'s reward for `p`, moving obstacles seen from the
-    /// estimated node times `times` (still obstacles do not read them).
-    pub(super) fn timed(scene: &Scene, p: &Personality, times: &[f64; NODE_COUNT]) -> Self {
         let w = p.weights;
-        let speed = scene.clock().speed_mps;
-        let obstacles: Vec<ChainObstacle> = counting_obstacles(scene, w.obstacle)
-            .map(|o| ChainObstacle::new(o, times, speed))
+        let (still, moving): (Vec<&Obstacle>, Vec<&Obstacle>) =
+            counting_obstacles(scene, w.obstacle).partition(|o| !o.is_moving());
+        let obstacles: Vec<ChainObstacle> = still.into_iter().map(ChainObstacle::new).collect();
+        let movers = moving
+            .into_iter()
+            .map(|o| Mover::new(o, scene.clock()))
             .collect();
         let near: [Vec<usize>; SEGMENT_COUNT] = std::array::from_fn(|i| {
             (0..obstacles.len())
@@ -207,6 +151,7 @@ impl Chain {
             w,
             side: p.walking_side,
             obstacles,
+            movers,
             near,
             far_constant,
             constant: 0.0,
@@ -233,14 +178,7 @@ impl Chain {
             v -= self.w.boundary;
         }
         for o in &self.obstacles {
-            // Only the goal sample is scored here: a moving obstacle is
-            // where it is at the goal's time.
-            let (ox, oy) = if o.moving {
-                o.centres[NODE_COUNT - 1]
-            } else {
-                (o.x, o.y)
-            };
-            let (dx, dy) = (x - ox, y - oy);
+            let (dx, dy) = (x - o.x, y - o.y);
             let delta = dx * dx + dy * dy - o.r2;
             if delta < 0.0 {
                 v += self.w.obstacle * (delta / o.r2 * o.d2);
@@ -312,9 +250,6 @@ impl Chain {
         let Some((first, last)) = o.rows[i] else {
             return all_outside;
         };
-        if o.moving {
-            return Self::one_moving_obstacle(i, a, b, o);
-        }
         // The samples of rows `first..=last` lie between these x (the
         // segment is straight): none can enter if they all miss the
         // obstacle's x-range.
@@ -387,29 +322,6 @@ impl Chain {
         obstacle
     }
 
-    /// [`Chain::one_obstacle`] for a moving obstacle: every sample of the
-    /// segment against where the obstacle is then (in the chain's model).
-    fn one_moving_obstacle(i: usize, a: f64, b: f64, o: &ChainObstacle) -> f64 {
-        let n = SAMPLES_PER_SEGMENT;
-        let outside = OUTSIDE_OBSTACLE_REWARD * o.d2;
-        let (dx, y0) = (b - a, node_y(i));
-        let length = (dx * dx + NODE_SPACING_M * NODE_SPACING_M).sqrt();
-        let (cx, cy) = o.centres[i];
-        let mut obstacle = 0.0;
-        for k in 0..n {
-            let t = k as f64 / n as f64;
-            let (ox, oy) = (cx + t * length * o.drift.0, cy + t * length * o.drift.1);
-            let (ex, ey) = (a + dx * t - ox, y0 + NODE_SPACING_M * t - oy);
-            let delta = ex * ex + ey * ey - o.r2;
-            if delta < 0.0 {
-                obstacle += delta / o.r2 * o.d2;
-            } else if delta > 0.0 {
-                obstacle += outside;
-            }
-        }
-        obstacle
-    }
-
     /// [`Chain::one_obstacle`] for the grids of phase 1, which only pick
     /// the starts of the exact polish: every row strictly between the roots
     /// of `δ(τ) = 0` counts as inside, summed in closed form, without
@@ -425,25 +337,8 @@ impl Chain {
             return all_outside;
         };
         let (dx, y0) = (b - a, node_y(i));
-        // The sample's offset from the centre, `(p + ex·τ, q + ey·τ)`: for a
-        // moving obstacle the centre moves `L·(w/v)` over the segment.
-        let (p, q, ex, ey) = if o.moving {
-            let length = (dx * dx + NODE_SPACING_M * NODE_SPACING_M).sqrt();
-            let (cx, cy) = o.centres[i];
-            (
-                a - cx,
-                y0 - cy,
-                dx - length * o.drift.0,
-                NODE_SPACING_M - length * o.drift.1,
-            )
-        } else {
-            (a - o.x, y0 - o.y, dx, NODE_SPACING_M)
-        };
+        let (p, q, ex, ey) = (a - o.x, y0 - o.y, dx, NODE_SPACING_M);
         let qa = ex * ex + ey * ey;
-        if qa < 1e-12 {
-            // An obstacle that moves with the walker: no quadratic to solve.
-            return Self::one_moving_obstacle(i, a, b, o);
-        }
         let qb = 2.0 * (p * ex + q * ey);
         let c0 = p * p + q * q - o.r2;
         let disc = qb * qb - 4.0 * qa * c0;
@@ -482,7 +377,8 @@ impl Chain {
         })
     }
 
-    /// The total reward of `u` (equal to [`total_reward`] up to rounding).
+    /// The total reward of `u` (equal to [`total_reward`] up to rounding):
+    /// the moving obstacles' terms from the times of `u` itself.
     pub(super) fn value(&self, u: &[f64; FREE_NODES]) -> f64 {
         let x = self.nodes(u);
         let mut v = self.constant;
@@ -492,7 +388,51 @@ impl Chain {
         for i in 0..SEGMENT_COUNT - 1 {
             v += self.turn(i, x[i], x[i + 1], x[i + 2]);
         }
+        if !self.movers.is_empty() {
+            let mut walked = 0.0;
+            for i in 0..SEGMENT_COUNT {
+                let length = segment_length(x[i + 1] - x[i]);
+                v += self.mover_terms(i, x[i], x[i + 1], walked, length, false);
+                walked += length;
+            }
+            v += self.goal_mover_terms(walked);
+        }
         v
+    }
+
+    /// The moving obstacles' R6 terms of segment `i` from `x = a` to
+    /// `x = b` (of length `length_m`), begun after `before_m` metres,
+    /// weighted; `grid` takes [`Mover::segment_terms_grid`]'s closed form.
+    #[inline]
+    pub(super) fn mover_terms(
+        &self,
+        i: usize,
+        a: f64,
+        b: f64,
+        before_m: f64,
+        length_m: f64,
+        grid: bool,
+    ) -> f64 {
+        let mut total = 0.0;
+        for m in &self.movers {
+            total += if grid {
+                m.segment_terms_grid(i, a, b, before_m, length_m)
+            } else {
+                m.segment_terms(i, a, b, before_m, length_m)
+            };
+        }
+        self.w.obstacle * total
+    }
+
+    /// The moving obstacles' weighted R6 terms of the goal sample, reached
+    /// after `walked_m` metres.
+    #[inline]
+    pub(super) fn goal_mover_terms(&self, walked_m: f64) -> f64 {
+        let mut total = 0.0;
+        for m in &self.movers {
+            total += m.point_term(self.goal_x, crate::scene::GOAL_Y_M, m.time_after(walked_m));
+        }
+        self.w.obstacle * total
     }
 }
 

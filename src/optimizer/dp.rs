@@ -7,6 +7,8 @@
 //! `O(11·G²)` on one uniform grid, where a sliding-window maximum finds each
 //! stage's best predecessors.
 
+mod time;
+
 use super::chain::{Chain, ceil, floor};
 use crate::path::{FREE_NODES, NODE_COUNT, SAMPLES_PER_SEGMENT, SEGMENT_COUNT};
 use crate::reward::OUTSIDE_OBSTACLE_REWARD;
@@ -27,6 +29,15 @@ pub(super) struct Dp {
     unbent: Vec<(i64, i64)>,
     /// The sliding window of one grid stage (indices of `a`).
     window: Vec<usize>,
+    /// Per state `(a, b)` of the current stage, the length walked by its
+    /// best prefix (read only when an obstacle moves; `time.rs`).
+    walked: Vec<f64>,
+    /// The next stage's labels.
+    walked_next: Vec<f64>,
+    /// Reward per metre walked by which a stage's choice of predecessor
+    /// favours the prefixes that arrive later (0: the best prefix; read
+    /// only when an obstacle moves, `time.rs`).
+    pub(super) lateness: f64,
 }
 
 impl Dp {
@@ -151,7 +162,7 @@ impl Dp {
             let Some((first, last)) = o.rows[i] else {
                 continue;
             };
-            let (xl, xr) = o.x_band(i);
+            let (xl, xr) = o.x_band();
             let taus = [first as f64 / n, last as f64 / n];
             for (ia, &a) in grid.iter().enumerate() {
                 // The b whose samples at the rows' ends, a + (b − a)·τ,
@@ -260,6 +271,10 @@ impl Dp {
         for ib in 0..layers[1].len() {
             self.value[ib] = self.seg[ib];
         }
+        let timed = !chain.movers.is_empty();
+        if timed {
+            self.first_timed_stage(chain, layers[1], uniform.is_some());
+        }
         self.back.clear();
         self.back.resize(NODE_COUNT * gg, 0);
         for k in 1..NODE_COUNT - 1 {
@@ -267,6 +282,9 @@ impl Dp {
             let (la, lb, lc) = (layers[k - 1], layers[k], layers[k + 1]);
             self.next.clear();
             self.next.resize(gg, f64::NEG_INFINITY);
+            if timed && self.lateness != 0.0 {
+                self.favour_lateness();
+            }
             if let Some(step) = uniform.filter(|_| la.len() == g && lc.len() == g) {
                 self.grid_stage(chain, k, g, step);
             } else {
@@ -285,6 +303,9 @@ impl Dp {
                         self.back[k * gg + ib * g + ic] = arg;
                     }
                 }
+            }
+            if timed {
+                self.timed_stage(chain, k, layers, g, uniform.is_some());
             }
             std::mem::swap(&mut self.value, &mut self.next);
         }

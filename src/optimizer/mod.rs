@@ -33,6 +33,7 @@
 
 mod chain;
 mod dp;
+mod mover;
 mod search;
 mod starts;
 
@@ -68,6 +69,13 @@ pub struct OptimizerConfig {
     pub grids: usize,
     /// See [`OptimizerConfig::grids`].
     pub grid_growth: f64,
+    /// Global grids when an obstacle moves (the first of those of
+    /// [`OptimizerConfig::grids`]), each solved twice: with the best prefix
+    /// at every state and favouring later arrivals.
+    pub moving_grids: usize,
+    /// How much the second solve of a moving scene's grid favours a prefix
+    /// that arrives later, per metre walked (reward units).
+    pub lateness_per_m: f64,
     /// Heuristic starts polished besides the grid optima and the caller's
     /// seeds (best first).
     pub polished_starts: usize,
@@ -94,6 +102,8 @@ impl Default for OptimizerConfig {
             polish_min_step_m: 1e-6,
             grids: 6,
             grid_growth: 0.37,
+            moving_grids: 3,
+            lateness_per_m: 0.02,
             polished_starts: 2,
             restarts: 2,
             random_restarts: 0,
@@ -119,6 +129,8 @@ impl OptimizerConfig {
             polish_min_step_m: 1e-8,
             grids: 4,
             grid_growth: 0.5,
+            moving_grids: 4,
+            lateness_per_m: 0.02,
             polished_starts: usize::MAX,
             restarts: 8,
             random_restarts: 8,
@@ -164,88 +176,37 @@ pub fn optimize_until(
     stop: &dyn Fn() -> bool,
 ) -> Optimum {
     let chain = Chain::new(scene, personality);
-    let moving = chain.obstacles.iter().any(|o| o.moving);
-    let mut best = run_phases(&chain, scene, personality, seeds, config, stop);
-    if !moving {
-        return best;
-    }
-    // A moving obstacle is where it is when the walker gets there, which
-    // depends on the path: the chain sees it from estimated node times (the
-    // straight line's first), so each round takes the times of the best
-    // path so far and searches again from it; the exact reward decides.
     let mut seeds = seeds.to_vec();
-    // Starts from the still worlds of the authors' idea: each moving
-    // obstacle frozen where it is at clock 0, and where it is when the
-    // straight-line walker comes nearest to it (its predicted conflict).
-    // The later searches start near an optimum: fewer grids and restarts.
-    let light = OptimizerConfig {
-        grids: config.grids.min(LIGHT_GRIDS),
-        restarts: config.restarts.min(1),
-        ..*config
-    };
-    for frozen in frozen_scenes(scene) {
-        let u = run_phases(
-            &Chain::new(&frozen, personality),
-            &frozen,
-            personality,
-            &[],
-            &light,
-            stop,
-        )
-        .free_nodes;
-        let total = total_reward(scene, personality, &u);
-        if total > best.total {
-            (best.free_nodes, best.total) = (u, total);
-        }
-        seeds.push(u);
+    if !chain.movers.is_empty() {
+        seeds.extend(plain_paths(scene));
     }
-    for _ in 1..MOVING_ROUNDS {
-        if stop() {
-            break;
-        }
-        seeds.push(best.free_nodes);
-        let x = nodes_x(scene, &best.free_nodes);
-        let chain = Chain::timed(scene, personality, &chain::node_times(&x, scene.clock()));
-        let found = run_phases(&chain, scene, personality, &seeds, &light, stop);
-        let evaluations = best.evaluations + found.evaluations;
-        if found.total > best.total {
-            best = found;
-        }
-        best.evaluations = evaluations;
+    let mut best = run_phases(&chain, scene, personality, &seeds, config, stop);
+    if !chain.movers.is_empty() {
+        // The chain scores a path at its own times, but the grids only
+        // approximate them: the exact reward has the last word.
+        exact_polish(scene, personality, &mut best, config.polish_min_step_m);
     }
-    exact_polish(scene, personality, &mut best, PLAIN_MIN_STEP_M);
-    // Where to be when is what a moving scene is about, and the chain's
-    // estimated times can hide it: a few plain paths across the corridor,
-    // each searched on the exact reward, may find a timing the rounds missed.
-    let straight = crate::path::straight_free_nodes(scene);
-    let plain = PLAIN_XS.iter().flat_map(|&x| {
-        [
-            std::array::from_fn(|_| x),
-            // Across early, then back to the straight line; and the reverse.
-            std::array::from_fn(|k| if k < FREE_NODES / 2 { x } else { straight[k] }),
-            std::array::from_fn(|k| if k < FREE_NODES / 2 { straight[k] } else { x }),
-        ]
-    });
-    for u in plain {
-        let u: [f64; FREE_NODES] = u;
-        let mut other = Optimum {
-            free_nodes: u,
-            total: total_reward(scene, personality, &u),
-            evaluations: 0,
-        };
-        exact_polish(scene, personality, &mut other, PLAIN_MIN_STEP_M);
-        best.evaluations += other.evaluations;
-        if other.total > best.total {
-            (best.free_nodes, best.total) = (other.free_nodes, other.total);
-        }
-    }
-    exact_polish(scene, personality, &mut best, config.polish_min_step_m);
     best
 }
 
-/// The finest step of the plain starts' search (the winner is searched on
-/// down to the config's finest).
-const PLAIN_MIN_STEP_M: f64 = 1e-3;
+/// Plain paths across the corridor, at each of [`PLAIN_XS`]: all along
+/// it, across early and then back to the straight line, and the reverse.
+/// Where to be when is what a moving scene is about, and these pass a
+/// moving obstacle early, late and on either side.
+fn plain_paths(scene: &Scene) -> Vec<[f64; FREE_NODES]> {
+    let straight = crate::path::straight_free_nodes(scene);
+    let half = FREE_NODES / 2;
+    PLAIN_XS
+        .iter()
+        .flat_map(|&x| {
+            [
+                std::array::from_fn(|_| x),
+                std::array::from_fn(|k| if k < half { x } else { straight[k] }),
+                std::array::from_fn(|k| if k < half { straight[k] } else { x }),
+            ]
+        })
+        .collect()
+}
 
 /// Coordinate search on the reward from `best`: each node in turn tries a
 /// step either way, kept when the total rises; the step halves whenever no
@@ -287,53 +248,9 @@ fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, mi
     }
 }
 
-/// `scene` with every moving obstacle frozen: where it is at clock 0, and
-/// where it is when the walker on the straight line S→G comes nearest to
-/// its centre (the scenes whose still centres fall outside the corridor's
-/// bounds, or put an end inside an obstacle, are left out).
-fn frozen_scenes(scene: &Scene) -> Vec<Scene> {
-    let (s, g) = (scene.start(), scene.goal());
-    let mut out = Vec::new();
-    for at in [None, Some(())] {
-        let still: Option<Vec<crate::scene::Obstacle>> = scene
-            .obstacles()
-            .iter()
-            .map(|o| {
-                let tau = if at.is_some() {
-                    scene.straight_line_conflict_s(o)
-                } else {
-                    0.0
-                };
-                let c = o.center_at(tau);
-                crate::scene::Obstacle::new(c.x, c.y, o.radius_m, o.danger).ok()
-            })
-            .collect();
-        if let Some(Ok(frozen)) = still.map(|v| Scene::new(s.x, g.x, &v)) {
-            out.push(frozen);
-        }
-    }
-    out
-}
-
 /// The `x` of the plain starts searched on the exact reward when an
 /// obstacle moves.
 const PLAIN_XS: [f64; 5] = [-4.0, -2.0, 0.0, 2.0, 4.0];
-
-/// Grids of the searches after the first when an obstacle moves.
-const LIGHT_GRIDS: usize = 2;
-
-/// Rounds of the search when an obstacle moves (the first from the
-/// straight line's times, each next from the best path's).
-const MOVING_ROUNDS: usize = 3;
-
-/// The `x` of every node of the path with free nodes `u`.
-fn nodes_x(scene: &Scene, u: &[f64; FREE_NODES]) -> [f64; crate::path::NODE_COUNT] {
-    std::array::from_fn(|k| match k {
-        0 => scene.start().x,
-        k if k == crate::path::NODE_COUNT - 1 => scene.goal().x,
-        k => u[k - 1],
-    })
-}
 
 /// The four phases on `chain`, the winner scored exactly.
 fn run_phases(
@@ -348,13 +265,7 @@ fn run_phases(
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
 
     // Phase 1: the optima of the global grids.
-    let mut starts: Vec<[f64; FREE_NODES]> = (0..config.grids.max(1))
-        .take_while(|_| !stop())
-        .map(|g| {
-            let grid = grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
-            work.solve_grid(chain, &grid, grid[1] - grid[0]).0
-        })
-        .collect();
+    let mut starts = grid_optima(chain, &mut work, config, stop);
     // Phase 2: the caller's seeds, and the best few heuristic starts.
     starts.extend(seeds.iter().map(|s| s.map(clamp_x)));
     let mut others: Vec<([f64; FREE_NODES], f64)> = heuristic_starts(scene, personality)
@@ -412,6 +323,42 @@ fn run_phases(
     }
     best.evaluations = (chain.segment_evaluations.get() + 10 * optima.len()) / SEGMENT_COUNT;
     best
+}
+
+/// Phase 1: the optimum of each global grid. When an obstacle moves, the
+/// first [`OptimizerConfig::moving_grids`] grids are each solved twice: with
+/// each state's predecessor the best prefix, and with it favouring later
+/// arrivals by [`OptimizerConfig::lateness_per_m`] (`dp/time.rs`), since
+/// the best prefix up to a node is often too early for what follows.
+fn grid_optima(
+    chain: &Chain,
+    work: &mut Dp,
+    config: &OptimizerConfig,
+    stop: &dyn Fn() -> bool,
+) -> Vec<[f64; FREE_NODES]> {
+    let grid = |g: usize| grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
+    if chain.movers.is_empty() {
+        return (0..config.grids.max(1))
+            .take_while(|_| !stop())
+            .map(|g| {
+                let grid = grid(g);
+                work.solve_grid(chain, &grid, grid[1] - grid[0]).0
+            })
+            .collect();
+    }
+    let mut out = Vec::new();
+    for lateness in [0.0, config.lateness_per_m] {
+        work.lateness = lateness;
+        for g in 0..config.moving_grids.max(1) {
+            if stop() && !out.is_empty() {
+                break;
+            }
+            let grid = grid(g);
+            out.push(work.solve_grid(chain, &grid, grid[1] - grid[0]).0);
+        }
+    }
+    work.lateness = 0.0;
+    out
 }
 
 fn clamp_x(x: f64) -> f64 {

@@ -27,8 +27,15 @@ pub(super) fn heuristic_starts(scene: &Scene, personality: &Personality) -> Vec<
             (w, clamp_x(straight[k] + w * (pass_x - straight[k])))
         })
     };
-    let counting: Vec<&crate::scene::Obstacle> =
-        counting_obstacles(scene, personality.weights.obstacle).collect();
+    // A moving obstacle is taken where it is when the walker on the
+    // straight line comes nearest to it (its predicted point of conflict).
+    let counting: Vec<crate::scene::Obstacle> =
+        counting_obstacles(scene, personality.weights.obstacle)
+            .map(|o| crate::scene::Obstacle {
+                center: o.center_at(scene.straight_line_conflict_s(o)),
+                ..*o
+            })
+            .collect();
     for o in &counting {
         for side in [-1.0, 1.0] {
             out.push(std::array::from_fn(|k| {
@@ -44,7 +51,7 @@ pub(super) fn heuristic_starts(scene: &Scene, personality: &Personality) -> Vec<
             xs + (xg - xs) * (y - crate::scene::START_Y_M)
                 / (crate::scene::GOAL_Y_M - crate::scene::START_Y_M)
         };
-        let mut near = counting.clone();
+        let mut near: Vec<&crate::scene::Obstacle> = counting.iter().collect();
         near.sort_by(|a, b| {
             let c =
                 |o: &crate::scene::Obstacle| (line_x(o.center.y) - o.center.x).abs() - o.radius_m;
