@@ -69,10 +69,13 @@ pub struct OptimizerConfig {
     pub grids: usize,
     /// See [`OptimizerConfig::grids`].
     pub grid_growth: f64,
-    /// Global grids when an obstacle moves (the first of those of
-    /// [`OptimizerConfig::grids`]), each solved twice: with the best prefix
-    /// at every state and favouring later arrivals.
+    /// Global grids when an obstacle moves, each solved twice: with the
+    /// best prefix at every state and favouring later arrivals. Grid `g`
+    /// has spacing `moving_grid_step_m·(1 + grid_growth·g)`.
     pub moving_grids: usize,
+    /// Spacing of the first grid when an obstacle moves, metres: there the
+    /// grids find the timing, which is coarse, and the polish the edges.
+    pub moving_grid_step_m: f64,
     /// How much the second solve of a moving scene's grid favours a prefix
     /// that arrives later, per metre walked (reward units).
     pub lateness_per_m: f64,
@@ -103,6 +106,7 @@ impl Default for OptimizerConfig {
             grids: 6,
             grid_growth: 0.37,
             moving_grids: 3,
+            moving_grid_step_m: 0.12,
             lateness_per_m: 0.02,
             polished_starts: 2,
             restarts: 2,
@@ -122,14 +126,16 @@ impl OptimizerConfig {
         // Each seed gets its own grid (167–250 intervals), so runs differ in
         // their grid optimum as well as in their random restarts.
         let jitter = (seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64;
+        let grid_step_m = 0.04 + 0.02 * jitter;
         OptimizerConfig {
             seed,
-            grid_step_m: 0.04 + 0.02 * jitter,
+            grid_step_m,
             polish_max_step_m: 1.0,
             polish_min_step_m: 1e-8,
             grids: 4,
             grid_growth: 0.5,
             moving_grids: 4,
+            moving_grid_step_m: grid_step_m,
             lateness_per_m: 0.02,
             polished_starts: usize::MAX,
             restarts: 8,
@@ -336,12 +342,12 @@ fn grid_optima(
     config: &OptimizerConfig,
     stop: &dyn Fn() -> bool,
 ) -> Vec<[f64; FREE_NODES]> {
-    let grid = |g: usize| grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
+    let grid = |step: f64, g: usize| grid_points(step * (1.0 + config.grid_growth * g as f64));
     if chain.movers.is_empty() {
         return (0..config.grids.max(1))
             .take_while(|_| !stop())
             .map(|g| {
-                let grid = grid(g);
+                let grid = grid(config.grid_step_m, g);
                 work.solve_grid(chain, &grid, grid[1] - grid[0]).0
             })
             .collect();
@@ -353,7 +359,7 @@ fn grid_optima(
             if stop() && !out.is_empty() {
                 break;
             }
-            let grid = grid(g);
+            let grid = grid(config.moving_grid_step_m, g);
             out.push(work.solve_grid(chain, &grid, grid[1] - grid[0]).0);
         }
     }
