@@ -76,6 +76,9 @@ pub struct OptimizerConfig {
     /// Spacing of the first grid when an obstacle moves, metres: there the
     /// grids find the timing, which is coarse, and the polish the edges.
     pub moving_grid_step_m: f64,
+    /// When an obstacle moves, the starts are polished down to 1 mm and
+    /// only the best this many on down to `polish_min_step_m`.
+    pub moving_fine_polishes: usize,
     /// How much the second solve of a moving scene's grid favours a prefix
     /// that arrives later, per metre walked (reward units).
     pub lateness_per_m: f64,
@@ -107,6 +110,7 @@ impl Default for OptimizerConfig {
             grid_growth: 0.37,
             moving_grids: 3,
             moving_grid_step_m: 0.12,
+            moving_fine_polishes: 3,
             lateness_per_m: 0.02,
             polished_starts: 2,
             restarts: 2,
@@ -136,6 +140,7 @@ impl OptimizerConfig {
             grid_growth: 0.5,
             moving_grids: 4,
             moving_grid_step_m: grid_step_m,
+            moving_fine_polishes: usize::MAX,
             lateness_per_m: 0.02,
             polished_starts: usize::MAX,
             restarts: 8,
@@ -282,18 +287,7 @@ fn run_phases(
     starts.extend(others.iter().take(config.polished_starts).map(|(u, _)| *u));
 
     // Phase 3: polish every distinct start.
-    let mut optima: Vec<([f64; FREE_NODES], f64)> = Vec::new();
-    for (i, u) in starts.iter().enumerate() {
-        if starts[..i].iter().any(|o| same_path(o, u)) {
-            continue;
-        }
-        if stop() && !optima.is_empty() {
-            break;
-        }
-        optima.push(polish(chain, &mut work, *u, config));
-    }
-    optima.sort_by(|a, b| b.1.total_cmp(&a.1));
-    optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+    let mut optima = polish_starts(chain, &mut work, &starts, config, stop);
 
     // Phase 4: CEM restarts from the best local optima and random paths.
     let mut restarts: Vec<([f64; FREE_NODES], f64)> = optima
@@ -330,6 +324,53 @@ fn run_phases(
     best.evaluations = (chain.segment_evaluations.get() + 10 * optima.len()) / SEGMENT_COUNT;
     best
 }
+
+/// Phase 3: each distinct start polished, best first. When an obstacle
+/// moves and there are more starts than
+/// [`OptimizerConfig::moving_fine_polishes`], each is polished down to
+/// [`MOVING_COARSE_STEP_M`] only, and the best that many on down to the
+/// config's finest step.
+fn polish_starts(
+    chain: &Chain,
+    work: &mut Dp,
+    starts: &[[f64; FREE_NODES]],
+    config: &OptimizerConfig,
+    stop: &dyn Fn() -> bool,
+) -> Vec<([f64; FREE_NODES], f64)> {
+    let two_level = !chain.movers.is_empty() && starts.len() > config.moving_fine_polishes;
+    let coarse = OptimizerConfig {
+        polish_min_step_m: config.polish_min_step_m.max(MOVING_COARSE_STEP_M),
+        ..*config
+    };
+    let first = if two_level { &coarse } else { config };
+    let mut optima: Vec<([f64; FREE_NODES], f64)> = Vec::new();
+    for (i, u) in starts.iter().enumerate() {
+        if starts[..i].iter().any(|o| same_path(o, u)) {
+            continue;
+        }
+        if stop() && !optima.is_empty() {
+            break;
+        }
+        optima.push(polish(chain, work, *u, first));
+    }
+    optima.sort_by(|a, b| b.1.total_cmp(&a.1));
+    optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+    if two_level {
+        let fine = OptimizerConfig {
+            polish_max_step_m: 2.0 * MOVING_COARSE_STEP_M,
+            ..*config
+        };
+        for o in optima.iter_mut().take(config.moving_fine_polishes) {
+            *o = polish(chain, work, o.0, &fine);
+        }
+        optima.sort_by(|a, b| b.1.total_cmp(&a.1));
+        optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+    }
+    optima
+}
+
+/// The finest step of the first polish of a moving scene's starts, metres.
+const MOVING_COARSE_STEP_M: f64 = 1e-3;
 
 /// Phase 1: the optimum of each global grid. When an obstacle moves, the
 /// first [`OptimizerConfig::moving_grids`] grids are each solved twice: with
