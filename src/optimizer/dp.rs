@@ -9,7 +9,8 @@
 
 mod time;
 
-use super::chain::{Chain, ceil, floor};
+use super::chain::Chain;
+use super::rows::{ceil, floor};
 use crate::path::{FREE_NODES, NODE_COUNT, SAMPLES_PER_SEGMENT, SEGMENT_COUNT};
 use crate::reward::OUTSIDE_OBSTACLE_REWARD;
 use crate::scene::WALL_X_M;

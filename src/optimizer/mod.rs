@@ -27,13 +27,22 @@
 //! samples are bit-identical to docs/model.md §3; the reported total is recomputed by
 //! [`total_reward`]. Deterministic for a given seed.
 //!
-//! Rooms: `chain.rs` holds the chain form of the reward, `dp.rs` the dynamic
-//! programme over it, `starts.rs` phase 2's heuristic starts and `search.rs`
+//! Moving obstacles. A moving obstacle's terms on a segment depend on when the
+//! walker gets there, so on the length walked before it. The chain scores a
+//! path at its own times; the dynamic programme carries each state's walked
+//! length as a label, and solves each grid twice, the second time favouring
+//! prefixes that arrive later. Plain paths across the corridor are polished
+//! beside the other starts, and the winner is searched on the exact reward.
+//!
+//! Rooms: `chain.rs` holds the chain form of the reward (`mover.rs` a moving
+//! obstacle's terms in it), `dp.rs` the dynamic programme over it (`dp/time.rs`
+//! its labels of time), `starts.rs` phase 2's heuristic starts and `search.rs`
 //! the polish and the CEM restarts; this file runs the four phases.
 
 mod chain;
 mod dp;
 mod mover;
+mod rows;
 mod search;
 mod starts;
 
@@ -193,12 +202,17 @@ pub fn optimize_until(
     }
     let mut best = run_phases(&chain, scene, personality, &seeds, config, stop);
     if !chain.movers.is_empty() {
-        // The chain scores a path at its own times, but the grids only
-        // approximate them: the exact reward has the last word.
-        exact_polish(scene, personality, &mut best, config.polish_min_step_m);
+        // The chain scores a path at its own times, but its programmes keep
+        // one prefix per state: a search on the exact reward has the last word.
+        exact_polish(scene, personality, &mut best, EXACT_MIN_STEP_M);
     }
     best
 }
+
+/// The finest step of the search on the exact reward, metres: each try
+/// costs about a microsecond, so it goes on well past the box search's
+/// finest step.
+const EXACT_MIN_STEP_M: f64 = 1e-9;
 
 /// Plain paths across the corridor, at each of [`PLAIN_XS`]: all along
 /// it, across early and then back to the straight line, and the reverse.
@@ -221,9 +235,9 @@ fn plain_paths(scene: &Scene) -> Vec<[f64; FREE_NODES]> {
 
 /// Coordinate search on the reward from `best`: each node in turn tries a
 /// step either way, kept when the total rises; the step halves whenever no
-/// node moves, from 0.25 m down to `min_step`. What the chain's estimated
-/// times miss (where a moving obstacle really is) the reward sees. The
-/// tries are ranked by [`ranking_reward`] (the exact reward to about 1e-15
+/// node moves, from 0.25 m down to `min_step`: single nodes moved on the
+/// exact reward, where the box search's programme, keeping one prefix per
+/// state, may not follow a change of timing. The tries are ranked by [`ranking_reward`] (the exact reward to about 1e-15
 /// relative, a moving obstacle checked only where samples can reach it);
 /// the path found is scored with [`total_reward`], and kept only if that
 /// is no lower than `best`'s.
@@ -232,7 +246,7 @@ fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, mi
     let mut evaluations = 0;
     let mut u_best = best.free_nodes;
     let mut r_best = ranking_reward(scene, personality, &u_best);
-    while step >= min_step.max(1e-7) {
+    while step >= min_step {
         let mut moved = false;
         for k in 0..FREE_NODES {
             for dir in [-1.0, 1.0] {
@@ -430,10 +444,12 @@ fn grid_points(step: f64) -> Vec<f64> {
 
 #[cfg(test)]
 mod tests {
+    use rand::Rng;
+
     use super::*;
     use crate::path::straight_free_nodes;
     use crate::personality::{Preset, Weights};
-    use crate::scene::Obstacle;
+    use crate::scene::{Clock, Obstacle};
 
     /// Scenes without, with one and with a wall-side obstacle.
     pub(super) fn scenes() -> Vec<Scene> {
@@ -492,5 +508,59 @@ mod tests {
         );
         assert!(best.free_nodes.iter().all(|x| x.abs() <= 5.0));
         assert!(best.total.is_finite());
+    }
+
+    /// A walker leaving at 3 s at 1.2 m/s past a cyclist crossing, a
+    /// walker coming down, one overtaking and a still obstacle.
+    fn moving_scene() -> Scene {
+        let obstacles = [
+            Obstacle::moving(-13.0, 0.0, 1.0, 0.9, 4.0, 0.0).unwrap(),
+            Obstacle::moving(-1.0, 16.0, 0.8, 0.7, 0.0, -1.0).unwrap(),
+            Obstacle::moving(0.5, -20.0, 1.5, 0.6, 0.2, 2.5).unwrap(),
+            Obstacle::new(2.0, 3.0, 1.2, 0.5).unwrap(),
+        ];
+        let clock = Clock {
+            depart_s: 3.0,
+            speed_mps: 1.2,
+        };
+        Scene::timed(-1.0, 1.5, &obstacles, clock, "/obstacles", true).unwrap()
+    }
+
+    #[test]
+    fn the_chain_scores_a_path_at_its_own_times_as_the_reward_does() {
+        let scene = moving_scene();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for preset in Preset::ALL {
+            let p = preset.personality();
+            let chain = Chain::new(&scene, &p);
+            for _ in 0..200 {
+                let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-5.0..=5.0));
+                let (a, b) = (chain.value(&u), total_reward(&scene, &p, &u));
+                assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_programme_scores_its_path_at_that_paths_own_times() {
+        // Each state's label is the length its own prefix walked, so the
+        // value the programme reports for its path is the path's value
+        // (the grid's closed form differs only at an edge, by rounding).
+        let scene = moving_scene();
+        let p = Preset::Cautious.personality();
+        let chain = Chain::new(&scene, &p);
+        for (step, lateness) in [(0.25, 0.0), (0.13, 0.0), (0.25, 0.05)] {
+            let grid = grid_points(step);
+            let mut dp = Dp::default();
+            dp.lateness = lateness;
+            let (u, v) = dp.solve_grid(&chain, &grid, grid[1] - grid[0]);
+            assert!(
+                (chain.value(&u) - v).abs() < 1e-9,
+                "{} vs {v}",
+                chain.value(&u)
+            );
+            let (_, cubic) = Dp::default().solve(&chain, &std::array::from_fn(|k| vec![u[k]]));
+            assert!((cubic - v).abs() < 1e-9, "{cubic} vs {v}");
+        }
     }
 }

@@ -6,13 +6,13 @@
 //! terms depend on the path before it only through `C`. The chain takes `C`
 //! from the path itself ([`super::chain::Chain::value`]); the dynamic
 //! programme carries it along as a label of each state, the length walked by
-//! that state's best prefix (`dp_time.rs`).
+//! that state's best prefix (`dp/time.rs`).
 //!
 //! On one segment the sample and the centre both move linearly in `f`, so the
 //! squared distance `δ(f) + r²` is a quadratic in `f`, and the rows inside
 //! the disc form one interval, found from its roots as for a still obstacle.
 
-use super::chain::{ceil, delta_sum, floor};
+use super::rows::{ceil, delta_sum, floor};
 use crate::path::{NODE_SPACING_M, SAMPLES_PER_SEGMENT, node_y};
 use crate::reward::OUTSIDE_OBSTACLE_REWARD;
 use crate::scene::{Clock, Obstacle};
@@ -238,74 +238,6 @@ impl Mover {
             OUTSIDE_OBSTACLE_REWARD * self.d2
         } else {
             0.0
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
-
-    use crate::optimizer::chain::Chain;
-    use crate::optimizer::dp::Dp;
-    use crate::optimizer::grid_points;
-    use crate::path::FREE_NODES;
-    use crate::personality::Preset;
-    use crate::reward::total_reward;
-    use crate::scene::{Clock, Obstacle, Scene};
-
-    /// A walker leaving at 3 s at 1.2 m/s past a cyclist crossing, a
-    /// walker coming down, one overtaking and a still obstacle.
-    fn moving_scene() -> Scene {
-        let obstacles = [
-            Obstacle::moving(-13.0, 0.0, 1.0, 0.9, 4.0, 0.0).unwrap(),
-            Obstacle::moving(-1.0, 16.0, 0.8, 0.7, 0.0, -1.0).unwrap(),
-            Obstacle::moving(0.5, -20.0, 1.5, 0.6, 0.2, 2.5).unwrap(),
-            Obstacle::new(2.0, 3.0, 1.2, 0.5).unwrap(),
-        ];
-        let clock = Clock {
-            depart_s: 3.0,
-            speed_mps: 1.2,
-        };
-        Scene::timed(-1.0, 1.5, &obstacles, clock, "/obstacles", true).unwrap()
-    }
-
-    #[test]
-    fn the_chain_scores_a_path_at_its_own_times_as_the_reward_does() {
-        let scene = moving_scene();
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for preset in Preset::ALL {
-            let p = preset.personality();
-            let chain = Chain::new(&scene, &p);
-            for _ in 0..200 {
-                let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-5.0..=5.0));
-                let (a, b) = (chain.value(&u), total_reward(&scene, &p, &u));
-                assert!((a - b).abs() < 1e-12, "{a} vs {b}");
-            }
-        }
-    }
-
-    #[test]
-    fn the_grid_programme_scores_its_path_at_that_paths_own_times() {
-        // Each state's label is the length its own prefix walked, so the
-        // value the programme reports for its path is the path's value
-        // (the grid's closed form differs only at an edge, by rounding).
-        let scene = moving_scene();
-        let p = Preset::Cautious.personality();
-        let chain = Chain::new(&scene, &p);
-        for (step, lateness) in [(0.25, 0.0), (0.13, 0.0), (0.25, 0.05)] {
-            let grid = grid_points(step);
-            let mut dp = Dp::default();
-            dp.lateness = lateness;
-            let (u, v) = dp.solve_grid(&chain, &grid, grid[1] - grid[0]);
-            assert!(
-                (chain.value(&u) - v).abs() < 1e-9,
-                "{} vs {v}",
-                chain.value(&u)
-            );
-            let (_, cubic) = Dp::default().solve(&chain, &std::array::from_fn(|k| vec![u[k]]));
-            assert!((cubic - v).abs() < 1e-9, "{cubic} vs {v}");
         }
     }
 }
