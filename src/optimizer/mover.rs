@@ -26,9 +26,11 @@ pub(super) struct Mover {
     velocity: (f64, f64),
     /// How far it moves per metre walked, `w / v`.
     drift: (f64, f64),
-    pub(super) r: f64,
-    pub(super) r2: f64,
-    pub(super) d2: f64,
+    /// Radius, metres, and its square.
+    r: f64,
+    r2: f64,
+    /// Danger squared.
+    d2: f64,
     clock: Clock,
 }
 
