@@ -27,12 +27,22 @@
 //! samples are bit-identical to docs/model.md §3; the reported total is recomputed by
 //! [`total_reward`]. Deterministic for a given seed.
 //!
-//! Rooms: `chain.rs` holds the chain form of the reward, `dp.rs` the dynamic
-//! programme over it, `starts.rs` phase 2's heuristic starts and `search.rs`
+//! Moving obstacles. A moving obstacle's terms on a segment depend on when the
+//! walker gets there, so on the length walked before it. The chain scores a
+//! path at its own times; the dynamic programme carries each state's walked
+//! length as a label, and solves each grid twice, the second time favouring
+//! prefixes that arrive later. Plain paths across the corridor are polished
+//! beside the other starts, and the winner is searched on the exact reward.
+//!
+//! Rooms: `chain.rs` holds the chain form of the reward (`mover.rs` a moving
+//! obstacle's terms in it), `dp.rs` the dynamic programme over it (`dp/time.rs`
+//! its labels of time), `starts.rs` phase 2's heuristic starts and `search.rs`
 //! the polish and the CEM restarts; this file runs the four phases.
 
 mod chain;
 mod dp;
+mod mover;
+mod rows;
 mod search;
 mod starts;
 
@@ -68,6 +78,19 @@ pub struct OptimizerConfig {
     pub grids: usize,
     /// See [`OptimizerConfig::grids`].
     pub grid_growth: f64,
+    /// Global grids when an obstacle moves, each solved twice: with the
+    /// best prefix at every state and favouring later arrivals. Grid `g`
+    /// has spacing `moving_grid_step_m·(1 + grid_growth·g)`.
+    pub moving_grids: usize,
+    /// Spacing of the first grid when an obstacle moves, metres: there the
+    /// grids find the timing, which is coarse, and the polish the edges.
+    pub moving_grid_step_m: f64,
+    /// When an obstacle moves, the starts are polished down to 1 mm and
+    /// only the best this many on down to `polish_min_step_m`.
+    pub moving_fine_polishes: usize,
+    /// How much the second solve of a moving scene's grid favours a prefix
+    /// that arrives later, per metre walked (reward units).
+    pub lateness_per_m: f64,
     /// Heuristic starts polished besides the grid optima and the caller's
     /// seeds (best first).
     pub polished_starts: usize,
@@ -94,6 +117,10 @@ impl Default for OptimizerConfig {
             polish_min_step_m: 1e-6,
             grids: 6,
             grid_growth: 0.37,
+            moving_grids: 3,
+            moving_grid_step_m: 0.12,
+            moving_fine_polishes: 3,
+            lateness_per_m: 0.02,
             polished_starts: 2,
             restarts: 2,
             random_restarts: 0,
@@ -112,13 +139,18 @@ impl OptimizerConfig {
         // Each seed gets its own grid (167–250 intervals), so runs differ in
         // their grid optimum as well as in their random restarts.
         let jitter = (seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64;
+        let grid_step_m = 0.04 + 0.02 * jitter;
         OptimizerConfig {
             seed,
-            grid_step_m: 0.04 + 0.02 * jitter,
+            grid_step_m,
             polish_max_step_m: 1.0,
             polish_min_step_m: 1e-8,
             grids: 4,
             grid_growth: 0.5,
+            moving_grids: 4,
+            moving_grid_step_m: grid_step_m,
+            moving_fine_polishes: usize::MAX,
+            lateness_per_m: 0.02,
             polished_starts: usize::MAX,
             restarts: 8,
             random_restarts: 8,
@@ -164,94 +196,48 @@ pub fn optimize_until(
     stop: &dyn Fn() -> bool,
 ) -> Optimum {
     let chain = Chain::new(scene, personality);
-    let moving = chain.obstacles.iter().any(|o| o.moving);
-    let mut best = run_phases(&chain, scene, personality, seeds, config, stop);
-    if !moving {
-        return best;
-    }
-    // A moving obstacle is where it is when the walker gets there, which
-    // depends on the path: the chain sees it from estimated node times (the
-    // straight line's first), so each round takes the times of the best
-    // path so far and searches again from it; the exact reward decides.
     let mut seeds = seeds.to_vec();
-    // Starts from the still worlds of the authors' idea: each moving
-    // obstacle frozen where it is at clock 0, and where it is when the
-    // straight-line walker comes nearest to it (its predicted conflict).
-    // The later searches start near an optimum: fewer grids and restarts.
-    let light = OptimizerConfig {
-        grids: config.grids.min(LIGHT_GRIDS),
-        restarts: config.restarts.min(1),
-        ..*config
-    };
-    for frozen in frozen_scenes(scene) {
-        let u = run_phases(
-            &Chain::new(&frozen, personality),
-            &frozen,
-            personality,
-            &[],
-            &light,
-            stop,
-        )
-        .free_nodes;
-        let total = total_reward(scene, personality, &u);
-        if total > best.total {
-            (best.free_nodes, best.total) = (u, total);
-        }
-        seeds.push(u);
+    if !chain.movers.is_empty() {
+        seeds.extend(plain_paths(scene));
     }
-    for _ in 1..MOVING_ROUNDS {
-        if stop() {
-            break;
-        }
-        seeds.push(best.free_nodes);
-        let x = nodes_x(scene, &best.free_nodes);
-        let chain = Chain::timed(scene, personality, &chain::node_times(&x, scene.clock()));
-        let found = run_phases(&chain, scene, personality, &seeds, &light, stop);
-        let evaluations = best.evaluations + found.evaluations;
-        if found.total > best.total {
-            best = found;
-        }
-        best.evaluations = evaluations;
+    let mut best = run_phases(&chain, scene, personality, &seeds, config, stop);
+    if !chain.movers.is_empty() {
+        // The chain scores a path at its own times, but its programmes keep
+        // one prefix per state: a search on the exact reward has the last word.
+        exact_polish(scene, personality, &mut best, EXACT_MIN_STEP_M);
     }
-    exact_polish(scene, personality, &mut best, PLAIN_MIN_STEP_M);
-    // Where to be when is what a moving scene is about, and the chain's
-    // estimated times can hide it: a few plain paths across the corridor,
-    // each searched on the exact reward, may find a timing the rounds missed.
-    let straight = crate::path::straight_free_nodes(scene);
-    let plain = PLAIN_XS.iter().flat_map(|&x| {
-        [
-            std::array::from_fn(|_| x),
-            // Across early, then back to the straight line; and the reverse.
-            std::array::from_fn(|k| if k < FREE_NODES / 2 { x } else { straight[k] }),
-            std::array::from_fn(|k| if k < FREE_NODES / 2 { straight[k] } else { x }),
-        ]
-    });
-    for u in plain {
-        let u: [f64; FREE_NODES] = u;
-        let mut other = Optimum {
-            free_nodes: u,
-            total: total_reward(scene, personality, &u),
-            evaluations: 0,
-        };
-        exact_polish(scene, personality, &mut other, PLAIN_MIN_STEP_M);
-        best.evaluations += other.evaluations;
-        if other.total > best.total {
-            (best.free_nodes, best.total) = (other.free_nodes, other.total);
-        }
-    }
-    exact_polish(scene, personality, &mut best, config.polish_min_step_m);
     best
 }
 
-/// The finest step of the plain starts' search (the winner is searched on
-/// down to the config's finest).
-const PLAIN_MIN_STEP_M: f64 = 1e-3;
+/// The finest step of the search on the exact reward, metres: each try
+/// costs about a microsecond, so it goes on well past the box search's
+/// finest step.
+const EXACT_MIN_STEP_M: f64 = 1e-9;
+
+/// Plain paths across the corridor, at each of [`PLAIN_XS`]: all along
+/// it, across early and then back to the straight line, and the reverse.
+/// Where to be when is what a moving scene is about, and these pass a
+/// moving obstacle early, late and on either side.
+fn plain_paths(scene: &Scene) -> Vec<[f64; FREE_NODES]> {
+    let straight = crate::path::straight_free_nodes(scene);
+    let half = FREE_NODES / 2;
+    PLAIN_XS
+        .iter()
+        .flat_map(|&x| {
+            [
+                std::array::from_fn(|_| x),
+                std::array::from_fn(|k| if k < half { x } else { straight[k] }),
+                std::array::from_fn(|k| if k < half { straight[k] } else { x }),
+            ]
+        })
+        .collect()
+}
 
 /// Coordinate search on the reward from `best`: each node in turn tries a
 /// step either way, kept when the total rises; the step halves whenever no
-/// node moves, from 0.25 m down to `min_step`. What the chain's estimated
-/// times miss (where a moving obstacle really is) the reward sees. The
-/// tries are ranked by [`ranking_reward`] (the exact reward to about 1e-15
+/// node moves, from 0.25 m down to `min_step`: single nodes moved on the
+/// exact reward, where the box search's programme, keeping one prefix per
+/// state, may not follow a change of timing. The tries are ranked by [`ranking_reward`] (the exact reward to about 1e-15
 /// relative, a moving obstacle checked only where samples can reach it);
 /// the path found is scored with [`total_reward`], and kept only if that
 /// is no lower than `best`'s.
@@ -260,7 +246,7 @@ fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, mi
     let mut evaluations = 0;
     let mut u_best = best.free_nodes;
     let mut r_best = ranking_reward(scene, personality, &u_best);
-    while step >= min_step.max(1e-7) {
+    while step >= min_step {
         let mut moved = false;
         for k in 0..FREE_NODES {
             for dir in [-1.0, 1.0] {
@@ -287,53 +273,9 @@ fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, mi
     }
 }
 
-/// `scene` with every moving obstacle frozen: where it is at clock 0, and
-/// where it is when the walker on the straight line S→G comes nearest to
-/// its centre (the scenes whose still centres fall outside the corridor's
-/// bounds, or put an end inside an obstacle, are left out).
-fn frozen_scenes(scene: &Scene) -> Vec<Scene> {
-    let (s, g) = (scene.start(), scene.goal());
-    let mut out = Vec::new();
-    for at in [None, Some(())] {
-        let still: Option<Vec<crate::scene::Obstacle>> = scene
-            .obstacles()
-            .iter()
-            .map(|o| {
-                let tau = if at.is_some() {
-                    scene.straight_line_conflict_s(o)
-                } else {
-                    0.0
-                };
-                let c = o.center_at(tau);
-                crate::scene::Obstacle::new(c.x, c.y, o.radius_m, o.danger).ok()
-            })
-            .collect();
-        if let Some(Ok(frozen)) = still.map(|v| Scene::new(s.x, g.x, &v)) {
-            out.push(frozen);
-        }
-    }
-    out
-}
-
 /// The `x` of the plain starts searched on the exact reward when an
 /// obstacle moves.
 const PLAIN_XS: [f64; 5] = [-4.0, -2.0, 0.0, 2.0, 4.0];
-
-/// Grids of the searches after the first when an obstacle moves.
-const LIGHT_GRIDS: usize = 2;
-
-/// Rounds of the search when an obstacle moves (the first from the
-/// straight line's times, each next from the best path's).
-const MOVING_ROUNDS: usize = 3;
-
-/// The `x` of every node of the path with free nodes `u`.
-fn nodes_x(scene: &Scene, u: &[f64; FREE_NODES]) -> [f64; crate::path::NODE_COUNT] {
-    std::array::from_fn(|k| match k {
-        0 => scene.start().x,
-        k if k == crate::path::NODE_COUNT - 1 => scene.goal().x,
-        k => u[k - 1],
-    })
-}
 
 /// The four phases on `chain`, the winner scored exactly.
 fn run_phases(
@@ -348,13 +290,7 @@ fn run_phases(
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
 
     // Phase 1: the optima of the global grids.
-    let mut starts: Vec<[f64; FREE_NODES]> = (0..config.grids.max(1))
-        .take_while(|_| !stop())
-        .map(|g| {
-            let grid = grid_points(config.grid_step_m * (1.0 + config.grid_growth * g as f64));
-            work.solve_grid(chain, &grid, grid[1] - grid[0]).0
-        })
-        .collect();
+    let mut starts = grid_optima(chain, &mut work, config, stop);
     // Phase 2: the caller's seeds, and the best few heuristic starts.
     starts.extend(seeds.iter().map(|s| s.map(clamp_x)));
     let mut others: Vec<([f64; FREE_NODES], f64)> = heuristic_starts(scene, personality)
@@ -365,18 +301,7 @@ fn run_phases(
     starts.extend(others.iter().take(config.polished_starts).map(|(u, _)| *u));
 
     // Phase 3: polish every distinct start.
-    let mut optima: Vec<([f64; FREE_NODES], f64)> = Vec::new();
-    for (i, u) in starts.iter().enumerate() {
-        if starts[..i].iter().any(|o| same_path(o, u)) {
-            continue;
-        }
-        if stop() && !optima.is_empty() {
-            break;
-        }
-        optima.push(polish(chain, &mut work, *u, config));
-    }
-    optima.sort_by(|a, b| b.1.total_cmp(&a.1));
-    optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+    let mut optima = polish_starts(chain, &mut work, &starts, config, stop);
 
     // Phase 4: CEM restarts from the best local optima and random paths.
     let mut restarts: Vec<([f64; FREE_NODES], f64)> = optima
@@ -414,6 +339,89 @@ fn run_phases(
     best
 }
 
+/// Phase 3: each distinct start polished, best first. When an obstacle
+/// moves and there are more starts than
+/// [`OptimizerConfig::moving_fine_polishes`], each is polished down to
+/// [`MOVING_COARSE_STEP_M`] only, and the best that many on down to the
+/// config's finest step.
+fn polish_starts(
+    chain: &Chain,
+    work: &mut Dp,
+    starts: &[[f64; FREE_NODES]],
+    config: &OptimizerConfig,
+    stop: &dyn Fn() -> bool,
+) -> Vec<([f64; FREE_NODES], f64)> {
+    let two_level = !chain.movers.is_empty() && starts.len() > config.moving_fine_polishes;
+    let coarse = OptimizerConfig {
+        polish_min_step_m: config.polish_min_step_m.max(MOVING_COARSE_STEP_M),
+        ..*config
+    };
+    let first = if two_level { &coarse } else { config };
+    let mut optima: Vec<([f64; FREE_NODES], f64)> = Vec::new();
+    for (i, u) in starts.iter().enumerate() {
+        if starts[..i].iter().any(|o| same_path(o, u)) {
+            continue;
+        }
+        if stop() && !optima.is_empty() {
+            break;
+        }
+        optima.push(polish(chain, work, *u, first));
+    }
+    optima.sort_by(|a, b| b.1.total_cmp(&a.1));
+    optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+    if two_level {
+        let fine = OptimizerConfig {
+            polish_max_step_m: 2.0 * MOVING_COARSE_STEP_M,
+            ..*config
+        };
+        for o in optima.iter_mut().take(config.moving_fine_polishes) {
+            *o = polish(chain, work, o.0, &fine);
+        }
+        optima.sort_by(|a, b| b.1.total_cmp(&a.1));
+        optima.dedup_by(|a, b| same_path(&a.0, &b.0));
+    }
+    optima
+}
+
+/// The finest step of the first polish of a moving scene's starts, metres.
+const MOVING_COARSE_STEP_M: f64 = 1e-3;
+
+/// Phase 1: the optimum of each global grid. When an obstacle moves, the
+/// first [`OptimizerConfig::moving_grids`] grids are each solved twice: with
+/// each state's predecessor the best prefix, and with it favouring later
+/// arrivals by [`OptimizerConfig::lateness_per_m`] (`dp/time.rs`), since
+/// the best prefix up to a node is often too early for what follows.
+fn grid_optima(
+    chain: &Chain,
+    work: &mut Dp,
+    config: &OptimizerConfig,
+    stop: &dyn Fn() -> bool,
+) -> Vec<[f64; FREE_NODES]> {
+    let grid = |step: f64, g: usize| grid_points(step * (1.0 + config.grid_growth * g as f64));
+    if chain.movers.is_empty() {
+        return (0..config.grids.max(1))
+            .take_while(|_| !stop())
+            .map(|g| {
+                let grid = grid(config.grid_step_m, g);
+                work.solve_grid(chain, &grid, grid[1] - grid[0]).0
+            })
+            .collect();
+    }
+    let mut out = Vec::new();
+    for lateness in [0.0, config.lateness_per_m] {
+        work.lateness = lateness;
+        for g in 0..config.moving_grids.max(1) {
+            if stop() && !out.is_empty() {
+                break;
+            }
+            let grid = grid(config.moving_grid_step_m, g);
+            out.push(work.solve_grid(chain, &grid, grid[1] - grid[0]).0);
+        }
+    }
+    work.lateness = 0.0;
+    out
+}
+
 fn clamp_x(x: f64) -> f64 {
     if x.is_nan() {
         0.0
@@ -436,10 +444,12 @@ fn grid_points(step: f64) -> Vec<f64> {
 
 #[cfg(test)]
 mod tests {
+    use rand::Rng;
+
     use super::*;
     use crate::path::straight_free_nodes;
     use crate::personality::{Preset, Weights};
-    use crate::scene::Obstacle;
+    use crate::scene::{Clock, Obstacle};
 
     /// Scenes without, with one and with a wall-side obstacle.
     pub(super) fn scenes() -> Vec<Scene> {
@@ -498,5 +508,59 @@ mod tests {
         );
         assert!(best.free_nodes.iter().all(|x| x.abs() <= 5.0));
         assert!(best.total.is_finite());
+    }
+
+    /// A walker leaving at 3 s at 1.2 m/s past a cyclist crossing, a
+    /// walker coming down, one overtaking and a still obstacle.
+    fn moving_scene() -> Scene {
+        let obstacles = [
+            Obstacle::moving(-13.0, 0.0, 1.0, 0.9, 4.0, 0.0).unwrap(),
+            Obstacle::moving(-1.0, 16.0, 0.8, 0.7, 0.0, -1.0).unwrap(),
+            Obstacle::moving(0.5, -20.0, 1.5, 0.6, 0.2, 2.5).unwrap(),
+            Obstacle::new(2.0, 3.0, 1.2, 0.5).unwrap(),
+        ];
+        let clock = Clock {
+            depart_s: 3.0,
+            speed_mps: 1.2,
+        };
+        Scene::timed(-1.0, 1.5, &obstacles, clock, "/obstacles", true).unwrap()
+    }
+
+    #[test]
+    fn the_chain_scores_a_path_at_its_own_times_as_the_reward_does() {
+        let scene = moving_scene();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for preset in Preset::ALL {
+            let p = preset.personality();
+            let chain = Chain::new(&scene, &p);
+            for _ in 0..200 {
+                let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-5.0..=5.0));
+                let (a, b) = (chain.value(&u), total_reward(&scene, &p, &u));
+                assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_programme_scores_its_path_at_that_paths_own_times() {
+        // Each state's label is the length its own prefix walked, so the
+        // value the programme reports for its path is the path's value
+        // (the grid's closed form differs only at an edge, by rounding).
+        let scene = moving_scene();
+        let p = Preset::Cautious.personality();
+        let chain = Chain::new(&scene, &p);
+        for (step, lateness) in [(0.25, 0.0), (0.13, 0.0), (0.25, 0.05)] {
+            let grid = grid_points(step);
+            let mut dp = Dp::default();
+            dp.lateness = lateness;
+            let (u, v) = dp.solve_grid(&chain, &grid, grid[1] - grid[0]);
+            assert!(
+                (chain.value(&u) - v).abs() < 1e-9,
+                "{} vs {v}",
+                chain.value(&u)
+            );
+            let (_, cubic) = Dp::default().solve(&chain, &std::array::from_fn(|k| vec![u[k]]));
+            assert!((cubic - v).abs() < 1e-9, "{cubic} vs {v}");
+        }
     }
 }
