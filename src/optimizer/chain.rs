@@ -19,7 +19,7 @@ use crate::reward::{
 use crate::scene::{Obstacle, Scene};
 
 use super::mover::Mover;
-use super::rows::{ceil, delta_sum, floor};
+use super::rows::{ceil, delta_sum, floor, rows_inside};
 
 /// One still obstacle that can change the reward, as the chain uses it
 /// (a moving one is a [`Mover`]).
@@ -315,17 +315,9 @@ impl Chain {
         let qa = ex * ex + ey * ey;
         let qb = 2.0 * (p * ex + q * ey);
         let c0 = p * p + q * q - o.r2;
-        let disc = qb * qb - 4.0 * qa * c0;
-        if disc <= 0.0 {
+        let Some((i1, i2)) = rows_inside(qa, qb, c0, first as f64, last as f64) else {
             return all_outside;
-        }
-        let s = disc.sqrt();
-        let scale = n * 0.5 / qa;
-        let i1 = ceil((-qb - s) * scale).max(first as f64);
-        let i2 = floor((-qb + s) * scale).min(last as f64);
-        if i1 > i2 {
-            return all_outside;
-        }
+        };
         let sum = delta_sum(i1, i2, qa, qb, c0);
         (n - (i2 - i1 + 1.0)) * outside + sum / o.r2 * o.d2
     }

@@ -12,7 +12,7 @@
 //! squared distance `δ(f) + r²` is a quadratic in `f`, and the rows inside
 //! the disc form one interval, found from its roots as for a still obstacle.
 
-use super::rows::{ceil, delta_sum, floor};
+use super::rows::{ceil, delta_sum, floor, rows_inside};
 use crate::path::{NODE_SPACING_M, SAMPLES_PER_SEGMENT, node_y};
 use crate::reward::OUTSIDE_OBSTACLE_REWARD;
 use crate::scene::{Clock, Obstacle};
@@ -141,17 +141,9 @@ impl Mover {
         }
         let qb = 2.0 * (p * ex + q * ey);
         let c0 = p * p + q * q - self.r2;
-        let disc = qb * qb - 4.0 * qa * c0;
-        if disc <= 0.0 {
+        let Some((i1, i2)) = rows_inside(qa, qb, c0, 0.0, n - 1.0) else {
             return all_outside;
-        }
-        let s = disc.sqrt();
-        let scale = n * 0.5 / qa;
-        let i1 = ceil((-qb - s) * scale).max(0.0);
-        let i2 = floor((-qb + s) * scale).min(n - 1.0);
-        if i1 > i2 {
-            return all_outside;
-        }
+        };
         let sum = delta_sum(i1, i2, qa, qb, c0);
         (n - (i2 - i1 + 1.0)) * outside + sum / self.r2 * self.d2
     }

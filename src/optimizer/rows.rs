@@ -32,3 +32,20 @@ pub(super) fn delta_sum(i1: f64, i2: f64, qa: f64, qb: f64, c0: f64) -> f64 {
     let s2 = sq(i2) - sq(i1 - 1.0);
     qa * s2 / (n * n) + qb * s1 / n + c0 * count
 }
+
+/// The run of rows `t` strictly between the roots of
+/// `δ(t/20) = qa·(t/20)² + qb·(t/20) + c0` (`qa > 0`), cut to `lo..=hi`:
+/// the rows inside the disc but for those within rounding of its edge.
+/// None when the run is empty.
+#[inline]
+pub(super) fn rows_inside(qa: f64, qb: f64, c0: f64, lo: f64, hi: f64) -> Option<(f64, f64)> {
+    let disc = qb * qb - 4.0 * qa * c0;
+    if disc <= 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    let scale = SAMPLES_PER_SEGMENT as f64 * 0.5 / qa;
+    let i1 = ceil((-qb - s) * scale).max(lo);
+    let i2 = floor((-qb + s) * scale).min(hi);
+    (i1 <= i2).then_some((i1, i2))
+}
