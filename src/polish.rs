@@ -36,14 +36,27 @@ pub const COLLISION_DANGER: f64 = 0.3;
 /// [`COLLISION_DANGER`] that can change the reward, where it is at that
 /// sample's time (docs/model.md §8.3, §13).
 pub fn collides(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> bool {
+    let mut hit = false;
+    for_each_sample_inside(scene, p, u, COLLISION_DANGER, |_| hit = true);
+    hit
+}
+
+/// Calls `f(j)` for each sample `j` of `u` strictly inside an obstacle of
+/// danger ≥ `min_danger` that can change the reward, where it is at that
+/// sample's time.
+fn for_each_sample_inside(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+    min_danger: f64,
+    mut f: impl FnMut(usize),
+) {
     let (list, n) = counting_obstacle_array(scene, p.weights.obstacle);
     let nodes: [Point; NODE_COUNT] = *Path::from_free_nodes_unchecked(scene, u).nodes();
     let timing = Timing::of(&nodes, scene.clock());
-    let mut hit = false;
-    for o in list[..n].iter().filter(|o| o.danger >= COLLISION_DANGER) {
-        for_each_inside(o, &nodes, Some(&timing), |_, _, _| hit = true);
+    for o in list[..n].iter().filter(|o| o.danger >= min_danger) {
+        for_each_inside(o, &nodes, Some(&timing), |j, _, _| f(j));
     }
-    hit
 }
 
 /// `u`, or where it collides ([`collides`]) `u` polished with every node
@@ -78,15 +91,11 @@ pub fn polish_collision(
 /// `u` that have a sample strictly inside an obstacle that can change the
 /// reward, where it is at that sample's time; empty when it enters none.
 pub fn nodes_inside(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<usize> {
-    let (list, n) = counting_obstacle_array(scene, p.weights.obstacle);
-    let nodes: [Point; NODE_COUNT] = *Path::from_free_nodes_unchecked(scene, u).nodes();
-    let timing = Timing::of(&nodes, scene.clock());
     let mut entered = [false; SEGMENT_COUNT];
-    for o in &list[..n] {
-        for_each_inside(o, &nodes, Some(&timing), |j, _, _| {
-            entered[(j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1)] = true;
-        });
-    }
+    // Every obstacle that counts has danger > 0.
+    for_each_sample_inside(scene, p, u, 0.0, |j| {
+        entered[(j / SAMPLES_PER_SEGMENT).min(SEGMENT_COUNT - 1)] = true;
+    });
     (0..FREE_NODES)
         .filter(|&k| entered[k] || entered[k + 1])
         .collect()
