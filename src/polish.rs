@@ -13,7 +13,7 @@ use std::ops::Range;
 
 use crate::path::{FREE_NODES, NODE_COUNT, Path, SAMPLES_PER_SEGMENT, SEGMENT_COUNT, Timing};
 use crate::personality::{Personality, WalkingSide};
-use crate::repair::for_each_inside;
+use crate::repair::{for_each_inside, pushes};
 use crate::reward::{counting_obstacle_array, ranking_reward, total_reward};
 use crate::scene::{Point, Scene, WALL_X_M};
 
@@ -62,7 +62,11 @@ fn for_each_sample_inside(
 /// `u`, or where it collides ([`collides`]) `u` polished with every node
 /// free, from steps of half a metre down to a centimetre
 /// ([`COLLISION_STEPS_M`]), when that raises the exact reward: a graze the
-/// entered nodes alone cannot leave, the path as a whole may.
+/// entered nodes alone cannot leave, the path as a whole may. If that still
+/// collides, the best push of it out of what it enters is polished the
+/// same way without colliding again ([`polish_clear`]), and answered when
+/// the exact reward prefers it: the way out of a graze can cost more than
+/// a step at a time gains back.
 pub fn polish_collision(
     scene: &Scene,
     p: &Personality,
@@ -71,20 +75,65 @@ pub fn polish_collision(
     if !collides(scene, p, u) {
         return *u;
     }
-    let every: Vec<usize> = (0..FREE_NODES).collect();
+    let every = moves(&(0..FREE_NODES).collect::<Vec<_>>());
+    let free = |_: &[f64; FREE_NODES]| true;
     let (v, _) = climb(
         scene,
         p,
         u,
-        &moves(&every),
+        &every,
         &COLLISION_STEPS_M,
         COLLISION_SWEEPS,
+        free,
     );
-    if total_reward(scene, p, &v) > total_reward(scene, p, u) {
-        v
-    } else {
-        *u
+    let mut best = (*u, total_reward(scene, p, u));
+    let r = total_reward(scene, p, &v);
+    if r > best.1 {
+        best = (v, r);
     }
+    if !collides(scene, p, &best.0) {
+        return best.0;
+    }
+    if let Some(c) = polish_clear(scene, p, &best.0, &every) {
+        let r = total_reward(scene, p, &c);
+        if r > best.1 {
+            best = (c, r);
+        }
+    }
+    best.0
+}
+
+/// Of the pushes of `u` out of the obstacles it enters ([`pushes`]), the
+/// first best by the ranking reward that collides with nothing, polished
+/// with `moves` from half a metre down without colliding again; `None`
+/// when every push still collides.
+fn polish_clear(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+    moves: &[Range<usize>],
+) -> Option<[f64; FREE_NODES]> {
+    let clear = |w: &[f64; FREE_NODES]| !collides(scene, p, w);
+    let mut start: Option<(f64, [f64; FREE_NODES])> = None;
+    for w in pushes(scene, p, u).into_iter().filter(|w| clear(w)) {
+        let r = ranking_reward(scene, p, &w);
+        if start.is_none_or(|(b, _)| r > b) {
+            start = Some((r, w));
+        }
+    }
+    let (_, w) = start?;
+    Some(
+        climb(
+            scene,
+            p,
+            &w,
+            moves,
+            &COLLISION_STEPS_M,
+            COLLISION_SWEEPS,
+            clear,
+        )
+        .0,
+    )
 }
 
 /// The free nodes (`0..10` for `u_1..u_10`) at the ends of the segments of
@@ -126,7 +175,7 @@ pub fn polish(
     u: &[f64; FREE_NODES],
     free: &[usize],
 ) -> ([f64; FREE_NODES], f64) {
-    climb(scene, p, u, &moves(free), &STEPS_M, SWEEPS)
+    climb(scene, p, u, &moves(free), &STEPS_M, SWEEPS, |_| true)
 }
 
 /// `u` with the nodes of each of `moves` shifted sideways together while
@@ -139,6 +188,7 @@ fn climb(
     moves: &[Range<usize>],
     steps: &[f64],
     sweeps: usize,
+    allowed: impl Fn(&[f64; FREE_NODES]) -> bool,
 ) -> ([f64; FREE_NODES], f64) {
     // Both ways are tried and the better kept, the walking side's on a
     // tie, so a keep-right query is polished as the mirror image of the
@@ -150,16 +200,24 @@ fn climb(
     let mut v = *u;
     let mut best = ranking_reward(scene, p, &v);
     for &h in steps {
+        // The last move that raised the reward in the sweep before: the
+        // moves after it have failed against the path as it is now, so a
+        // sweep that comes past it without a gain can stop there (it
+        // would end without one).
+        let mut last_gain: Option<usize> = None;
         for _ in 0..sweeps {
-            let mut improved = false;
-            for m in moves {
+            let mut gain: Option<usize> = None;
+            for (i, m) in moves.iter().enumerate() {
+                if gain.is_none() && last_gain.is_some_and(|g| i > g) {
+                    break;
+                }
                 let mut pick: Option<([f64; FREE_NODES], f64)> = None;
                 for dir in [toward, -toward] {
                     let mut w = v;
                     for k in m.clone() {
                         w[k] = (w[k] + dir * h).clamp(-WALL_X_M, WALL_X_M);
                     }
-                    if w == v {
+                    if w == v || !allowed(&w) {
                         continue;
                     }
                     let r = ranking_reward(scene, p, &w);
@@ -168,12 +226,13 @@ fn climb(
                     }
                 }
                 if let Some((w, r)) = pick {
-                    (v, best, improved) = (w, r, true);
+                    (v, best, gain) = (w, r, Some(i));
                 }
             }
-            if !improved {
+            if gain.is_none() {
                 break;
             }
+            last_gain = gain;
         }
     }
     (v, best)
@@ -196,34 +255,71 @@ mod tests {
         (scene, [-1.0; FREE_NODES])
     }
 
+    /// A scene with one to three dangerous obstacles moving at up to 5 m/s
+    /// where a random path of free nodes `u` meets them, and `u`; `None`
+    /// when the draw puts the start inside one.
+    fn random_moving_scene(rng: &mut impl rand::Rng) -> Option<(Scene, [f64; FREE_NODES])> {
+        let clock = Clock::default();
+        let obstacles: Vec<Obstacle> = (0..rng.random_range(1..4))
+            .map(|_| {
+                let (vx, vy) = (rng.random_range(-5.0..5.0), rng.random_range(-3.0..3.0));
+                let t = rng.random_range(0.0..16.0);
+                let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-9.0..7.0));
+                let r = rng.random_range(0.5..2.0);
+                Obstacle::moving(x - t * vx, y - t * vy, r, 0.9, vx, vy).unwrap()
+            })
+            .collect();
+        let (xs, xg) = (rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0));
+        let scene = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true).ok()?;
+        Some((scene, std::array::from_fn(|_| rng.random_range(-4.0..4.0))))
+    }
+
+    #[test]
+    fn a_collision_the_steps_cannot_leave_is_left_from_a_push() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let p = Preset::Default.personality();
+        let every = moves(&(0..FREE_NODES).collect::<Vec<_>>());
+        let (mut stuck, mut freed) = (0, 0);
+        for _ in 0..300 {
+            let Some((scene, u)) = random_moving_scene(&mut rng) else {
+                continue;
+            };
+            if !collides(&scene, &p, &u) {
+                continue;
+            }
+            let reward = |v: &[f64; FREE_NODES]| total_reward(&scene, &p, v);
+            let (c, _) = climb(
+                &scene,
+                &p,
+                &u,
+                &every,
+                &COLLISION_STEPS_M,
+                COLLISION_SWEEPS,
+                |_| true,
+            );
+            let v = polish_collision(&scene, &p, &u);
+            // Never below the path given or the one the steps alone reach.
+            assert!(reward(&v) >= reward(&u).max(reward(&c)));
+            if collides(&scene, &p, &c) {
+                stuck += 1;
+                if !collides(&scene, &p, &v) && reward(&v) > reward(&c).max(reward(&u)) {
+                    freed += 1;
+                }
+            }
+        }
+        assert!(freed > 0, "{freed} of {stuck} freed");
+    }
+
     #[test]
     fn a_keep_right_query_is_polished_as_the_mirror_image_of_the_keep_left_one() {
-        use rand::{Rng, SeedableRng};
+        use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut polished = 0;
         for _ in 0..300 {
-            let clock = Clock::default();
-            let obstacles: Vec<Obstacle> = (0..rng.random_range(1..4))
-                .map(|_| {
-                    let (vx, vy) = (rng.random_range(-5.0..5.0), rng.random_range(-3.0..3.0));
-                    let t = rng.random_range(0.0..16.0);
-                    let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-9.0..7.0));
-                    Obstacle::moving(
-                        x - t * vx,
-                        y - t * vy,
-                        rng.random_range(0.5..2.0),
-                        0.9,
-                        vx,
-                        vy,
-                    )
-                    .unwrap()
-                })
-                .collect();
-            let (xs, xg) = (rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0));
-            let Ok(scene) = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true) else {
+            let Some((scene, u)) = random_moving_scene(&mut rng) else {
                 continue;
             };
-            let u: [f64; FREE_NODES] = std::array::from_fn(|_| rng.random_range(-4.0..4.0));
             let left = Preset::Default.personality();
             let right = left.with_side(WalkingSide::Right);
             let free = nodes_inside(&scene, &left, &u);
