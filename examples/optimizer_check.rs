@@ -11,7 +11,8 @@
 //! With `OPTIMIZER_CHECK_CACHE=file`, the reference totals are read from that
 //! file when it holds them for the same problems and runs (and written to it
 //! otherwise), so that tuning the fast optimiser does not re-run the
-//! thorough ones. `OPTIMIZER_GRID_STEP` (metres), `OPTIMIZER_GRIDS`, `OPTIMIZER_RESTARTS` and
+//! thorough ones; `OPTIMIZER_CHECK_DUMP=file` writes the fast totals, one a
+//! line, to compare answers bit for bit. `OPTIMIZER_GRID_STEP` (metres), `OPTIMIZER_GRIDS`, `OPTIMIZER_RESTARTS` and
 //! `OPTIMIZER_POLISHED_STARTS` override those fields of the fast config, for
 //! tuning. With `OPTIMIZER_CHECK_MOVING=1` the problems have moving obstacles
 //! (problem `i` holds `1 + i mod max_obstacles`, most moving and timed to meet
@@ -98,6 +99,10 @@ fn main() {
             .collect()
     });
     rows.sort_by_key(|r| r.0);
+    if let Some(path) = std::env::var_os("OPTIMIZER_CHECK_DUMP") {
+        let text: String = rows.iter().map(|r| format!("{:e}\n", r.1)).collect();
+        std::fs::write(path, text).expect("writing the fast totals");
+    }
     if let (Some(path), None) = (&cache, &cached) {
         let mut text = cache_key.clone();
         for r in &rows {
