@@ -62,6 +62,12 @@ fn main() {
     if let Some(v) = var("OPTIMIZER_POLISHED_STARTS") {
         fast_config.polished_starts = v;
     }
+    if let Ok(v) = std::env::var("OPTIMIZER_POLISH_MAX_STEP") {
+        fast_config.polish_max_step_m = v.parse().expect("OPTIMIZER_POLISH_MAX_STEP");
+    }
+    if let Ok(v) = std::env::var("OPTIMIZER_MOVING_EXACT_STEP") {
+        fast_config.moving_exact_step_m = v.parse().expect("OPTIMIZER_MOVING_EXACT_STEP");
+    }
     let cache = std::env::var_os("OPTIMIZER_CHECK_CACHE").map(std::path::PathBuf::from);
     let cache_key = format!("{count} {runs} {max_obstacles}");
     let cached: Option<Vec<f64>> = cache

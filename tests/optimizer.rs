@@ -192,7 +192,7 @@ fn with_moving_obstacles_the_optimiser_beats_planning_blind_to_motion_and_mostly
             better += usize::from(fast.total > blind_total + 1e-9);
         }
     }
-    // Today all 12 come within docs/model.md §10's tolerance and 11 beat the
+    // Today all 12 come within docs/model.md §10's tolerance and 10 beat the
     // motion-blind plan; on docs/benchmarks.md's 200 problems, against the
     // best of 8 thorough runs, most but not all do.
     eprintln!("{within} of 12 within tolerance, {better} better than planning blind to motion");

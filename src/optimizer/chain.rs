@@ -335,6 +335,23 @@ impl Chain {
         if bent { -self.w.direction_change } else { 0.0 }
     }
 
+    /// [`Chain::turn`] at node `i + 1` as a function of the first node `a`,
+    /// for given `b` and `c`: the same arithmetic, with what does not
+    /// depend on `a` done once.
+    #[inline]
+    pub(super) fn turn_into(&self, i: usize, b: f64, c: f64) -> impl Fn(f64) -> f64 {
+        let d2 = c - b;
+        let (e1, e2) = (node_y(i + 1) - node_y(i), node_y(i + 2) - node_y(i + 1));
+        let second = d2 * d2 + e2 * e2;
+        let (cos2, penalty) = (self.cos2_limit, -self.w.direction_change);
+        move |a| {
+            let d1 = b - a;
+            let dot = d1 * d2 + e1 * e2;
+            let bent = dot <= 0.0 || dot * dot <= cos2 * (d1 * d1 + e1 * e1) * second;
+            if bent { penalty } else { 0.0 }
+        }
+    }
+
     fn nodes(&self, u: &[f64; FREE_NODES]) -> [f64; NODE_COUNT] {
         std::array::from_fn(|k| match k {
             0 => self.start_x,
@@ -411,6 +428,21 @@ mod tests {
     use crate::optimizer::tests::scenes;
     use crate::personality::Preset;
     use crate::reward::total_reward;
+
+    #[test]
+    fn a_turn_as_a_function_of_its_first_node_is_the_turn_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let chain = Chain::new(&scenes()[1], &Preset::Hurried.personality());
+        let mut bent = 0;
+        for _ in 0..2000 {
+            let i = rng.random_range(0..SEGMENT_COUNT - 1);
+            let [a, b, c]: [f64; 3] = std::array::from_fn(|_| rng.random_range(-5.0..=5.0));
+            let turn = chain.turn(i, a, b, c);
+            assert_eq!(chain.turn_into(i, b, c)(a).to_bits(), turn.to_bits());
+            bent += usize::from(turn != 0.0);
+        }
+        assert!(bent > 100 && bent < 1900, "{bent} of 2000 bent");
+    }
 
     #[test]
     fn the_chain_form_equals_the_total_reward() {

@@ -39,6 +39,12 @@ pub(super) struct Dp {
     /// favours the prefixes that arrive later (0: the best prefix; read
     /// only when an obstacle moves, `time.rs`).
     pub(super) lateness: f64,
+    /// When an obstacle moves, off the uniform grid: a state whose segment
+    /// a moving obstacle can reach takes the predecessor that is best with
+    /// that segment's terms at the predecessor's own timing, not the best
+    /// prefix before them (`time.rs`); for the box search, where a few
+    /// candidates per node make scoring each affordable.
+    pub(super) exact_choice: bool,
 }
 
 impl Dp {

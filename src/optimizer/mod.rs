@@ -91,6 +91,16 @@ pub struct OptimizerConfig {
     /// How much the second solve of a moving scene's grid favours a prefix
     /// that arrives later, per metre walked (reward units).
     pub lateness_per_m: f64,
+    /// When an obstacle moves, the box-search polish's programme scores
+    /// each predecessor of a state that a moving obstacle can reach at its
+    /// own timing while the box's step is at least this, metres (`∞`:
+    /// never): where to be when decides there, and the best prefix before
+    /// the segment's terms is often too early or too late for them.
+    pub moving_exact_step_m: f64,
+    /// When an obstacle moves, plain paths across the corridor are polished
+    /// beside the other starts, at every `x` from −4 m to 4 m this far
+    /// apart, metres.
+    pub moving_plain_spacing_m: f64,
     /// Heuristic starts polished besides the grid optima and the caller's
     /// seeds (best first).
     pub polished_starts: usize,
@@ -117,10 +127,12 @@ impl Default for OptimizerConfig {
             polish_min_step_m: 1e-6,
             grids: 6,
             grid_growth: 0.37,
-            moving_grids: 3,
+            moving_grids: 2,
             moving_grid_step_m: 0.12,
             moving_fine_polishes: 3,
             lateness_per_m: 0.02,
+            moving_exact_step_m: 0.1,
+            moving_plain_spacing_m: 4.0,
             polished_starts: 2,
             restarts: 2,
             random_restarts: 0,
@@ -151,6 +163,8 @@ impl OptimizerConfig {
             moving_grid_step_m: grid_step_m,
             moving_fine_polishes: usize::MAX,
             lateness_per_m: 0.02,
+            moving_exact_step_m: f64::INFINITY,
+            moving_plain_spacing_m: 2.0,
             polished_starts: usize::MAX,
             restarts: 8,
             random_restarts: 8,
@@ -198,7 +212,7 @@ pub fn optimize_until(
     let chain = Chain::new(scene, personality);
     let mut seeds = seeds.to_vec();
     if !chain.movers.is_empty() {
-        seeds.extend(plain_paths(scene));
+        seeds.extend(plain_paths(scene, config.moving_plain_spacing_m));
     }
     let mut best = run_phases(&chain, scene, personality, &seeds, config, stop);
     if !chain.movers.is_empty() {
@@ -214,16 +228,17 @@ pub fn optimize_until(
 /// finest step.
 const EXACT_MIN_STEP_M: f64 = 1e-9;
 
-/// Plain paths across the corridor, at each of [`PLAIN_XS`]: all along
-/// it, across early and then back to the straight line, and the reverse.
-/// Where to be when is what a moving scene is about, and these pass a
-/// moving obstacle early, late and on either side.
-fn plain_paths(scene: &Scene) -> Vec<[f64; FREE_NODES]> {
+/// Plain paths across the corridor, at each `x` from −4 m to 4 m every
+/// `spacing_m`: all along it, across early and then back to the straight
+/// line, and the reverse. Where to be when is what a moving scene is
+/// about, and these pass a moving obstacle early, late and on either side.
+fn plain_paths(scene: &Scene, spacing_m: f64) -> Vec<[f64; FREE_NODES]> {
     let straight = crate::path::straight_free_nodes(scene);
     let half = FREE_NODES / 2;
-    PLAIN_XS
-        .iter()
-        .flat_map(|&x| {
+    let count = (2.0 * PLAIN_X_M / spacing_m.max(0.1)).floor() as usize + 1;
+    (0..count)
+        .map(|i| -PLAIN_X_M + spacing_m * i as f64)
+        .flat_map(|x| {
             [
                 std::array::from_fn(|_| x),
                 std::array::from_fn(|k| if k < half { x } else { straight[k] }),
@@ -273,9 +288,8 @@ fn exact_polish(scene: &Scene, personality: &Personality, best: &mut Optimum, mi
     }
 }
 
-/// The `x` of the plain starts searched on the exact reward when an
-/// obstacle moves.
-const PLAIN_XS: [f64; 5] = [-4.0, -2.0, 0.0, 2.0, 4.0];
+/// How far from the centre line the plain starts of a moving scene go, metres.
+const PLAIN_X_M: f64 = 4.0;
 
 /// The four phases on `chain`, the winner scored exactly.
 fn run_phases(
@@ -512,7 +526,7 @@ mod tests {
 
     /// A walker leaving at 3 s at 1.2 m/s past a cyclist crossing, a
     /// walker coming down, one overtaking and a still obstacle.
-    fn moving_scene() -> Scene {
+    pub(super) fn moving_scene() -> Scene {
         let obstacles = [
             Obstacle::moving(-13.0, 0.0, 1.0, 0.9, 4.0, 0.0).unwrap(),
             Obstacle::moving(-1.0, 16.0, 0.8, 0.7, 0.0, -1.0).unwrap(),

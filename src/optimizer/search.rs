@@ -31,6 +31,7 @@ pub(super) fn polish(
                 }
             }
         }
+        work.exact_choice = h >= config.moving_exact_step_m;
         let (next, next_value) = work.solve(chain, &cands);
         if next_value > value + 1e-12 {
             u = next;
@@ -39,6 +40,7 @@ pub(super) fn polish(
             h *= 0.5;
         }
     }
+    work.exact_choice = false;
     (u, value)
 }
 

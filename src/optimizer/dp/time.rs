@@ -17,6 +17,82 @@ use super::Dp;
 use crate::optimizer::chain::{Chain, LONGEST_SEGMENT_M, segment_length};
 use crate::path::NODE_COUNT;
 
+/// A new segment of a timed stage: segment `k` from `b` to `c`, of length
+/// `length`, on the grid's closed form or not, the last or not, and what
+/// the moving obstacles that cannot reach it add.
+#[derive(Clone, Copy)]
+struct Step {
+    k: usize,
+    b: f64,
+    c: f64,
+    length: f64,
+    grid: bool,
+    last: bool,
+    constant: f64,
+}
+
+impl Step {
+    /// What the moving obstacles add on this segment begun after `before`
+    /// metres (weighted), less the `lateness` the choice of predecessor was
+    /// favoured by; then, at the last stage, the goal sample's terms.
+    #[inline(always)]
+    fn terms(
+        &self,
+        chain: &Chain,
+        bands: &[(usize, f64, f64)],
+        before: f64,
+        lateness: f64,
+    ) -> (f64, f64) {
+        let Step {
+            k,
+            b,
+            c,
+            length,
+            grid,
+            ..
+        } = *self;
+        let mut terms = self.constant;
+        for &(j, xl, xr) in bands {
+            let m = &chain.movers[j];
+            terms += if b.max(c) < xl || b.min(c) > xr {
+                m.all_outside()
+            } else if grid {
+                m.segment_terms_grid(k, b, c, before, length)
+            } else {
+                m.segment_terms(k, b, c, before, length)
+            };
+        }
+        (
+            chain.w.obstacle * terms - lateness * before,
+            if self.last {
+                chain.goal_mover_terms(before + length)
+            } else {
+                0.0
+            },
+        )
+    }
+
+    /// `value`, a prefix's value plus the segment's still terms, plus
+    /// [`Step::terms`], added in the order the programme always has.
+    #[inline(always)]
+    fn add_terms(
+        &self,
+        value: f64,
+        chain: &Chain,
+        bands: &[(usize, f64, f64)],
+        before: f64,
+        lateness: f64,
+    ) -> f64 {
+        let (terms, goal) = self.terms(chain, bands, before, lateness);
+        let mut v = value;
+        v += terms;
+        if self.last {
+            v += goal;
+        }
+        v
+    }
+}
+
 impl Dp {
     /// The first stage's moving-obstacle terms (states `(S, b)`, begun
     /// after 0 m) and its labels.
@@ -70,27 +146,70 @@ impl Dp {
             }
             for (ic, &c) in lc.iter().enumerate() {
                 let s = ib * g + ic;
-                let before = self.walked[self.back[k * gg + s] as usize * g + ib];
+                let chosen = self.back[k * gg + s] as usize;
+                let before = self.walked[chosen * g + ib];
                 let length = segment_length(c - b);
-                let mut terms = constant;
-                for &(j, xl, xr) in &bands {
-                    let m = &chain.movers[j];
-                    terms += if b.max(c) < xl || b.min(c) > xr {
-                        m.all_outside()
-                    } else if grid {
-                        m.segment_terms_grid(k, b, c, before, length)
-                    } else {
-                        m.segment_terms(k, b, c, before, length)
-                    };
-                }
-                self.next[s] += chain.w.obstacle * terms - self.lateness * before;
-                if last {
-                    self.next[s] += chain.goal_mover_terms(before + length);
-                }
+                let at = Step {
+                    k,
+                    b,
+                    c,
+                    length,
+                    grid,
+                    last,
+                    constant,
+                };
+                let v = at.add_terms(self.next[s], chain, &bands, before, self.lateness);
+                self.next[s] = v;
                 self.walked_next[s] = before + length;
+                let reached = bands
+                    .iter()
+                    .any(|&(_, xl, xr)| b.max(c) >= xl && b.min(c) <= xr);
+                if self.exact_choice && !grid && (reached || last) {
+                    self.every_predecessor(chain, &at, (la, ib, ic, g), chosen, &bands);
+                }
             }
         }
         std::mem::swap(&mut self.walked, &mut self.walked_next);
+    }
+
+    /// [`Dp::exact_choice`]: every predecessor `(a, b)` of state `(b, c)`
+    /// besides the `chosen` one, scored with segment `k`'s moving-obstacle
+    /// terms at its own timing; the best is kept. A predecessor that could
+    /// not win even with every sample outside the moving obstacles is not
+    /// scored.
+    fn every_predecessor(
+        &mut self,
+        chain: &Chain,
+        at: &Step,
+        (la, ib, ic, g): (&[f64], usize, usize, usize),
+        chosen: usize,
+        bands: &[(usize, f64, f64)],
+    ) {
+        let (gg, s) = (g * g, ib * g + ic);
+        let most = chain.w.obstacle
+            * (at.constant
+                + bands
+                    .iter()
+                    .map(|&(m, _, _)| chain.movers[m].all_outside())
+                    .sum::<f64>());
+        let turn = chain.turn_into(at.k - 1, at.b, at.c);
+        for (ia, &a) in la.iter().enumerate() {
+            let prefix = self.value[ia * g + ib];
+            if ia == chosen || prefix == f64::NEG_INFINITY {
+                continue;
+            }
+            let before = self.walked[ia * g + ib];
+            let v = prefix + turn(a) + self.seg[at.k * gg + s];
+            if !at.last && v + most - self.lateness * before < self.next[s] - 1e-9 {
+                continue;
+            }
+            let v = at.add_terms(v, chain, bands, before, self.lateness);
+            if v > self.next[s] {
+                self.next[s] = v;
+                self.back[at.k * gg + s] = ia as u16;
+                self.walked_next[s] = before + at.length;
+            }
+        }
     }
 
     /// Adds [`Dp::lateness`] per metre of each state's label to its value,
@@ -114,5 +233,61 @@ impl Dp {
             }
         }
         (lo <= hi).then_some((lo, hi))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::optimizer::tests::moving_scene;
+    use crate::path::FREE_NODES;
+    use crate::personality::Preset;
+
+    /// Two candidates per node around a random path, and every one of the
+    /// 2¹⁰ paths through them, best first by the chain's exact value.
+    fn candidates_and_best(chain: &Chain, rng: &mut ChaCha8Rng) -> ([Vec<f64>; FREE_NODES], f64) {
+        let cands: [Vec<f64>; FREE_NODES] = std::array::from_fn(|_| {
+            let x: f64 = rng.random_range(-4.0..=4.0);
+            vec![x, (x + rng.random_range(-1.5..=1.5)).clamp(-5.0, 5.0)]
+        });
+        let best = (0..1usize << FREE_NODES)
+            .map(|code| {
+                let u: [f64; FREE_NODES] = std::array::from_fn(|k| cands[k][code >> k & 1]);
+                chain.value(&u)
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        (cands, best)
+    }
+
+    #[test]
+    fn scoring_every_predecessor_at_its_own_timing_finds_the_best_path_more_often() {
+        let scene = moving_scene();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut plain_best, mut exact_best, mut exact_higher) = (0, 0, 0);
+        for preset in Preset::ALL {
+            let chain = Chain::new(&scene, &preset.personality());
+            for _ in 0..40 {
+                let (cands, best) = candidates_and_best(&chain, &mut rng);
+                let mut dp = Dp::default();
+                let (u_plain, plain) = dp.solve(&chain, &cands);
+                dp.exact_choice = true;
+                let (u_exact, exact) = dp.solve(&chain, &cands);
+                // Either way the value is the path's own, at its own times.
+                assert!((chain.value(&u_plain) - plain).abs() < 1e-9);
+                assert!((chain.value(&u_exact) - exact).abs() < 1e-9);
+                assert!(plain <= best + 1e-9 && exact <= best + 1e-9);
+                plain_best += usize::from(plain >= best - 1e-9);
+                exact_best += usize::from(exact >= best - 1e-9);
+                exact_higher += usize::from(exact > plain + 1e-9);
+            }
+        }
+        let trials = 40 * Preset::ALL.len();
+        assert!(
+            exact_best > plain_best && exact_higher > 0,
+            "best path found: {exact_best} scoring every predecessor, {plain_best} not, of {trials}; {exact_higher} higher"
+        );
     }
 }
