@@ -12,9 +12,14 @@
 //! file when it holds them for the same problems and runs (and written to it
 //! otherwise), so that tuning the fast optimiser does not re-run the
 //! thorough ones; `OPTIMIZER_CHECK_DUMP=file` writes the fast totals, one a
-//! line, to compare answers bit for bit. `OPTIMIZER_GRID_STEP` (metres), `OPTIMIZER_GRIDS`, `OPTIMIZER_RESTARTS` and
-//! `OPTIMIZER_POLISHED_STARTS` override those fields of the fast config, for
-//! tuning. With `OPTIMIZER_CHECK_MOVING=1` the problems have moving obstacles
+//! line, to compare answers bit for bit. For tuning, `OPTIMIZER_GRIDS`,
+//! `OPTIMIZER_RESTARTS`, `OPTIMIZER_RANDOM_RESTARTS`, `OPTIMIZER_POLISHED_STARTS`,
+//! `OPTIMIZER_MOVING_GRIDS`, `OPTIMIZER_FINE_POLISHES` (`moving_fine_polishes`) and,
+//! in metres, `OPTIMIZER_GRID_STEP`, `OPTIMIZER_POLISH_MAX_STEP`,
+//! `OPTIMIZER_MOVING_GRID_STEP`, `OPTIMIZER_MOVING_EXACT_STEP` and
+//! `OPTIMIZER_MOVING_PLAIN_SPACING` override those fields of the fast config
+//! (`OPTIMIZER_CHECK_FAST_THOROUGH=seed`: of `thorough(seed)` instead).
+//! With `OPTIMIZER_CHECK_MOVING=1` the problems have moving obstacles
 //! (problem `i` holds `1 + i mod max_obstacles`, most moving and timed to meet
 //! the walker, at varied walking speeds and departures).
 
@@ -24,6 +29,41 @@ use common::optimizer_cases::{
     moving_obstacle_problems, reference, several_obstacle_problems, tolerance,
 };
 use pedplan::optimizer::{OptimizerConfig, optimize};
+
+/// The fast config, with the overrides of the environment for tuning:
+/// `OPTIMIZER_CHECK_FAST_THOROUGH=seed` starts from `thorough(seed)` instead.
+fn fast_config_from_env() -> OptimizerConfig {
+    let mut c = std::env::var("OPTIMIZER_CHECK_FAST_THOROUGH")
+        .ok()
+        .map_or_else(OptimizerConfig::default, |v| {
+            OptimizerConfig::thorough(v.parse().expect("OPTIMIZER_CHECK_FAST_THOROUGH"))
+        });
+    let whole = |name: &str, field: &mut usize| {
+        if let Ok(v) = std::env::var(name) {
+            *field = v.parse().expect(name);
+        }
+    };
+    whole("OPTIMIZER_GRIDS", &mut c.grids);
+    whole("OPTIMIZER_RESTARTS", &mut c.restarts);
+    whole("OPTIMIZER_RANDOM_RESTARTS", &mut c.random_restarts);
+    whole("OPTIMIZER_POLISHED_STARTS", &mut c.polished_starts);
+    whole("OPTIMIZER_MOVING_GRIDS", &mut c.moving_grids);
+    whole("OPTIMIZER_FINE_POLISHES", &mut c.moving_fine_polishes);
+    let metres = |name: &str, field: &mut f64| {
+        if let Ok(v) = std::env::var(name) {
+            *field = v.parse().expect(name);
+        }
+    };
+    metres("OPTIMIZER_GRID_STEP", &mut c.grid_step_m);
+    metres("OPTIMIZER_POLISH_MAX_STEP", &mut c.polish_max_step_m);
+    metres("OPTIMIZER_MOVING_GRID_STEP", &mut c.moving_grid_step_m);
+    metres("OPTIMIZER_MOVING_EXACT_STEP", &mut c.moving_exact_step_m);
+    metres(
+        "OPTIMIZER_MOVING_PLAIN_SPACING",
+        &mut c.moving_plain_spacing_m,
+    );
+    c
+}
 
 fn main() {
     let args: Vec<usize> = std::env::args()
@@ -44,30 +84,7 @@ fn main() {
     } else {
         several_obstacle_problems(count, 42, max_obstacles)
     };
-    let mut fast_config = OptimizerConfig::default();
-    let var = |name: &str| {
-        std::env::var(name)
-            .ok()
-            .map(|v| v.parse::<usize>().expect(name))
-    };
-    if let Ok(v) = std::env::var("OPTIMIZER_GRID_STEP") {
-        fast_config.grid_step_m = v.parse().expect("OPTIMIZER_GRID_STEP");
-    }
-    if let Some(v) = var("OPTIMIZER_GRIDS") {
-        fast_config.grids = v;
-    }
-    if let Some(v) = var("OPTIMIZER_RESTARTS") {
-        fast_config.restarts = v;
-    }
-    if let Some(v) = var("OPTIMIZER_POLISHED_STARTS") {
-        fast_config.polished_starts = v;
-    }
-    if let Ok(v) = std::env::var("OPTIMIZER_POLISH_MAX_STEP") {
-        fast_config.polish_max_step_m = v.parse().expect("OPTIMIZER_POLISH_MAX_STEP");
-    }
-    if let Ok(v) = std::env::var("OPTIMIZER_MOVING_EXACT_STEP") {
-        fast_config.moving_exact_step_m = v.parse().expect("OPTIMIZER_MOVING_EXACT_STEP");
-    }
+    let fast_config = fast_config_from_env();
     let cache = std::env::var_os("OPTIMIZER_CHECK_CACHE").map(std::path::PathBuf::from);
     let cache_key = format!("{count} {runs} {max_obstacles}");
     let cached: Option<Vec<f64>> = cache
