@@ -31,8 +31,11 @@
 //! walker gets there, so on the length walked before it. The chain scores a
 //! path at its own times; the dynamic programme carries each state's walked
 //! length as a label, and solves each grid twice, the second time favouring
-//! prefixes that arrive later. Plain paths across the corridor are polished
-//! beside the other starts, and the winner is searched on the exact reward.
+//! prefixes that arrive later. In the box search's coarser steps, a state a
+//! moving obstacle can reach takes the predecessor best at its own timing
+//! ([`OptimizerConfig::moving_exact_step_m`]). Plain paths across the
+//! corridor are polished beside the other starts, and the winner is searched
+//! on the exact reward.
 //!
 //! Rooms: `chain.rs` holds the chain form of the reward (`mover.rs` a moving
 //! obstacle's terms in it), `dp.rs` the dynamic programme over it (`dp/time.rs`

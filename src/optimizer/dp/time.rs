@@ -7,6 +7,11 @@
 //! that predecessor's label, and the new state's label is the label plus the
 //! segment's length.
 //!
+//! With [`Dp::exact_choice`] (the box search's programmes, a few candidates
+//! per node), a new state whose segment a moving obstacle can reach scores
+//! every predecessor with that segment's terms at the predecessor's own
+//! label and keeps the best, rather than the predecessor best before them.
+//!
 //! So the path the programme returns is scored at its own times, exactly
 //! (its value is [`Chain::value`]'s up to rounding), though a prefix that is
 //! best at one state may arrive too early or too late for what follows; the
@@ -246,8 +251,8 @@ mod tests {
     use crate::path::FREE_NODES;
     use crate::personality::Preset;
 
-    /// Two candidates per node around a random path, and every one of the
-    /// 2¹⁰ paths through them, best first by the chain's exact value.
+    /// Two random candidates per node, and the best exact value (the
+    /// chain's) of the 2¹⁰ paths through them.
     fn candidates_and_best(chain: &Chain, rng: &mut ChaCha8Rng) -> ([Vec<f64>; FREE_NODES], f64) {
         let cands: [Vec<f64>; FREE_NODES] = std::array::from_fn(|_| {
             let x: f64 = rng.random_range(-4.0..=4.0);
