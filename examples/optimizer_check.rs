@@ -38,31 +38,31 @@ fn fast_config_from_env() -> OptimizerConfig {
         .map_or_else(OptimizerConfig::default, |v| {
             OptimizerConfig::thorough(v.parse().expect("OPTIMIZER_CHECK_FAST_THOROUGH"))
         });
-    let whole = |name: &str, field: &mut usize| {
-        if let Ok(v) = std::env::var(name) {
-            *field = v.parse().expect(name);
-        }
-    };
-    whole("OPTIMIZER_GRIDS", &mut c.grids);
-    whole("OPTIMIZER_RESTARTS", &mut c.restarts);
-    whole("OPTIMIZER_RANDOM_RESTARTS", &mut c.random_restarts);
-    whole("OPTIMIZER_POLISHED_STARTS", &mut c.polished_starts);
-    whole("OPTIMIZER_MOVING_GRIDS", &mut c.moving_grids);
-    whole("OPTIMIZER_FINE_POLISHES", &mut c.moving_fine_polishes);
-    let metres = |name: &str, field: &mut f64| {
-        if let Ok(v) = std::env::var(name) {
-            *field = v.parse().expect(name);
-        }
-    };
-    metres("OPTIMIZER_GRID_STEP", &mut c.grid_step_m);
-    metres("OPTIMIZER_POLISH_MAX_STEP", &mut c.polish_max_step_m);
-    metres("OPTIMIZER_MOVING_GRID_STEP", &mut c.moving_grid_step_m);
-    metres("OPTIMIZER_MOVING_EXACT_STEP", &mut c.moving_exact_step_m);
-    metres(
+    set("OPTIMIZER_GRIDS", &mut c.grids);
+    set("OPTIMIZER_RESTARTS", &mut c.restarts);
+    set("OPTIMIZER_RANDOM_RESTARTS", &mut c.random_restarts);
+    set("OPTIMIZER_POLISHED_STARTS", &mut c.polished_starts);
+    set("OPTIMIZER_MOVING_GRIDS", &mut c.moving_grids);
+    set("OPTIMIZER_FINE_POLISHES", &mut c.moving_fine_polishes);
+    set("OPTIMIZER_GRID_STEP", &mut c.grid_step_m);
+    set("OPTIMIZER_POLISH_MAX_STEP", &mut c.polish_max_step_m);
+    set("OPTIMIZER_MOVING_GRID_STEP", &mut c.moving_grid_step_m);
+    set("OPTIMIZER_MOVING_EXACT_STEP", &mut c.moving_exact_step_m);
+    set(
         "OPTIMIZER_MOVING_PLAIN_SPACING",
         &mut c.moving_plain_spacing_m,
     );
     c
+}
+
+/// `field` set from the environment variable `name`, when it is set.
+fn set<T: std::str::FromStr>(name: &str, field: &mut T)
+where
+    T::Err: std::fmt::Debug,
+{
+    if let Ok(v) = std::env::var(name) {
+        *field = v.parse().expect(name);
+    }
 }
 
 fn main() {
