@@ -21,6 +21,7 @@
 //! - [`optimizer`] — the per-request reward optimiser, the reference optimum (docs/model.md §7.2).
 //! - [`repair`] — a policy path pushed out of the obstacles it enters and snapped onto lines (§7.1).
 //! - [`polish`] — a policy path that still grazes an obstacle moved sideways by the reward's own slope (§7.1).
+//! - [`escape`] — a path that still collides where something moves, against the optimiser's coarse grid (§7.1).
 //! - [`api`] — the JSON of docs/model.md §11 and its parsing into the types above.
 //! - [`candidates`] — the best of a policy's candidate paths and their repairs, by the exact reward.
 //! - [`plan`] — requests to answers for every planner; the policy behind a trait.
@@ -40,6 +41,7 @@ pub mod cli;
 pub mod components;
 pub mod distribution;
 pub mod error;
+pub mod escape;
 pub mod eval;
 pub mod frame;
 pub mod frozen;

@@ -113,9 +113,32 @@ fn polish_clear(
     u: &[f64; FREE_NODES],
     moves: &[Range<usize>],
 ) -> Option<[f64; FREE_NODES]> {
+    clear_climb(scene, p, pushes(scene, p, u), moves)
+}
+
+/// Of `starts`, the first best by the ranking reward that collides with
+/// nothing, polished with every node free from half a metre down
+/// ([`COLLISION_STEPS_M`]) without colliding again; `None` when every
+/// start collides.
+pub fn polish_clear_of(
+    scene: &Scene,
+    p: &Personality,
+    starts: Vec<[f64; FREE_NODES]>,
+) -> Option<[f64; FREE_NODES]> {
+    let every = moves(&(0..FREE_NODES).collect::<Vec<_>>());
+    clear_climb(scene, p, starts, &every)
+}
+
+/// [`polish_clear_of`] with `moves`.
+fn clear_climb(
+    scene: &Scene,
+    p: &Personality,
+    starts: Vec<[f64; FREE_NODES]>,
+    moves: &[Range<usize>],
+) -> Option<[f64; FREE_NODES]> {
     let clear = |w: &[f64; FREE_NODES]| !collides(scene, p, w);
     let mut start: Option<(f64, [f64; FREE_NODES])> = None;
-    for w in pushes(scene, p, u).into_iter().filter(|w| clear(w)) {
+    for w in starts.into_iter().filter(|w| clear(w)) {
         let r = ranking_reward(scene, p, &w);
         if start.is_none_or(|(b, _)| r > b) {
             start = Some((r, w));
@@ -239,7 +262,7 @@ fn climb(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::path::sample_of;
     use crate::personality::Preset;
@@ -258,7 +281,9 @@ mod tests {
     /// A scene with one to three dangerous obstacles moving at up to 5 m/s
     /// where a random path of free nodes `u` meets them, and `u`; `None`
     /// when the draw puts the start inside one.
-    fn random_moving_scene(rng: &mut impl rand::Rng) -> Option<(Scene, [f64; FREE_NODES])> {
+    pub(crate) fn random_moving_scene(
+        rng: &mut impl rand::Rng,
+    ) -> Option<(Scene, [f64; FREE_NODES])> {
         let clock = Clock::default();
         let obstacles: Vec<Obstacle> = (0..rng.random_range(1..4))
             .map(|_| {

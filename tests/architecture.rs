@@ -18,7 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["scene", "personality"],
     &["path", "frame", "frozen"],
     &["reward", "sfm"],
-    &["optimizer", "repair", "polish"],
+    &["optimizer", "repair", "polish", "escape"],
     &["api"],
     &["plan", "candidates"],
     &["policy"],

@@ -7,6 +7,7 @@
 use rayon::prelude::*;
 
 use crate::candidates::best_path;
+use crate::escape::escape_collision;
 use crate::frozen::frozen_along;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
@@ -168,11 +169,12 @@ pub fn look_again<E>(
         let mut paths = vec![answers[*i]];
         paths.extend(rows.chunks_exact(FREE_NODES).map(|row| decode(e, row)));
         paths.extend(plain_paths(personality));
-        polish_collision(
+        let polished = polish_collision(
             scene,
             personality,
             &best_path(paths, scene, personality, true),
-        )
+        );
+        escape_collision(scene, personality, &polished)
     });
     for ((i, _, _), u) in looked.iter().zip(better) {
         answers[*i] = u;

@@ -1,0 +1,87 @@
+//! Leaving a collision that no local search from the answer reaches.
+//!
+//! The policy's answer, its repairs and their polish ([`crate::polish`])
+//! stay near the paths the network proposed. Where an obstacle moves, the
+//! way clear of it is often in another class of paths: behind it rather
+//! than ahead, or around two obstacles rather than between them. For an
+//! answer that still collides, [`escape_collision`] asks the optimiser's
+//! dynamic programme on a coarse grid ([`grid_paths`]) where to pass, and
+//! polishes the best of its paths that collides with nothing without
+//! colliding again; the exact reward decides between that and the answer.
+
+use crate::optimizer::grid_paths;
+use crate::path::FREE_NODES;
+use crate::personality::Personality;
+use crate::polish::{collides, polish_clear_of};
+use crate::repair::pushes;
+use crate::reward::total_reward;
+use crate::scene::Scene;
+
+/// Spacing of the grid of [`escape_collision`], metres: 43 points across
+/// the corridor.
+pub const ESCAPE_GRID_STEP_M: f64 = 0.24;
+
+/// `u`, or where it collides ([`collides`]) and a path found on a coarse
+/// grid and polished without colliding scores a higher exact reward, the
+/// best such path. Each of the grid's paths ([`grid_paths`]) is polished
+/// on its own, and one that collides is first pushed out of what it
+/// enters ([`pushes`]).
+pub fn escape_collision(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+) -> [f64; FREE_NODES] {
+    if !collides(scene, p, u) {
+        return *u;
+    }
+    let mut best = (*u, total_reward(scene, p, u));
+    for g in grid_paths(scene, p, ESCAPE_GRID_STEP_M) {
+        let starts = if collides(scene, p, &g) {
+            pushes(scene, p, &g)
+        } else {
+            vec![g]
+        };
+        if let Some(c) = polish_clear_of(scene, p, starts) {
+            let r = total_reward(scene, p, &c);
+            if r > best.1 {
+                best = (c, r);
+            }
+        }
+    }
+    best.0
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+
+    use super::*;
+    use crate::personality::Preset;
+    use crate::polish::polish_collision;
+    use crate::polish::tests::random_moving_scene;
+
+    #[test]
+    fn a_collision_no_polish_leaves_is_left_by_a_path_of_the_grid() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let p = Preset::Default.personality();
+        let (mut stuck, mut freed) = (0, 0);
+        for _ in 0..300 {
+            let Some((scene, u)) = random_moving_scene(&mut rng) else {
+                continue;
+            };
+            let v = polish_collision(&scene, &p, &u);
+            let w = escape_collision(&scene, &p, &v);
+            if !collides(&scene, &p, &v) {
+                assert_eq!(w, v, "an answer that does not collide is kept");
+                continue;
+            }
+            stuck += 1;
+            if w != v {
+                assert!(!collides(&scene, &p, &w));
+                assert!(total_reward(&scene, &p, &w) > total_reward(&scene, &p, &v));
+                freed += 1;
+            }
+        }
+        assert!(freed >= 3, "freed {freed} of {stuck}");
+    }
+}
