@@ -5,11 +5,11 @@
 //! way clear of it is often in another class of paths: behind it rather
 //! than ahead, or around two obstacles rather than between them. For an
 //! answer that still collides, [`escape_collision`] asks the optimiser's
-//! dynamic programme on a coarse grid ([`grid_paths`]) where to pass, and
-//! polishes the best of its paths that collides with nothing without
-//! colliding again; the exact reward decides between that and the answer.
+//! dynamic programme on a coarse grid ([`grid_path`]) where to pass, and
+//! polishes its path (pushed clear first if it collides) without colliding
+//! again; the exact reward decides between that and the answer.
 
-use crate::optimizer::grid_paths;
+use crate::optimizer::grid_path;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::polish::{collides, polish_clear_of};
@@ -21,11 +21,10 @@ use crate::scene::Scene;
 /// the corridor.
 pub const ESCAPE_GRID_STEP_M: f64 = 0.24;
 
-/// `u`, or where it collides ([`collides`]) and a path found on a coarse
-/// grid and polished without colliding scores a higher exact reward, the
-/// best such path. Each of the grid's paths ([`grid_paths`]) is polished
-/// on its own, and one that collides is first pushed out of what it
-/// enters ([`pushes`]).
+/// `u`, or where it collides ([`collides`]) and the path of a coarse grid
+/// ([`grid_path`]), polished without colliding, scores a higher exact
+/// reward, that path. A grid path that collides is first pushed out of
+/// what it enters ([`pushes`]), and the best clear push is polished.
 pub fn escape_collision(
     scene: &Scene,
     p: &Personality,
@@ -34,21 +33,16 @@ pub fn escape_collision(
     if !collides(scene, p, u) {
         return *u;
     }
-    let mut best = (*u, total_reward(scene, p, u));
-    for g in grid_paths(scene, p, ESCAPE_GRID_STEP_M) {
-        let starts = if collides(scene, p, &g) {
-            pushes(scene, p, &g)
-        } else {
-            vec![g]
-        };
-        if let Some(c) = polish_clear_of(scene, p, starts) {
-            let r = total_reward(scene, p, &c);
-            if r > best.1 {
-                best = (c, r);
-            }
-        }
+    let g = grid_path(scene, p, ESCAPE_GRID_STEP_M);
+    let starts = if collides(scene, p, &g) {
+        pushes(scene, p, &g)
+    } else {
+        vec![g]
+    };
+    match polish_clear_of(scene, p, starts) {
+        Some(c) if total_reward(scene, p, &c) > total_reward(scene, p, u) => c,
+        _ => *u,
     }
-    best.0
 }
 
 #[cfg(test)]

@@ -226,21 +226,17 @@ pub fn optimize_until(
     best
 }
 
-/// The optima of one global grid with spacing about `step_m` across the
-/// corridor, solved as a moving scene's grids are (with the best prefix
-/// at every state, and favouring later arrivals): where a path passes
-/// each obstacle, ahead of it or behind, around it or between, found in a
-/// millisecond or two at a coarse `step_m`, unpolished.
-pub fn grid_paths(scene: &Scene, personality: &Personality, step_m: f64) -> Vec<[f64; FREE_NODES]> {
+/// The optimum of one global grid with spacing about `step_m` across the
+/// corridor, solved as a moving scene's second solve is (favouring
+/// prefixes that arrive later, [`OptimizerConfig::lateness_per_m`]),
+/// unpolished: where a path passes each obstacle, ahead of it or behind,
+/// around it or between, in about a millisecond at a coarse `step_m`.
+pub fn grid_path(scene: &Scene, personality: &Personality, step_m: f64) -> [f64; FREE_NODES] {
     let chain = Chain::new(scene, personality);
-    let config = OptimizerConfig {
-        grids: 1,
-        grid_step_m: step_m,
-        moving_grids: 1,
-        moving_grid_step_m: step_m,
-        ..OptimizerConfig::default()
-    };
-    grid_optima(&chain, &mut Dp::default(), &config, &|| false)
+    let mut work = Dp::default();
+    work.lateness = OptimizerConfig::default().lateness_per_m;
+    let grid = grid_points(step_m);
+    work.solve_grid(&chain, &grid, grid[1] - grid[0]).0
 }
 
 /// The finest step of the search on the exact reward, metres: each try
