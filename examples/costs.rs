@@ -1,7 +1,9 @@
 //! Measures the admission weights of `src/server/admission.rs`: the time one
 //! policy query, one optimiser query, the SFM and the SFM's trajectory in the
 //! answer take, each with its JSON as the server writes it
-//! (`api::json`), on one thread.
+//! (`api::json`), on one thread; and, with the bundled model, a policy query
+//! whose four obstacles all move against one whose four obstacles stand
+//! still.
 //!
 //! `RAYON_NUM_THREADS=1 cargo run --release --example costs` (needs `make ort`).
 
@@ -32,6 +34,60 @@ fn queries(n: usize, planner: &str) -> Vec<PlanQuery> {
         }
     }
     out
+}
+
+/// `n` policy queries with four obstacles each, all moving (timed to meet
+/// the walker, as the training distribution draws them) or all still.
+fn four_obstacle_queries(n: usize, moving: bool) -> Vec<PlanQuery> {
+    use pedplan::distribution::SceneDistribution;
+    use pedplan::scene::{Clock, Obstacle, Scene};
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let (xs, xg) = (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+        let clock = Clock::default();
+        let obstacles: Vec<Obstacle> = (0..4)
+            .map(|_| {
+                let o = SceneDistribution::moving_obstacle(&mut rng, xs, xg, clock);
+                if moving {
+                    o
+                } else {
+                    let at = o.center_at(clock.depart_s + 8.0);
+                    Obstacle::new(
+                        at.x.clamp(-4.0, 4.0),
+                        at.y.clamp(-8.0, 6.0),
+                        o.radius_m,
+                        o.danger,
+                    )
+                    .expect("a still obstacle")
+                }
+            })
+            .collect();
+        let Ok(scene) = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true) else {
+            continue;
+        };
+        out.push(PlanQuery {
+            scene,
+            personality: pedplan::personality::Personality::default(),
+            frame: None,
+            planner: pedplan::api::PlannerKind::Policy,
+            sfm: false,
+            sfm_trajectory: false,
+            model: None,
+            single_obstacle: false,
+        });
+    }
+    out
+}
+
+/// Seconds per query of planning `queries` with `runtime`, JSON included.
+fn per_query_s(queries: &[PlanQuery], runtime: &PolicyRuntime) -> anyhow::Result<f64> {
+    let _ = plan_batch(&queries[..50], Some(runtime), true)?;
+    let t = Instant::now();
+    for a in plan_batch(queries, Some(runtime), true)? {
+        std::hint::black_box(plan_response_json(&a));
+    }
+    Ok(t.elapsed().as_secs_f64() / queries.len() as f64)
 }
 
 fn sfm_json(sfm: &SfmResultDto) -> Vec<u8> {
@@ -97,6 +153,20 @@ fn main() -> anyhow::Result<()> {
         (sfm_trajectory_s - sfm_s) * 1e6,
         (sfm_trajectory_s - sfm_s) / policy_s,
         trajectory_bytes / 500
+    );
+
+    // The bundled model, which reads motion: four moving obstacles against four still.
+    let bundled = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let mut config = RuntimeConfig::new(&bundled);
+    config.sessions = 1;
+    let bundled = PolicyRuntime::load(&config)?;
+    let still_s = per_query_s(&four_obstacle_queries(1000, false), &bundled)?;
+    let moving_s = per_query_s(&four_obstacle_queries(1000, true), &bundled)?;
+    println!(
+        "bundled, 4 still:    {:8.1} µs\nbundled, 4 moving:   {:8.1} µs  = {:.0} still ones",
+        still_s * 1e6,
+        moving_s * 1e6,
+        moving_s / still_s
     );
     Ok(())
 }

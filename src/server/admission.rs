@@ -20,6 +20,7 @@
 //! | policy query in a batch of 2 000       | 8.4–27.3 µs        | 1                       | [`POLICY_COST`] = 1 |
 //! | optimiser query (default settings)     | 37.8–40.3 ms       | 1 500–4 500             | [`OPTIMIZER_COST`] = 1000 |
 //! | optimiser query with a moving obstacle | 115 ms (four moving; 20 ms for four still) | about 5 optimiser queries | [`MOVING_OPTIMIZER_COST`] = 5000 |
+//! | policy query with a moving obstacle, bundled model (four moving) | 666 µs (21.8 µs with four still) | 89 (31 four-still queries) | [`MOVING_POLICY_COST`] = 64 |
 //! | the SFM beside a query                 | 60–73 µs           | 2.7–7.2                 | [`SFM_COST`] = 8 |
 //! | the SFM's trajectory in the answer (23.7 kB) | 59–93 µs     | 3.4–7.1                 | [`TRAJECTORY_COST`] = 8 |
 //!
@@ -49,6 +50,13 @@ pub const OPTIMIZER_COST: u64 = 1000;
 /// its search runs about five times (`cargo bench --bench core -- optimizer`:
 /// 115 ms with four moving obstacles against 20 ms with four still ones).
 pub const MOVING_OPTIMIZER_COST: u64 = 5 * OPTIMIZER_COST;
+/// Cost units of one policy query with a moving obstacle that counts: its
+/// candidates are pushed out in space and time, it gets a second look and
+/// the polish, and an answer that still collides the escape (docs/model.md
+/// §7.1). Measured with the bundled model and four moving obstacles timed
+/// to meet the walker: 666 µs on one thread, 89 units (the `costs` example,
+/// on a loaded machine).
+pub const MOVING_POLICY_COST: u64 = 64;
 /// Extra cost units of the SFM beside a query.
 pub const SFM_COST: u64 = 8;
 /// Extra cost units of the SFM's trajectory in the answer.
@@ -60,16 +68,13 @@ pub const RETRY_AFTER_S: u64 = 1;
 
 /// What `query` costs, in units of one policy query.
 pub fn query_cost(q: &PlanQuery) -> u64 {
-    let planner = match q.planner {
-        PlannerKind::Policy => POLICY_COST,
-        PlannerKind::Optimizer => {
-            let w = q.personality.weights.obstacle;
-            if crate::reward::counting_obstacles(&q.scene, w).any(|o| o.is_moving()) {
-                MOVING_OPTIMIZER_COST
-            } else {
-                OPTIMIZER_COST
-            }
-        }
+    let w = q.personality.weights.obstacle;
+    let moving = crate::reward::counting_obstacles(&q.scene, w).any(|o| o.is_moving());
+    let planner = match (q.planner, moving) {
+        (PlannerKind::Policy, false) => POLICY_COST,
+        (PlannerKind::Policy, true) => MOVING_POLICY_COST,
+        (PlannerKind::Optimizer, false) => OPTIMIZER_COST,
+        (PlannerKind::Optimizer, true) => MOVING_OPTIMIZER_COST,
     };
     let sfm = if q.sfm {
         SFM_COST + if q.sfm_trajectory { TRAJECTORY_COST } else { 0 }
@@ -173,28 +178,31 @@ mod tests {
     }
 
     #[test]
-    fn an_optimiser_query_with_a_moving_obstacle_weighs_five_still_ones() {
+    fn a_query_with_a_moving_obstacle_weighs_its_heavier_work() {
         use crate::api::PlanRequest;
-        let plan = |obstacle: serde_json::Value| {
+        let plan = |planner: &str, obstacle: serde_json::Value| {
             let r: PlanRequest = serde_json::from_value(serde_json::json!({
-                "start": {"x": -1.0}, "goal": {"x": -2.0}, "planner": "optimizer", "obstacle": obstacle
+                "start": {"x": -1.0}, "goal": {"x": -2.0}, "planner": planner, "obstacle": obstacle
             }))
             .unwrap();
             PlanQuery::try_from(&r).unwrap()
         };
-        let still = plan(serde_json::json!({"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8}));
-        let crossing = plan(
-            serde_json::json!({"x": 34.0, "y": 0.0, "radius": 1.0, "danger": 0.8,
-                                               "velocity": {"x": -4.0, "y": 0.0}}),
-        );
-        let gone = plan(
-            serde_json::json!({"x": 5000.0, "y": 0.0, "radius": 1.0, "danger": 0.8,
-                                           "velocity": {"x": -4.0, "y": 0.0}}),
-        );
-        assert_eq!(query_cost(&still), OPTIMIZER_COST);
-        assert_eq!(query_cost(&crossing), MOVING_OPTIMIZER_COST);
-        // One that cannot reach the corridor in time costs what a still one does.
-        assert_eq!(query_cost(&gone), OPTIMIZER_COST);
+        let still = serde_json::json!({"x": -1.2, "y": 0.0, "radius": 1.0, "danger": 0.8});
+        let crossing = serde_json::json!({"x": 34.0, "y": 0.0, "radius": 1.0, "danger": 0.8,
+                                          "velocity": {"x": -4.0, "y": 0.0}});
+        let gone = serde_json::json!({"x": 5000.0, "y": 0.0, "radius": 1.0, "danger": 0.8,
+                                      "velocity": {"x": -4.0, "y": 0.0}});
+        for (planner, still_cost, moving_cost) in [
+            ("optimizer", OPTIMIZER_COST, MOVING_OPTIMIZER_COST),
+            ("policy", POLICY_COST, MOVING_POLICY_COST),
+        ] {
+            assert_eq!(query_cost(&plan(planner, still.clone())), still_cost);
+            assert_eq!(query_cost(&plan(planner, crossing.clone())), moving_cost);
+            // One that cannot reach the corridor in time costs what a still one does.
+            assert_eq!(query_cost(&plan(planner, gone.clone())), still_cost);
+        }
+        assert_eq!(MOVING_OPTIMIZER_COST, 5 * OPTIMIZER_COST);
+        assert_eq!(MOVING_POLICY_COST, 64 * POLICY_COST);
     }
 
     #[test]
