@@ -10,12 +10,9 @@
 use std::hint::black_box;
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
-use pedplan::api::{PlanQuery, PlannerKind};
+use pedplan::api::PlanQuery;
 use pedplan::path::Path;
-use pedplan::personality::{Personality, WalkingSide};
 use pedplan::plan::{PolicyPlanner, plan_batch, plan_one};
 use pedplan::policy::observation::encode_as;
 use pedplan::policy::runtime::{PolicyRuntime, RuntimeConfig};
@@ -23,53 +20,16 @@ use pedplan::policy::testing::random_candidate_graph;
 
 /// Candidate paths of the bundled model.
 const CANDIDATES: usize = 4;
-use pedplan::distribution::SceneDistribution;
+use pedplan::distribution::four_obstacle_scenes;
 use pedplan::reward::evaluate;
-use pedplan::scene::{Clock, Obstacle, Scene};
 
 /// `n` queries with four obstacles each: still, or all moving (drawn as
 /// the training distribution draws them, `crate::distribution`).
 fn queries(n: usize, moving: bool) -> Vec<PlanQuery> {
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let mut out = Vec::with_capacity(n);
-    while out.len() < n {
-        let (xs, xg) = (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
-        let clock = Clock::default();
-        let obstacles: Vec<Obstacle> = (0..4)
-            .map(|_| {
-                if moving {
-                    SceneDistribution::moving_obstacle(&mut rng, xs, xg, clock)
-                } else {
-                    Obstacle::new(
-                        rng.random_range(-4.0..4.0),
-                        rng.random_range(-8.0..6.0),
-                        rng.random_range(0.5..2.0),
-                        rng.random_range(0.05..1.0),
-                    )
-                    .unwrap()
-                }
-            })
-            .collect();
-        let Ok(scene) = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true) else {
-            continue;
-        };
-        let side = if out.len() % 2 == 0 {
-            WalkingSide::Left
-        } else {
-            WalkingSide::Right
-        };
-        out.push(PlanQuery {
-            scene,
-            personality: Personality::default().with_side(side),
-            frame: None,
-            planner: PlannerKind::Policy,
-            sfm: false,
-            sfm_trajectory: true,
-            model: None,
-            single_obstacle: false,
-        });
-    }
-    out
+    four_obstacle_scenes(n, 7, moving)
+        .into_iter()
+        .map(|(scene, personality)| PlanQuery::policy(scene, personality))
+        .collect()
 }
 
 fn bench_policy(c: &mut Criterion) {

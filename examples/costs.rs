@@ -2,8 +2,8 @@
 //! policy query, one optimiser query, the SFM and the SFM's trajectory in the
 //! answer take, each with its JSON as the server writes it
 //! (`api::json`), on one thread; and, with the bundled model, a policy query
-//! whose four obstacles all move against one whose four obstacles stand
-//! still.
+//! of the policy benchmark whose four obstacles all move against one whose
+//! four obstacles stand still.
 //!
 //! `RAYON_NUM_THREADS=1 cargo run --release --example costs` (needs `make ort`).
 
@@ -32,50 +32,6 @@ fn queries(n: usize, planner: &str) -> Vec<PlanQuery> {
         if let Ok(q) = PlanQuery::try_from(&request) {
             out.push(q);
         }
-    }
-    out
-}
-
-/// `n` policy queries with four obstacles each, all moving (timed to meet
-/// the walker, as the training distribution draws them) or all still.
-fn four_obstacle_queries(n: usize, moving: bool) -> Vec<PlanQuery> {
-    use pedplan::distribution::SceneDistribution;
-    use pedplan::scene::{Clock, Obstacle, Scene};
-    let mut rng = ChaCha8Rng::seed_from_u64(13);
-    let mut out = Vec::with_capacity(n);
-    while out.len() < n {
-        let (xs, xg) = (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
-        let clock = Clock::default();
-        let obstacles: Vec<Obstacle> = (0..4)
-            .map(|_| {
-                let o = SceneDistribution::moving_obstacle(&mut rng, xs, xg, clock);
-                if moving {
-                    o
-                } else {
-                    let at = o.center_at(clock.depart_s + 8.0);
-                    Obstacle::new(
-                        at.x.clamp(-4.0, 4.0),
-                        at.y.clamp(-8.0, 6.0),
-                        o.radius_m,
-                        o.danger,
-                    )
-                    .expect("a still obstacle")
-                }
-            })
-            .collect();
-        let Ok(scene) = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true) else {
-            continue;
-        };
-        out.push(PlanQuery {
-            scene,
-            personality: pedplan::personality::Personality::default(),
-            frame: None,
-            planner: pedplan::api::PlannerKind::Policy,
-            sfm: false,
-            sfm_trajectory: false,
-            model: None,
-            single_obstacle: false,
-        });
     }
     out
 }
@@ -160,8 +116,15 @@ fn main() -> anyhow::Result<()> {
     let mut config = RuntimeConfig::new(&bundled);
     config.sessions = 1;
     let bundled = PolicyRuntime::load(&config)?;
-    let still_s = per_query_s(&four_obstacle_queries(1000, false), &bundled)?;
-    let moving_s = per_query_s(&four_obstacle_queries(1000, true), &bundled)?;
+    // The queries of the policy benchmark (`benches/policy.rs`).
+    let four = |moving: bool| -> Vec<PlanQuery> {
+        pedplan::distribution::four_obstacle_scenes(1000, 7, moving)
+            .into_iter()
+            .map(|(scene, personality)| PlanQuery::policy(scene, personality))
+            .collect()
+    };
+    let still_s = per_query_s(&four(false), &bundled)?;
+    let moving_s = per_query_s(&four(true), &bundled)?;
     println!(
         "bundled, 4 still:    {:8.1} µs\nbundled, 4 moving:   {:8.1} µs  = {:.0} still ones",
         still_s * 1e6,

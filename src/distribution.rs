@@ -191,6 +191,46 @@ pub fn personality_from_ratios(rho: &[f64; 5]) -> Personality {
     }
 }
 
+/// `n` scenes with four obstacles each and the default personality, the
+/// walking sides alternating from keep-left: all four obstacles moving
+/// ([`SceneDistribution::moving_obstacle`], timed to meet the walker), or
+/// all still (centre `x` in [-4, 4], `y` in [-8, 6], radius in [0.5, 2],
+/// danger in [0.05, 1]). The benchmarks' heavy case, seeded.
+pub fn four_obstacle_scenes(n: usize, seed: u64, moving: bool) -> Vec<(Scene, Personality)> {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let (xs, xg) = (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+        let clock = Clock::default();
+        let obstacles: Vec<Obstacle> = (0..4)
+            .map(|_| {
+                if moving {
+                    SceneDistribution::moving_obstacle(&mut rng, xs, xg, clock)
+                } else {
+                    Obstacle::new(
+                        rng.random_range(-4.0..4.0),
+                        rng.random_range(-8.0..6.0),
+                        rng.random_range(0.5..2.0),
+                        rng.random_range(0.05..1.0),
+                    )
+                    .expect("sampled inside the valid ranges")
+                }
+            })
+            .collect();
+        let Ok(scene) = Scene::timed(xs, xg, &obstacles, clock, "/obstacles", true) else {
+            continue;
+        };
+        let side = if out.len() % 2 == 0 {
+            WalkingSide::Left
+        } else {
+            WalkingSide::Right
+        };
+        out.push((scene, Personality::default().with_side(side)));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

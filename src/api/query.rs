@@ -27,6 +27,24 @@ pub struct PlanQuery {
     pub single_obstacle: bool,
 }
 
+impl PlanQuery {
+    /// A policy query of `scene` and `personality` in the corridor frame,
+    /// as a request with only those fields gives it: no SFM, the bundled
+    /// model, the obstacles as a list.
+    pub fn policy(scene: Scene, personality: Personality) -> Self {
+        PlanQuery {
+            scene,
+            personality,
+            frame: None,
+            planner: PlannerKind::Policy,
+            sfm: false,
+            sfm_trajectory: true,
+            model: None,
+            single_obstacle: false,
+        }
+    }
+}
+
 /// A validated evaluate request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EvaluateQuery {
