@@ -10,7 +10,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use pedplan::api::json::plan_response_json;
-use pedplan::api::{PlanQuery, PlannerKind};
+use pedplan::api::PlanQuery;
 use pedplan::optimizer::{OptimizerConfig, optimize};
 use pedplan::path::Path;
 use pedplan::personality::{Preset, WalkingSide};
@@ -38,16 +38,7 @@ fn reward(c: &mut Criterion) {
 }
 
 fn answer_json(c: &mut Criterion) {
-    let query = PlanQuery {
-        scene: scene(),
-        personality: Preset::Default.personality(),
-        frame: None,
-        planner: PlannerKind::Policy,
-        sfm: false,
-        sfm_trajectory: true,
-        model: None,
-        single_obstacle: false,
-    };
+    let query = PlanQuery::policy(scene(), Preset::Default.personality());
     let u = [-1.1, -1.3, -1.8, -2.4, -2.6, -2.6, -2.4, -2.1, -2.0, -2.0];
     let answer = respond(&query, &u, None);
     assert_eq!(

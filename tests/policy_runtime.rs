@@ -385,14 +385,8 @@ fn ort_is_initialised_once_and_refuses_to_switch_libraries() {
 
 fn policy_query(scene: Scene, personality: Personality, model: Option<&str>) -> PlanQuery {
     PlanQuery {
-        scene,
-        personality,
-        frame: None,
-        planner: PlannerKind::Policy,
-        sfm: false,
-        sfm_trajectory: true,
         model: model.map(str::to_string),
-        single_obstacle: false,
+        ..PlanQuery::policy(scene, personality)
     }
 }
 

@@ -208,7 +208,7 @@ pub fn batch_json(results: &[PlanResponse]) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::api::{BatchResponse, PlannerKind};
+    use crate::api::BatchResponse;
     use crate::plan::respond;
     use crate::scene::Scene;
 
@@ -217,16 +217,7 @@ mod tests {
         let results: Vec<PlanResponse> = (0..700)
             .map(|i| {
                 let x = -4.0 + 8.0 * i as f64 / 699.0;
-                let query = PlanQuery {
-                    scene: Scene::new(x, -x, &[]).unwrap(),
-                    personality: Default::default(),
-                    frame: None,
-                    planner: PlannerKind::Policy,
-                    sfm: false,
-                    sfm_trajectory: true,
-                    model: None,
-                    single_obstacle: false,
-                };
+                let query = PlanQuery::policy(Scene::new(x, -x, &[]).unwrap(), Default::default());
                 respond(&query, &[x * 0.5; 10], None)
             })
             .collect();

@@ -153,7 +153,7 @@ fn answer(planner: &dyn PolicyPlanner, batch: &mut Vec<Job>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::api::{ModelRef, PlannerKind};
+    use crate::api::ModelRef;
     use crate::error::ValidationError;
     use crate::path::{FREE_NODES, straight_free_nodes};
     use crate::personality::Personality;
@@ -201,16 +201,7 @@ mod tests {
     fn query(x: f64, obstacle_weight: f64) -> PlanQuery {
         let mut personality = Personality::default();
         personality.weights.obstacle = obstacle_weight;
-        PlanQuery {
-            scene: Scene::new(x, -x, &[]).unwrap(),
-            personality,
-            frame: None,
-            planner: PlannerKind::Policy,
-            sfm: false,
-            sfm_trajectory: true,
-            model: None,
-            single_obstacle: false,
-        }
+        PlanQuery::policy(Scene::new(x, -x, &[]).unwrap(), personality)
     }
 
     #[test]
