@@ -20,7 +20,7 @@
 //! | policy query in a batch of 2 000       | 8.4–27.3 µs        | 1                       | [`POLICY_COST`] = 1 |
 //! | optimiser query (default settings)     | 37.8–40.3 ms       | 1 500–4 500             | [`OPTIMIZER_COST`] = 1000 |
 //! | optimiser query with a moving obstacle | 115 ms (four moving; 20 ms for four still) | about 5 optimiser queries | [`MOVING_OPTIMIZER_COST`] = 5000 |
-//! | policy query with a moving obstacle, bundled model (four moving) | 666 µs (21.8 µs with four still) | 89 (31 four-still queries) | [`MOVING_POLICY_COST`] = 64 |
+//! | policy query with a moving obstacle, bundled model (four moving; three later runs on a quiet VM) | 465–478 µs (11–17 µs with four still) | 55–85 | [`MOVING_POLICY_COST`] = 64 |
 //! | the SFM beside a query                 | 60–73 µs           | 2.7–7.2                 | [`SFM_COST`] = 8 |
 //! | the SFM's trajectory in the answer (23.7 kB) | 59–93 µs     | 3.4–7.1                 | [`TRAJECTORY_COST`] = 8 |
 //!
@@ -54,8 +54,8 @@ pub const MOVING_OPTIMIZER_COST: u64 = 5 * OPTIMIZER_COST;
 /// candidates are pushed out in space and time, it gets a second look and
 /// the polish, and an answer that still collides the escape (docs/model.md
 /// §7.1). Measured with the bundled model and four moving obstacles timed
-/// to meet the walker: 666 µs on one thread, 89 units (the `costs` example,
-/// on a loaded machine).
+/// to meet the walker: 465–478 µs on one thread, 55–85 units (the `costs`
+/// example, three runs).
 pub const MOVING_POLICY_COST: u64 = 64;
 /// Extra cost units of the SFM beside a query.
 pub const SFM_COST: u64 = 8;
