@@ -9,8 +9,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use pedplan::api::json::plan_response_json;
 use pedplan::api::PlanQuery;
+use pedplan::api::json::plan_response_json;
 use pedplan::optimizer::{OptimizerConfig, optimize};
 use pedplan::path::Path;
 use pedplan::personality::{Preset, WalkingSide};
