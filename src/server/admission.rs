@@ -66,16 +66,11 @@ pub const TRAJECTORY_COST: u64 = 8;
 /// request the capacity admits runs for about a second.
 pub const RETRY_AFTER_S: u64 = 1;
 
-/// Whether an obstacle of `q` that can change the reward moves: its
-/// planning costs many times a still query's.
-pub fn moving_counts(q: &PlanQuery) -> bool {
-    let w = q.personality.weights.obstacle;
-    crate::reward::counting_obstacles(&q.scene, w).any(|o| o.is_moving())
-}
-
 /// What `query` costs, in units of one policy query.
 pub fn query_cost(q: &PlanQuery) -> u64 {
-    let planner = match (q.planner, moving_counts(q)) {
+    let w = q.personality.weights.obstacle;
+    let moving = crate::reward::counting_obstacles(&q.scene, w).any(|o| o.is_moving());
+    let planner = match (q.planner, moving) {
         (PlannerKind::Policy, false) => POLICY_COST,
         (PlannerKind::Policy, true) => MOVING_POLICY_COST,
         (PlannerKind::Optimizer, false) => OPTIMIZER_COST,

@@ -2,8 +2,7 @@
 //!
 //! One ONNX Runtime call costs about 6 µs of fixed overhead and 0.35 µs per
 //! row, so under load most of a single plan's inference time is overhead.
-//! Handlers hand lone policy queries (without the SFM, and with no moving
-//! obstacle that counts, which plans tens of times slower) to one batching thread;
+//! Handlers hand lone policy queries (without the SFM) to one batching thread;
 //! it takes every query waiting at that moment (up to [`MAX_BATCH`]), plans
 //! them with one batched inference per model ([`plan_batch`]) and answers
 //! each handler. Nothing ever waits for a batch to fill: a query that finds

@@ -27,7 +27,7 @@ use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
-use super::admission::{batch_cost, moving_counts, parse_cost, query_cost};
+use super::admission::{batch_cost, parse_cost, query_cost};
 use super::batch::BatchAnswer;
 use super::extract::{ApiJson, JsonBytes};
 use super::metrics;
@@ -114,13 +114,11 @@ pub async fn plan(
     let planner = state.planner();
     let label = planner_label(&query);
     let started = Instant::now();
-    let batchable = query.planner == PlannerKind::Policy && !query.sfm && !moving_counts(&query);
-    let response = if let (true, Some(batcher)) = (batchable, state.batcher.as_ref()) {
-        // Lone still policy plans share ONNX Runtime calls (see `batcher`);
-        // a job whose handler is gone (its reply's receiver dropped) is
-        // skipped. One where something moves takes tens of times longer
-        // (the second look, the polish, the escape): in a batch it would
-        // hold up every still plan beside it, so it is planned on its own.
+    let response = if let (PlannerKind::Policy, false, Some(batcher)) =
+        (query.planner, query.sfm, state.batcher.as_ref())
+    {
+        // Lone policy plans share ONNX Runtime calls (see `batcher`); a job
+        // whose handler is gone (its reply's receiver dropped) is skipped.
         let answer = batcher.plan(query).await;
         drop(admitted);
         answer.map_err(|e| match e {
