@@ -64,7 +64,7 @@ fn for_each_sample_inside(
 /// ([`COLLISION_STEPS_M`]), when that raises the exact reward: a graze the
 /// entered nodes alone cannot leave, the path as a whole may. If that still
 /// collides, the best push of it out of what it enters is polished the
-/// same way without colliding again ([`polish_clear`]), and answered when
+/// same way without colliding again ([`polish_clear_of`]), and answered when
 /// the exact reward prefers it: the way out of a graze can cost more than
 /// a step at a time gains back.
 pub fn polish_collision(
@@ -75,7 +75,7 @@ pub fn polish_collision(
     if !collides(scene, p, u) {
         return *u;
     }
-    let every = moves(&(0..FREE_NODES).collect::<Vec<_>>());
+    let every = every_node_moves();
     let free = |_: &[f64; FREE_NODES]| true;
     let (v, _) = climb(
         scene,
@@ -94,26 +94,13 @@ pub fn polish_collision(
     if !collides(scene, p, &best.0) {
         return best.0;
     }
-    if let Some(c) = polish_clear(scene, p, &best.0, &every) {
+    if let Some(c) = polish_clear_of(scene, p, pushes(scene, p, &best.0)) {
         let r = total_reward(scene, p, &c);
         if r > best.1 {
             best = (c, r);
         }
     }
     best.0
-}
-
-/// Of the pushes of `u` out of the obstacles it enters ([`pushes`]), the
-/// first best by the ranking reward that collides with nothing, polished
-/// with `moves` from half a metre down without colliding again; `None`
-/// when every push still collides.
-fn polish_clear(
-    scene: &Scene,
-    p: &Personality,
-    u: &[f64; FREE_NODES],
-    moves: &[Range<usize>],
-) -> Option<[f64; FREE_NODES]> {
-    clear_climb(scene, p, pushes(scene, p, u), moves)
 }
 
 /// Of `starts`, the first best by the ranking reward that collides with
@@ -124,17 +111,6 @@ pub fn polish_clear_of(
     scene: &Scene,
     p: &Personality,
     starts: Vec<[f64; FREE_NODES]>,
-) -> Option<[f64; FREE_NODES]> {
-    let every = moves(&(0..FREE_NODES).collect::<Vec<_>>());
-    clear_climb(scene, p, starts, &every)
-}
-
-/// [`polish_clear_of`] with `moves`.
-fn clear_climb(
-    scene: &Scene,
-    p: &Personality,
-    starts: Vec<[f64; FREE_NODES]>,
-    moves: &[Range<usize>],
 ) -> Option<[f64; FREE_NODES]> {
     let clear = |w: &[f64; FREE_NODES]| !collides(scene, p, w);
     let mut start: Option<(f64, [f64; FREE_NODES])> = None;
@@ -150,7 +126,7 @@ fn clear_climb(
             scene,
             p,
             &w,
-            moves,
+            &every_node_moves(),
             &COLLISION_STEPS_M,
             COLLISION_SWEEPS,
             clear,
@@ -186,6 +162,11 @@ fn moves(free: &[usize]) -> Vec<Range<usize>> {
         .chain(with_neighbours)
         .chain(std::iter::once(0..FREE_NODES))
         .collect()
+}
+
+/// [`moves`] around all ten free nodes.
+fn every_node_moves() -> Vec<Range<usize>> {
+    moves(&(0..FREE_NODES).collect::<Vec<_>>())
 }
 
 /// `u` with the nodes of each move (around `free`: each alone, each with
@@ -304,7 +285,7 @@ pub(crate) mod tests {
         use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let p = Preset::Default.personality();
-        let every = moves(&(0..FREE_NODES).collect::<Vec<_>>());
+        let every = every_node_moves();
         let (mut stuck, mut freed) = (0, 0);
         for _ in 0..300 {
             let Some((scene, u)) = random_moving_scene(&mut rng) else {
