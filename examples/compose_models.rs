@@ -9,17 +9,34 @@
 //!   second's (`side_by_side`), the first's alone answering still scenes
 //!   (`still_candidates`); the card is the second's.
 //!
-//! `cargo run --release --example compose_models -- first.onnx [second.onnx] out_dir id`
+//! With `--windows N` the card takes up to `N` obstacles that count, those
+//! past the network's slots through windows (`obstacle_windows`,
+//! docs/model.md §7.2).
+//!
+//! `cargo run --release --example compose_models -- [--windows N] first.onnx [second.onnx] out_dir id`
 //! (each `.onnx` with its card `.json` beside it).
 use pedplan::policy::card::{ModelCard, ObservationSpec};
 use pedplan::policy::compose::{side_by_side, widened};
 use pedplan::policy::onnx::{graph_from_onnx, write_model};
 
 fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let windows = match args.iter().position(|a| a == "--windows") {
+        Some(i) => {
+            let n: usize = args
+                .get(i + 1)
+                .and_then(|n| n.parse().ok())
+                .ok_or_else(|| {
+                    anyhow::anyhow!("--windows takes the most obstacles, e.g. --windows 8")
+                })?;
+            args.drain(i..i + 2);
+            Some(n)
+        }
+        None => None,
+    };
     anyhow::ensure!(
         (3..=4).contains(&args.len()),
-        "usage: first.onnx [second.onnx] out_dir id"
+        "usage: [--windows N] first.onnx [second.onnx] out_dir id"
     );
     let (models, out) = args.split_at(args.len() - 2);
     let read = |p: &str| -> anyhow::Result<_> {
@@ -46,6 +63,10 @@ fn main() -> anyhow::Result<()> {
     };
     card.observation = ObservationSpec::current();
     card.action.candidates = graph.candidate_count();
+    if let Some(n) = windows {
+        card.obstacle_windows = true;
+        card.max_obstacles = n;
+    }
     card.created_by = std::env::args().collect::<Vec<_>>().join(" ");
     let card = write_model(std::path::Path::new(&out[0]), &out[1], &graph, &card)?;
     println!(

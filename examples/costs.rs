@@ -117,19 +117,22 @@ fn main() -> anyhow::Result<()> {
     config.sessions = 1;
     let bundled = PolicyRuntime::load(&config)?;
     // The queries of the policy benchmark (`benches/policy.rs`).
-    let four = |moving: bool| -> Vec<PlanQuery> {
-        pedplan::distribution::four_obstacle_scenes(1000, 7, moving)
+    let scenes = |count: usize, moving: bool| -> Vec<PlanQuery> {
+        pedplan::distribution::obstacle_scenes(1000, count, 7, moving)
             .into_iter()
             .map(|(scene, personality)| PlanQuery::policy(scene, personality))
             .collect()
     };
-    let still_s = per_query_s(&four(false), &bundled)?;
-    let moving_s = per_query_s(&four(true), &bundled)?;
-    println!(
-        "bundled, 4 still:    {:8.1} µs\nbundled, 4 moving:   {:8.1} µs  = {:.0} still ones",
-        still_s * 1e6,
-        moving_s * 1e6,
-        moving_s / still_s
-    );
+    let still_s = per_query_s(&scenes(4, false), &bundled)?;
+    for (count, moving) in [(4, true), (6, false), (6, true), (8, false), (8, true)] {
+        let s = per_query_s(&scenes(count, moving), &bundled)?;
+        let kind = if moving { "moving" } else { "still" };
+        println!(
+            "bundled, {count} {kind:6}    {:8.1} µs  = {:.0} with 4 still",
+            s * 1e6,
+            s / still_s
+        );
+    }
+    println!("bundled, 4 still     {:8.1} µs", still_s * 1e6);
     Ok(())
 }

@@ -197,13 +197,24 @@ pub fn personality_from_ratios(rho: &[f64; 5]) -> Personality {
 /// all still (centre `x` in [-4, 4], `y` in [-8, 6], radius in [0.5, 2],
 /// danger in [0.05, 1]). The benchmarks' heavy case, seeded.
 pub fn four_obstacle_scenes(n: usize, seed: u64, moving: bool) -> Vec<(Scene, Personality)> {
+    obstacle_scenes(n, 4, seed, moving)
+}
+
+/// As [`four_obstacle_scenes`], with `count` obstacles each (the same
+/// scenes for four).
+pub fn obstacle_scenes(
+    n: usize,
+    count: usize,
+    seed: u64,
+    moving: bool,
+) -> Vec<(Scene, Personality)> {
     use rand::SeedableRng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(n);
     while out.len() < n {
         let (xs, xg) = (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
         let clock = Clock::default();
-        let obstacles: Vec<Obstacle> = (0..4)
+        let obstacles: Vec<Obstacle> = (0..count)
             .map(|_| {
                 if moving {
                     SceneDistribution::moving_obstacle(&mut rng, xs, xg, clock)

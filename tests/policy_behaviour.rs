@@ -56,3 +56,55 @@ fn the_bundled_policy_serves_every_preset_and_keeps_right_by_mirroring() {
         assert_eq!(right[k], -left[k]);
     }
 }
+
+#[test]
+fn the_bundled_policy_plans_more_obstacles_than_its_slots_through_windows() {
+    use pedplan::policy::windows::window_scenes;
+    use pedplan::reward::total_reward;
+    use pedplan::scene::Obstacle;
+    let rt = bundled();
+    let card = &rt.models()[0].card;
+    assert!(card.obstacle_windows && card.max_obstacles >= 6, "{card:?}");
+    let p = Preset::Default.personality();
+    let crossing = Obstacle::moving(-12.0, 0.5, 0.8, 0.9, 1.3, 0.0).unwrap();
+    let still = |x: f64, y: f64, d: f64| Obstacle::new(x, y, 0.9, d).unwrap();
+    let obstacles = [
+        still(-1.5, -8.0, 0.8),
+        still(1.0, -4.5, 0.6),
+        crossing,
+        still(-2.0, 3.0, 0.9),
+        still(2.5, 5.5, 0.5),
+        still(-0.5, 8.0, 0.7),
+    ];
+    let scene = Scene::new(-1.0, -2.0, &obstacles).unwrap();
+    let u = plan(&rt, &[(scene, p)]).unwrap()[0];
+    // At least as good on the whole scene as each window's own answer.
+    let windows = window_scenes(&scene, &p).unwrap();
+    assert_eq!(windows.len(), 3);
+    let reward = |v: &[f64; FREE_NODES]| total_reward(&scene, &p, v);
+    let alone: Vec<(Scene, Personality)> = windows.iter().map(|w| (*w, p)).collect();
+    for w in plan(&rt, &alone).unwrap() {
+        assert!(reward(&u) >= reward(&w), "{} < {}", reward(&u), reward(&w));
+    }
+    assert!(reward(&u) > reward(&pedplan::path::straight_free_nodes(&scene)));
+    // Keep-right is the mirror image; an obstacle of danger 0 changes nothing.
+    let right = Preset::KeepRight.personality();
+    let mirrored = plan(&rt, &[(scene.mirrored(), right)]).unwrap()[0];
+    assert_eq!(mirrored.map(|x| (-x).to_bits()), u.map(f64::to_bits));
+    let mut with_free = obstacles.to_vec();
+    with_free.insert(2, still(0.0, 0.0, 0.0));
+    let free = scene.with_obstacles(&with_free).unwrap();
+    assert_eq!(plan(&rt, &[(free, p)]).unwrap()[0], u);
+    // Past the card's max_obstacles, the query is refused.
+    let many: Vec<Obstacle> = (0..=card.max_obstacles)
+        .map(|i| {
+            still(
+                if i % 2 == 0 { -3.5 } else { 3.5 },
+                -9.0 + 2.0 * i as f64,
+                0.5,
+            )
+        })
+        .collect();
+    let crowded = scene.with_obstacles(&many).unwrap();
+    assert!(rt.check(Some("default"), &crowded, &p).is_err());
+}

@@ -6,8 +6,12 @@ use anyhow::Context;
 
 use super::behaviours::behaviours;
 use super::figures::{draw_figure4, draw_multi_panels};
-use super::held_out::{HELD_OUT_SEED, compare, held_out_moving_set, held_out_set};
-use super::report::{ReportSource, report_markdown, summary_text, summary_text_checks};
+use super::held_out::{
+    HELD_OUT_SEED, compare, held_out_crowded_set, held_out_moving_set, held_out_set,
+};
+use super::report::{
+    HeldOutSets, ReportSource, report_markdown, summary_text, summary_text_checks,
+};
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::PolicyPlanner;
@@ -84,11 +88,22 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
     } else {
         None
     };
+    // A model without windows is refused every crowded query.
+    let crowded = if card.obstacle_windows {
+        let crowded_queries = held_out_crowded_set(args.queries, args.seed, &card.weight_ranges);
+        Some(compare(&crowded_queries, &planner)?)
+    } else {
+        None
+    };
     let checks = behaviours(&planner, card.moving_obstacles)?;
     print!("{}", summary_text(&held_out, &[]));
     if let Some(m) = &moving {
         println!("with moving obstacles:");
         print!("{}", summary_text(m, &[]));
+    }
+    if let Some(c) = &crowded {
+        println!("with more obstacles than the network's slots:");
+        print!("{}", summary_text(c, &[]));
     }
     print!("{}", summary_text_checks(&checks));
     let report_dir = args
@@ -119,8 +134,11 @@ pub fn run_eval(args: &EvalArgs) -> anyhow::Result<()> {
             command: &command,
             seed: args.seed,
         },
-        &held_out,
-        moving.as_ref(),
+        &HeldOutSets {
+            still: &held_out,
+            moving: moving.as_ref(),
+            crowded: crowded.as_ref(),
+        },
         &checks,
         &figures,
         &multi,

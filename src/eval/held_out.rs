@@ -55,18 +55,55 @@ pub fn held_out_moving_set(
 /// What the moving set's seed is mixed with.
 const MOVING_STREAM: u64 = 0x6d6f_7669_6e67;
 
+/// The obstacle counts of the crowded held-out set: more than the
+/// network's four slots, up to the bundled card's `max_obstacles`.
+pub const CROWDED_OBSTACLES: std::ops::RangeInclusive<usize> = 5..=8;
+
+/// What the crowded set's seed is mixed with.
+const CROWDED_STREAM: u64 = 0x0063_726f_7764_6564;
+
+/// The crowded held-out queries, for a card with `obstacle_windows`
+/// (docs/model.md §7.2): drawn as the moving set, from another stream of
+/// the seed, each scene with [`CROWDED_OBSTACLES`] obstacles (uniformly).
+pub fn held_out_crowded_set(
+    n: usize,
+    seed: u64,
+    ranges: &WeightRanges,
+) -> Vec<(Scene, Personality)> {
+    let p = HELD_OUT_MOVING_PROBABILITY;
+    draw_counts(n, seed ^ CROWDED_STREAM, ranges, p, CROWDED_OBSTACLES)
+}
+
 fn draw_held_out(
     n: usize,
     seed: u64,
     ranges: &WeightRanges,
     moving_probability: f64,
 ) -> Vec<(Scene, Personality)> {
-    let dist = SceneDistribution::uniform_counts(HELD_OUT_MAX_OBSTACLES, *ranges)
-        .with_moving(moving_probability);
+    let counts = 0..=HELD_OUT_MAX_OBSTACLES;
+    draw_counts(n, seed, ranges, moving_probability, counts)
+}
+
+/// `n` held-out queries whose scenes hold `counts` obstacles: drawn with
+/// obstacle counts uniform in 0 to its end, a scene outside it drawn again.
+fn draw_counts(
+    n: usize,
+    seed: u64,
+    ranges: &WeightRanges,
+    moving_probability: f64,
+    counts: std::ops::RangeInclusive<usize>,
+) -> Vec<(Scene, Personality)> {
+    let dist =
+        SceneDistribution::uniform_counts(*counts.end(), *ranges).with_moving(moving_probability);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
         .map(|i| {
-            let task = dist.sample(&mut rng);
+            let task = loop {
+                let task = dist.sample(&mut rng);
+                if counts.contains(&task.scene.obstacles().len()) {
+                    break task;
+                }
+            };
             let personality = if i % 2 == 0 {
                 Preset::ALL[rng.random_range(0..Preset::ALL.len())].personality()
             } else {

@@ -30,8 +30,9 @@ pub use cli::{EvalArgs, load_model, run_eval};
 pub use figures::{draw_figure4, draw_multi_panels};
 pub use held_out::{
     COLLISION_DANGER, HELD_OUT_MAX_OBSTACLES, HELD_OUT_MOVING_PROBABILITY, HELD_OUT_SEED, HeldOut,
-    Outcome, Summaries, Summary, avoidable_dangerous, compare, held_out_moving_set, held_out_set,
+    Outcome, Summaries, Summary, avoidable_dangerous, compare, held_out_crowded_set,
+    held_out_moving_set, held_out_set,
 };
 pub use planners::{PlanFn, graph_planner, optimum_paths};
-pub use report::{ReportSource, report_markdown, summary_text, summary_text_checks};
+pub use report::{HeldOutSets, ReportSource, report_markdown, summary_text, summary_text_checks};
 pub use scenes::{FigureScenes, MovingScenes};

@@ -40,39 +40,44 @@ pub fn optimum_paths(
 /// export, before ONNX) as the server runs a model with `card`: encode,
 /// forward, and the answers made of its output ([`crate::policy::answer`]:
 /// mirroring, the candidates the card uses and their repairs, and where an
-/// obstacle moves the second look).
+/// obstacle moves the second look; with the card's `obstacle_windows`, a
+/// scene with more obstacles than slots through its windows).
 pub fn graph_planner<'a>(
     graph: &'a crate::policy::graph::PolicyGraph,
     card: &'a crate::policy::card::ModelCard,
 ) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a {
     use crate::policy::answer::answers;
     use crate::policy::observation::{Layout, encode_as};
+    use crate::policy::windows::plan_windowed;
+    let windows = card.obstacle_windows;
     move |queries| {
-        let encoded = queries
-            .iter()
-            .map(|(s, p)| {
-                encode_as(Layout::V4, s, p)
-                    .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))
-            })
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        let out: Vec<f32> = encoded
-            .iter()
-            .flat_map(|e| graph.forward(e.features()))
-            .collect();
-        answers(
-            card,
-            Layout::V4,
-            queries,
-            &encoded,
-            &out,
-            false,
-            |obs, n| {
-                let dim = obs.len() / n.max(1);
-                Ok(obs
-                    .chunks_exact(dim)
-                    .flat_map(|o| graph.forward(o))
-                    .collect())
-            },
-        )
+        plan_windowed(queries, windows, card.action.repair, false, |queries| {
+            let encoded = queries
+                .iter()
+                .map(|(s, p)| {
+                    encode_as(Layout::V4, s, p)
+                        .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let out: Vec<f32> = encoded
+                .iter()
+                .flat_map(|e| graph.forward(e.features()))
+                .collect();
+            answers(
+                card,
+                Layout::V4,
+                queries,
+                &encoded,
+                &out,
+                false,
+                |obs, n| {
+                    let dim = obs.len() / n.max(1);
+                    Ok(obs
+                        .chunks_exact(dim)
+                        .flat_map(|o| graph.forward(o))
+                        .collect())
+                },
+            )
+        })
     }
 }

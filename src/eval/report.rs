@@ -4,7 +4,8 @@
 
 use super::behaviours::Behaviour;
 use super::held_out::{
-    COLLISION_DANGER, HELD_OUT_MAX_OBSTACLES, HELD_OUT_MOVING_PROBABILITY, HeldOut, Summary,
+    COLLISION_DANGER, CROWDED_OBSTACLES, HELD_OUT_MAX_OBSTACLES, HELD_OUT_MOVING_PROBABILITY,
+    HeldOut, Summary,
 };
 
 /// A plain-text report of a comparison and the behaviours (for the terminal).
@@ -49,6 +50,9 @@ pub fn summary_text(h: &HeldOut, checks: &[Behaviour]) -> String {
     }
     s.push_str("policy by obstacle count:\n");
     for (c, (x, (n, d))) in h.policy.by_count.iter().zip(&h.by_count).enumerate() {
+        if *n == 0 {
+            continue;
+        }
         s.push_str(&format!(
             "  {c} obstacles: {n:>4} queries, captured {:>5.1}%, mean regret {:.4}, collisions {:.2}% of {d}\n",
             x.captured_share * 100.0,
@@ -95,21 +99,32 @@ fn motion_groups(h: &HeldOut) -> [(&'static str, &Summary, (usize, usize)); 2] {
     ]
 }
 
-/// The Markdown of `docs/evaluation.md`: the still held-out set `h`, the
-/// moving one (for a model that reads motion), the behaviours and the figures.
+/// The held-out comparisons of one evaluation.
+pub struct HeldOutSets<'a> {
+    /// The still scenes.
+    pub still: &'a HeldOut,
+    /// Scenes where obstacles move, for a model that reads motion.
+    pub moving: Option<&'a HeldOut>,
+    /// Scenes with more obstacles than the network's slots, for a model
+    /// with `obstacle_windows`.
+    pub crowded: Option<&'a HeldOut>,
+}
+
+/// The Markdown of `docs/evaluation.md`: the held-out sets, the behaviours
+/// and the figures.
 pub fn report_markdown(
     source: &ReportSource,
-    h: &HeldOut,
-    moving: Option<&HeldOut>,
+    sets: &HeldOutSets,
     checks: &[Behaviour],
     figures: &[(&str, String, String)],
     multi: &[(&str, [String; 3])],
     fig_rel_dir: &str,
 ) -> String {
+    let h = sets.still;
     let mut s = held_out_method(source, h);
     s.push_str(&planner_table(h));
     s.push_str(&by_count_table(h));
-    match moving {
+    match sets.moving {
         Some(m) => {
             s.push_str(&moving_method(source, m));
             s.push_str(&planner_table(m));
@@ -119,6 +134,12 @@ pub fn report_markdown(
         None => s.push_str(
             "\n## Held-out set with moving obstacles\n\nNot evaluated: this model's card does not declare `moving_obstacles`, so the server refuses it every query with a moving obstacle in the walker's way (docs/model.md §10.4).\n",
         ),
+    }
+    if let Some(c) = sets.crowded {
+        s.push_str(&crowded_method(source, c));
+        s.push_str(&planner_table(c));
+        s.push_str(&by_count_table(c));
+        s.push_str(&by_motion_table(c));
     }
     s.push_str(&behaviour_table(checks));
     s.push_str(&figure4_table(figures, fig_rel_dir));
@@ -169,6 +190,22 @@ fn moving_method(source: &ReportSource, h: &HeldOut) -> String {
          track. Rewards, clearances and collisions are in space and time: each sample against where each\n\
          obstacle is when the walker gets there. {} queries have an avoidable dangerous obstacle.\n\n",
         h.queries, source.seed, h.dangerous_scenes
+    )
+}
+
+/// The crowded held-out set: how it differs from the moving one.
+fn crowded_method(source: &ReportSource, h: &HeldOut) -> String {
+    format!(
+        "\n## Held-out set with more obstacles than the network's slots\n\n\
+         {} more queries from a third stream of seed `{:#x}`, drawn as the moving set, but each scene\n\
+         with {}–{} obstacles (uniformly). The network sees four; the policy plans such a scene through\n\
+         its windows of four consecutive obstacles, fused by the whole scene's exact reward\n\
+         (docs/model.md §7.2). {} queries have an avoidable dangerous obstacle.\n\n",
+        h.queries,
+        source.seed,
+        CROWDED_OBSTACLES.start(),
+        CROWDED_OBSTACLES.end(),
+        h.dangerous_scenes
     )
 }
 
@@ -229,6 +266,9 @@ fn by_count_table(h: &HeldOut) -> String {
         .zip(&h.by_count)
         .enumerate()
     {
+        if *n == 0 {
+            continue;
+        }
         s.push_str(&format!(
             "| {c} | {n} | {d} | {:.1} % | {:.4} | {:.2} % | {:.1} % | {:.2} % |\n",
             p.captured_share * 100.0,

@@ -40,7 +40,16 @@ pub struct ModelCard {
     /// The most obstacles that can change the reward (danger > 0, obstacle
     /// weight > 0) that the model takes in one query; a query with more is
     /// refused (422, pointing at the optimiser). Others are not counted.
+    /// At most the observation's slots (4), unless `obstacle_windows`.
     pub max_obstacles: usize,
+    /// Whether a query with more counting obstacles than the observation's
+    /// slots is planned through windows (docs/model.md §7.2): each run of
+    /// that many consecutive slots is planned as a query of its own, and the
+    /// whole scene's exact reward chooses among their answers and repairs
+    /// the best against every obstacle. `max_obstacles` may then exceed the
+    /// slots, up to the 16 obstacles a scene holds.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub obstacle_windows: bool,
     /// Whether the model's network reads obstacles' velocities. A model
     /// without it answers a query with a moving obstacle that can change
     /// the reward by a 422 naming that obstacle's `velocity` and pointing at
@@ -197,6 +206,7 @@ impl ModelCard {
             observation: ObservationSpec::current(),
             action: ActionSpec::default(),
             max_obstacles: OBS_SLOTS,
+            obstacle_windows: false,
             moving_obstacles: false,
             weight_ranges,
             training,
@@ -271,11 +281,23 @@ impl ModelCard {
                 self.action.candidates
             ));
         }
-        if self.max_obstacles > OBS_SLOTS {
-            return Err(format!(
-                "max_obstacles {} exceeds the {OBS_SLOTS} obstacle slots of {version}",
-                self.max_obstacles
-            ));
+        let most = if self.obstacle_windows {
+            crate::scene::MAX_OBSTACLES
+        } else {
+            OBS_SLOTS
+        };
+        if self.max_obstacles > most {
+            return Err(if self.obstacle_windows {
+                format!(
+                    "max_obstacles {} exceeds the {most} obstacles a scene holds",
+                    self.max_obstacles
+                )
+            } else {
+                format!(
+                    "max_obstacles {} exceeds the {OBS_SLOTS} obstacle slots of {version} (set obstacle_windows to take more)",
+                    self.max_obstacles
+                )
+            });
         }
         for (key, r) in crate::personality::COMPONENT_KEYS[1..]
             .iter()

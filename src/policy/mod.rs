@@ -7,6 +7,8 @@
 //! - [`answer`] — the network's output made an answer, whatever ran it: the
 //!   candidates decoded and chosen by the reward, and the second look where
 //!   an obstacle moves.
+//! - [`windows`] — scenes with more obstacles than the network's slots,
+//!   planned through windows of consecutive slots and fused by the reward.
 //! - [`card`] — the model card `models/<id>.json`, and the graph's input and
 //!   output names it promises.
 //! - [`onnx`] — ONNX model files: the protobuf schema (hand-written, no
@@ -27,3 +29,4 @@ pub mod observation;
 pub mod onnx;
 pub mod runtime;
 pub mod testing;
+pub mod windows;

@@ -21,6 +21,7 @@
 //! | optimiser query (default settings)     | 37.8–40.3 ms       | 1 500–4 500             | [`OPTIMIZER_COST`] = 1000 |
 //! | optimiser query with a moving obstacle | 115 ms (four moving; 20 ms for four still) | about 5 optimiser queries | [`MOVING_OPTIMIZER_COST`] = 5000 |
 //! | policy query with a moving obstacle, bundled model (four moving; three later runs on a quiet VM) | 465–478 µs (11–17 µs with four still) | 55–85 | [`MOVING_POLICY_COST`] = 64 |
+//! | policy query with more counting obstacles than the network's 4 slots, bundled model (planned through its windows, docs/model.md §7.2; one run, 1 000 queries each) | 6 still 79 µs, 8 still 150 µs; 6 moving 1.83 ms, 8 moving 3.23 ms (4 moving 477 µs, 4 still 12.0 µs) | 7, 13; 153, 270 | ([`WINDOWS_STILL_COST`] or [`MOVING_POLICY_COST`]) × (windows + 1): 8, 12; 256, 384 |
 //! | the SFM beside a query                 | 60–73 µs           | 2.7–7.2                 | [`SFM_COST`] = 8 |
 //! | the SFM's trajectory in the answer (23.7 kB) | 59–93 µs     | 3.4–7.1                 | [`TRAJECTORY_COST`] = 8 |
 //!
@@ -57,6 +58,32 @@ pub const MOVING_OPTIMIZER_COST: u64 = 5 * OPTIMIZER_COST;
 /// to meet the walker: 465–478 µs on one thread, 55–85 units (the `costs`
 /// example, three runs).
 pub const MOVING_POLICY_COST: u64 = 64;
+/// Cost units of each window, and of the fusion of a policy query planned
+/// through windows (docs/model.md §7.2) where nothing that counts moves:
+/// the fusion repairs, polishes and escapes against every obstacle, which a
+/// query within the slots does not (measured with the bundled model: six
+/// still obstacles 7 units, eight 13; the `costs` example).
+pub const WINDOWS_STILL_COST: u64 = 2;
+
+/// What the policy's work on a query costs: one unit, or
+/// [`MOVING_POLICY_COST`] where a counting obstacle moves; a query with
+/// `counting` obstacles past the network's slots is planned through
+/// `counting − 3` windows and their fusion, each about a query with a
+/// moving obstacle where one moves, else [`WINDOWS_STILL_COST`].
+fn policy_cost(moving: bool, counting: usize) -> u64 {
+    use crate::policy::observation::OBS_SLOTS;
+    let unit = if moving {
+        MOVING_POLICY_COST
+    } else {
+        POLICY_COST
+    };
+    if counting <= OBS_SLOTS {
+        return unit;
+    }
+    let windows = (counting - OBS_SLOTS + 1) as u64;
+    (windows + 1) * unit.max(WINDOWS_STILL_COST)
+}
+
 /// Extra cost units of the SFM beside a query.
 pub const SFM_COST: u64 = 8;
 /// Extra cost units of the SFM's trajectory in the answer.
@@ -69,10 +96,13 @@ pub const RETRY_AFTER_S: u64 = 1;
 /// What `query` costs, in units of one policy query.
 pub fn query_cost(q: &PlanQuery) -> u64 {
     let w = q.personality.weights.obstacle;
-    let moving = crate::reward::counting_obstacles(&q.scene, w).any(|o| o.is_moving());
+    let (mut moving, mut counting) = (false, 0);
+    for o in crate::reward::counting_obstacles(&q.scene, w) {
+        moving |= o.is_moving();
+        counting += 1;
+    }
     let planner = match (q.planner, moving) {
-        (PlannerKind::Policy, false) => POLICY_COST,
-        (PlannerKind::Policy, true) => MOVING_POLICY_COST,
+        (PlannerKind::Policy, _) => policy_cost(moving, counting),
         (PlannerKind::Optimizer, false) => OPTIMIZER_COST,
         (PlannerKind::Optimizer, true) => MOVING_OPTIMIZER_COST,
     };
@@ -203,6 +233,16 @@ mod tests {
         }
         assert_eq!(MOVING_OPTIMIZER_COST, 5 * OPTIMIZER_COST);
         assert_eq!(MOVING_POLICY_COST, 64 * POLICY_COST);
+    }
+
+    #[test]
+    fn a_policy_query_past_the_slots_weighs_its_windows_and_their_fusion() {
+        assert_eq!(policy_cost(false, 4), POLICY_COST);
+        assert_eq!(policy_cost(true, 4), MOVING_POLICY_COST);
+        // Five obstacles: two windows and the fusion.
+        assert_eq!(policy_cost(false, 5), 3 * WINDOWS_STILL_COST);
+        assert_eq!(policy_cost(true, 5), 3 * MOVING_POLICY_COST);
+        assert_eq!(policy_cost(true, 8), 6 * MOVING_POLICY_COST);
     }
 
     #[test]

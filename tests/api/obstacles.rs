@@ -171,9 +171,10 @@ async fn a_policy_plan_takes_up_to_its_models_max_obstacles_and_refuses_more_poi
     let list = |n: usize, danger: f64| -> Value {
         (0..n)
             .map(|i| {
+                // Spread along the corridor whatever the model takes.
                 o(
                     -4.0 + 1.6 * (i % 6) as f64,
-                    -8.0 + 3.0 * i as f64,
+                    -9.0 + 18.0 * i as f64 / n as f64,
                     0.6,
                     danger,
                 )

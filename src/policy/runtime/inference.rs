@@ -18,6 +18,7 @@ use crate::plan::{PolicyError, PolicyPlanner};
 use crate::policy::answer::answers;
 use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
 use crate::policy::observation::{Layout, counting_obstacle_count, encode_as};
+use crate::policy::windows::plan_windowed;
 use crate::scene::Scene;
 
 impl PolicyRuntime {
@@ -120,9 +121,29 @@ pub fn check_motion(
 const PLAN_CHUNK_QUERIES: usize = 128;
 
 impl PolicyRuntime {
-    /// Encodes, infers and scores `queries` with one ONNX run; the scoring
-    /// in parallel when `parallel` and the batch is large enough.
+    /// Plans `queries` with one ONNX run (two where an obstacle moves), a
+    /// query with more obstacles than the network's slots through its
+    /// windows (docs/model.md §7.2) in the same runs; the scoring in
+    /// parallel when `parallel` and the batch is large enough.
     fn plan_chunk(
+        &self,
+        entry: &ModelEntry,
+        queries: &[(Scene, Personality)],
+        parallel: bool,
+    ) -> Result<Vec<[f64; FREE_NODES]>, PolicyError> {
+        let card = &entry.loaded.card;
+        plan_windowed(
+            queries,
+            card.obstacle_windows,
+            card.action.repair,
+            parallel,
+            |queries| self.plan_encoded(entry, queries, parallel),
+        )
+    }
+
+    /// Encodes, infers and scores `queries` (each within the network's
+    /// slots) with one ONNX run, and a second for the second look.
+    fn plan_encoded(
         &self,
         entry: &ModelEntry,
         queries: &[(Scene, Personality)],
