@@ -11,7 +11,7 @@
 //!
 //! With `--windows N` the card takes up to `N` obstacles that count, those
 //! past the network's slots through windows (`obstacle_windows`,
-//! docs/model.md §7.2).
+//! docs/model.md §7.1, "More obstacles than slots").
 //!
 //! `cargo run --release --example compose_models -- [--windows N] first.onnx [second.onnx] out_dir id`
 //! (each `.onnx` with its card `.json` beside it).

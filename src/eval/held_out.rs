@@ -63,15 +63,19 @@ pub const CROWDED_OBSTACLES: std::ops::RangeInclusive<usize> = 5..=8;
 const CROWDED_STREAM: u64 = 0x0063_726f_7764_6564;
 
 /// The crowded held-out queries, for a card with `obstacle_windows`
-/// (docs/model.md §7.2): drawn as the moving set, from another stream of
-/// the seed, each scene with [`CROWDED_OBSTACLES`] obstacles (uniformly).
+/// (docs/model.md §7.1, "More obstacles than slots"), each scene with
+/// [`CROWDED_OBSTACLES`] obstacles (uniformly), from two more streams of
+/// the seed: the first half drawn as the still set, the second as the
+/// moving set.
 pub fn held_out_crowded_set(
     n: usize,
     seed: u64,
     ranges: &WeightRanges,
 ) -> Vec<(Scene, Personality)> {
-    let p = HELD_OUT_MOVING_PROBABILITY;
-    draw_counts(n, seed ^ CROWDED_STREAM, ranges, p, CROWDED_OBSTACLES)
+    let (s, p) = (seed ^ CROWDED_STREAM, HELD_OUT_MOVING_PROBABILITY);
+    let mut queries = draw_counts(n / 2, s, ranges, 0.0, CROWDED_OBSTACLES);
+    queries.extend(draw_counts(n - n / 2, s ^ 1, ranges, p, CROWDED_OBSTACLES));
+    queries
 }
 
 fn draw_held_out(

@@ -197,10 +197,11 @@ fn moving_method(source: &ReportSource, h: &HeldOut) -> String {
 fn crowded_method(source: &ReportSource, h: &HeldOut) -> String {
     format!(
         "\n## Held-out set with more obstacles than the network's slots\n\n\
-         {} more queries from a third stream of seed `{:#x}`, drawn as the moving set, but each scene\n\
-         with {}–{} obstacles (uniformly). The network sees four; the policy plans such a scene through\n\
+         {} more queries from two more streams of seed `{:#x}`, each scene with {}–{} obstacles\n\
+         (uniformly): the first half drawn as the still set, the second as the moving set (each\n\
+         obstacle moving with probability {HELD_OUT_MOVING_PROBABILITY}). The network sees four; the policy plans such a scene through\n\
          its windows of four consecutive obstacles, fused by the whole scene's exact reward\n\
-         (docs/model.md §7.2). {} queries have an avoidable dangerous obstacle.\n\n",
+         (docs/model.md §7.1, \"More obstacles than slots\"). {} queries have an avoidable dangerous obstacle.\n\n",
         h.queries,
         source.seed,
         CROWDED_OBSTACLES.start(),

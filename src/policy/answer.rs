@@ -116,8 +116,9 @@ const PLAIN_XS: [f64; 5] = [-4.0, -2.0, 0.0, 2.0, 4.0];
 /// from the walking side across (so that a keep-right query lists the
 /// mirror images of a keep-left one's, in the same order). Where a moving
 /// obstacle is met depends on how far across the walker is, and pushed out
-/// of what they enter, these find timings the network's candidates miss.
-fn plain_paths(p: &Personality) -> impl Iterator<Item = [f64; FREE_NODES]> {
+/// of what they enter, these find timings the network's candidates miss
+/// (and, scored beside windows' answers, ways the windows do not see).
+pub fn plain_paths(p: &Personality) -> impl Iterator<Item = [f64; FREE_NODES]> {
     let toward = match p.walking_side {
         crate::personality::WalkingSide::Left => 1.0,
         crate::personality::WalkingSide::Right => -1.0,

@@ -1,5 +1,5 @@
 //! Scenes with more obstacles than the network has slots, planned through
-//! windows (docs/model.md §7.2).
+//! windows (docs/model.md §7.1, "More obstacles than slots").
 //!
 //! The network sees [`OBS_SLOTS`] obstacles, in slot order: along the
 //! corridor, as the straight-line walker meets them. A card with
@@ -15,7 +15,7 @@ use crate::candidates::best_path;
 use crate::escape::escape_collision;
 use crate::path::FREE_NODES;
 use crate::personality::{Personality, WalkingSide};
-use crate::policy::answer::map_queries;
+use crate::policy::answer::{map_queries, plain_paths};
 use crate::policy::observation::{OBS_SLOTS, counting_obstacles, weight_ratios};
 use crate::polish::polish_collision;
 use crate::scene::{Obstacle, Scene};
@@ -50,16 +50,20 @@ pub fn window_scenes(scene: &Scene, p: &Personality) -> Option<Vec<Scene>> {
 
 /// The answer to the query (`scene`, `p`) planned through windows, from
 /// the windows' answers `answers`: the best of them by the whole scene's
-/// exact reward ([`best_path`], with `repair` its repairs against every
-/// obstacle), then, where it still collides, polished and given the escape
+/// exact reward ([`best_path`]; with `repair` beside the five plain paths
+/// of the second look, with the repairs against every obstacle), then,
+/// where it still collides, polished and given the escape
 /// ([`polish_collision`], [`escape_collision`]). A window's answer knows
 /// nothing of the obstacles outside it; this is where they are seen.
 pub fn fuse(
     scene: &Scene,
     p: &Personality,
-    answers: Vec<[f64; FREE_NODES]>,
+    mut answers: Vec<[f64; FREE_NODES]>,
     repair: bool,
 ) -> [f64; FREE_NODES] {
+    if repair {
+        answers.extend(plain_paths(p));
+    }
     let best = best_path(answers, scene, p, repair);
     if !repair {
         return best;

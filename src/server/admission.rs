@@ -21,7 +21,7 @@
 //! | optimiser query (default settings)     | 37.8–40.3 ms       | 1 500–4 500             | [`OPTIMIZER_COST`] = 1000 |
 //! | optimiser query with a moving obstacle | 115 ms (four moving; 20 ms for four still) | about 5 optimiser queries | [`MOVING_OPTIMIZER_COST`] = 5000 |
 //! | policy query with a moving obstacle, bundled model (four moving; three later runs on a quiet VM) | 465–478 µs (11–17 µs with four still) | 55–85 | [`MOVING_POLICY_COST`] = 64 |
-//! | policy query with more counting obstacles than the network's 4 slots, bundled model (planned through its windows, docs/model.md §7.2; one run, 1 000 queries each) | 6 still 79 µs, 8 still 150 µs; 6 moving 1.83 ms, 8 moving 3.23 ms (4 moving 477 µs, 4 still 12.0 µs) | 7, 13; 153, 270 | ([`WINDOWS_STILL_COST`] or [`MOVING_POLICY_COST`]) × (windows + 1): 8, 12; 256, 384 |
+//! | policy query with more counting obstacles than the network's 4 slots, bundled model (planned through its windows, docs/model.md §7.1, "More obstacles than slots"; two runs, 1 000 queries each) | 6 still 85–120 µs, 8 still 165–228 µs; 6 moving 2.0–2.3 ms, 8 moving 3.4–4.1 ms (4 still 14–19 µs) | 6, 12; 122–141, 215–235 | ([`WINDOWS_STILL_COST`] or [`MOVING_POLICY_COST`]) × (windows + 1): 8, 12; 256, 384 (on the safe side) |
 //! | the SFM beside a query                 | 60–73 µs           | 2.7–7.2                 | [`SFM_COST`] = 8 |
 //! | the SFM's trajectory in the answer (23.7 kB) | 59–93 µs     | 3.4–7.1                 | [`TRAJECTORY_COST`] = 8 |
 //!
@@ -59,10 +59,10 @@ pub const MOVING_OPTIMIZER_COST: u64 = 5 * OPTIMIZER_COST;
 /// example, three runs).
 pub const MOVING_POLICY_COST: u64 = 64;
 /// Cost units of each window, and of the fusion of a policy query planned
-/// through windows (docs/model.md §7.2) where nothing that counts moves:
-/// the fusion repairs, polishes and escapes against every obstacle, which a
+/// through windows (docs/model.md §7.1, "More obstacles than slots") where
+/// nothing that counts moves: the fusion repairs, polishes and escapes against every obstacle, which a
 /// query within the slots does not (measured with the bundled model: six
-/// still obstacles 7 units, eight 13; the `costs` example).
+/// still obstacles 6 units, eight 12; the `costs` example).
 pub const WINDOWS_STILL_COST: u64 = 2;
 
 /// What the policy's work on a query costs: one unit, or
