@@ -86,13 +86,16 @@ pub fn pushes(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Vec<[f64
         return Vec::new();
     };
     let first = pusher.hits(u);
-    let Some(v) = pusher.push(u, &first, Sides::Nearest) else {
+    let (Some(v), nearest_is_behind) = pusher.push(u, &first, Sides::Nearest) else {
         return Vec::new();
     };
     let mut out = vec![v];
-    out.extend(pusher.push(u, &first, Sides::FlipDeepest));
-    if scene.obstacles().iter().any(crosses) {
-        out.extend(pusher.push(u, &first, Sides::Behind));
+    let (flipped, flip_is_behind) = pusher.push(u, &first, Sides::FlipDeepest);
+    out.extend(flipped);
+    // A push that gave every obstacle the side `Behind` would have given
+    // it made the same moves: `Behind`'s push is that one again.
+    if scene.obstacles().iter().any(crosses) && !nearest_is_behind && !flip_is_behind {
+        out.extend(pusher.push(u, &first, Sides::Behind).0);
     }
     out
 }
@@ -159,6 +162,7 @@ pub(crate) fn for_each_inside(
 /// samples inside already lean (`preferred`, the walking side, when they
 /// balance); [`Sides::FlipDeepest`] flips the most entered one in the first
 /// round.
+/// Returns whether [`Sides::Behind`] would have fixed the same sides.
 fn choose_sides(
     obstacles: &[Obstacle],
     lean: &[(f64, usize)],
@@ -166,27 +170,35 @@ fn choose_sides(
     preferred: f64,
     first_round: bool,
     side: &mut [Option<f64>; MAX_OBSTACLES],
-) {
+) -> bool {
     let deepest = (0..obstacles.len())
         .filter(|&k| side[k].is_none() && lean[k].1 > 0)
         .max_by_key(|&k| lean[k].1);
+    let mut as_behind = true;
     for (k, l) in lean.iter().enumerate() {
         if side[k].is_some() || l.1 == 0 {
             continue;
         }
         let o = &obstacles[k];
-        let mut s = if sides == Sides::Behind && crosses(o) {
-            -o.velocity.x.signum()
-        } else if l.0.abs() > 1e-9 {
+        let nearest = if l.0.abs() > 1e-9 {
             l.0.signum()
         } else {
             preferred
         };
-        if sides == Sides::FlipDeepest && Some(k) == deepest && first_round {
-            s = -s;
-        }
+        let behind = if crosses(o) {
+            -o.velocity.x.signum()
+        } else {
+            nearest
+        };
+        let s = match sides {
+            Sides::Behind => behind,
+            Sides::FlipDeepest if Some(k) == deepest && first_round => -nearest,
+            _ => nearest,
+        };
+        as_behind &= s == behind;
         side[k] = Some(s);
     }
+    as_behind
 }
 
 /// The move of each node that takes the samples inside (`hits`: obstacle,
@@ -240,7 +252,7 @@ pub fn push_out(
 ) -> Option<[f64; FREE_NODES]> {
     let pusher = Pusher::new(scene, p)?;
     let first = pusher.hits(u);
-    pusher.push(u, &first, sides)
+    pusher.push(u, &first, sides).0
 }
 
 /// A sample inside an obstacle: (obstacle, sample index, sample, centre).
@@ -289,18 +301,20 @@ impl<'a> Pusher<'a> {
     }
 
     /// `u`, whose samples inside are `first`, pushed out on `sides` (see
-    /// [`push_out`]).
+    /// [`push_out`]), and whether every side it fixed is the one
+    /// [`Sides::Behind`] would have fixed (then its push is this one).
     fn push(
         &self,
         u: &[f64; FREE_NODES],
         first: &[Hit],
         sides: Sides,
-    ) -> Option<[f64; FREE_NODES]> {
+    ) -> (Option<[f64; FREE_NODES]>, bool) {
         let obstacles = &self.obstacles[..self.n];
         // The side of each obstacle, fixed the first time the path enters it.
         let mut side = [None::<f64>; MAX_OBSTACLES];
         let mut v = *u;
         let mut moved = false;
+        let mut as_behind = true;
         let mut later;
         let mut hits = first;
         for round in 0..=ROUNDS {
@@ -318,7 +332,7 @@ impl<'a> Pusher<'a> {
                 lean[k].1 += 1;
             }
             let first_round = round == 0;
-            choose_sides(
+            as_behind &= choose_sides(
                 obstacles,
                 &lean[..self.n],
                 sides,
@@ -342,7 +356,7 @@ impl<'a> Pusher<'a> {
             }
             moved = true;
         }
-        moved.then_some(v)
+        (moved.then_some(v), as_behind)
     }
 }
 
@@ -513,6 +527,35 @@ mod tests {
             }
         }
         assert!(pushed > 500, "only {pushed} paths entered an obstacle");
+    }
+
+    #[test]
+    fn a_push_behind_is_left_out_only_when_another_push_is_the_same_path() {
+        use crate::polish::tests::random_moving_scene;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let p = Preset::Default.personality();
+        let (mut left_out, mut computed) = (0, 0);
+        for _ in 0..2000 {
+            let Some((scene, u)) = random_moving_scene(&mut rng) else {
+                continue;
+            };
+            let all = pushes(&scene, &p, &u);
+            let Some(behind) = push_out(&scene, &p, &u, Sides::Behind) else {
+                continue;
+            };
+            if !scene.obstacles().iter().any(crosses) {
+                continue;
+            }
+            // Behind's path is always among the pushes: computed, or the
+            // same as the nearest or the flipped one.
+            assert!(all.contains(&behind), "{scene:?} {u:?}");
+            if all.len() == 3 {
+                computed += 1;
+            } else {
+                left_out += 1;
+            }
+        }
+        assert!(left_out >= 50 && computed >= 50, "{left_out} left out, {computed} computed");
     }
 
     #[test]
