@@ -555,7 +555,10 @@ mod tests {
                 left_out += 1;
             }
         }
-        assert!(left_out >= 50 && computed >= 50, "{left_out} left out, {computed} computed");
+        assert!(
+            left_out >= 50 && computed >= 50,
+            "{left_out} left out, {computed} computed"
+        );
     }
 
     #[test]

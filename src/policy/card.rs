@@ -43,12 +43,11 @@ pub struct ModelCard {
     /// At most the observation's slots (4), unless `obstacle_windows`.
     pub max_obstacles: usize,
     /// Whether a query with more counting obstacles than the observation's
-    /// slots is planned through windows (docs/model.md §7.1, "More obstacles
-    /// than slots"): each run of that many consecutive slots is planned as a
-    /// query of its own, and the whole scene's exact reward chooses among
-    /// their answers and repairs the best against every obstacle.
-    /// `max_obstacles` may then exceed the slots, up to the 16 obstacles a
-    /// scene holds.
+    /// slots is planned through windows: each run of that many consecutive
+    /// slots (along the corridor) is planned as a query of its own, and the
+    /// whole scene's exact reward chooses among their answers and repairs
+    /// the best against every obstacle. `max_obstacles` may then exceed the
+    /// slots, up to the 16 obstacles a scene holds.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub obstacle_windows: bool,
     /// Whether the model's network reads obstacles' velocities. A model
