@@ -11,7 +11,7 @@
 
 use crate::optimizer::grid_path;
 use crate::path::FREE_NODES;
-use crate::personality::Personality;
+use crate::personality::{Personality, WalkingSide};
 use crate::polish::{collides, polish_clear_of};
 use crate::repair::pushes;
 use crate::reward::total_reward;
@@ -33,7 +33,7 @@ pub fn escape_collision(
     if !collides(scene, p, u) {
         return *u;
     }
-    let g = grid_path(scene, p, ESCAPE_GRID_STEP_M);
+    let g = keep_left_grid_path(scene, p);
     let starts = if collides(scene, p, &g) {
         pushes(scene, p, &g)
     } else {
@@ -42,6 +42,20 @@ pub fn escape_collision(
     match polish_clear_of(scene, p, starts) {
         Some(c) if total_reward(scene, p, &c) > total_reward(scene, p, u) => c,
         _ => *u,
+    }
+}
+
+/// The grid's path ([`grid_path`]) as a keep-left walker sees the scene:
+/// for keep-right, the mirror image of the mirrored scene's, so that a
+/// keep-right answer stays the mirror image of the keep-left one (the
+/// programme itself breaks ties one way).
+fn keep_left_grid_path(scene: &Scene, p: &Personality) -> [f64; FREE_NODES] {
+    match p.walking_side {
+        WalkingSide::Left => grid_path(scene, p, ESCAPE_GRID_STEP_M),
+        WalkingSide::Right => {
+            let left = p.with_side(WalkingSide::Left);
+            grid_path(&scene.mirrored(), &left, ESCAPE_GRID_STEP_M).map(|x| -x)
+        }
     }
 }
 
@@ -77,5 +91,23 @@ mod tests {
             }
         }
         assert!(freed >= 3, "freed {freed} of {stuck}");
+    }
+
+    #[test]
+    fn a_keep_right_escape_is_the_mirror_image_of_the_keep_left_one() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let left = Preset::Default.personality();
+        let right = left.with_side(WalkingSide::Right);
+        let mut escaped = 0;
+        for _ in 0..300 {
+            let Some((scene, u)) = random_moving_scene(&mut rng) else {
+                continue;
+            };
+            let w = escape_collision(&scene, &left, &u);
+            let mirrored = escape_collision(&scene.mirrored(), &right, &u.map(|x| -x));
+            assert_eq!(mirrored.map(|x| -x), w, "{scene:?} {u:?}");
+            escaped += usize::from(w != u);
+        }
+        assert!(escaped >= 10, "{escaped} escaped");
     }
 }

@@ -108,3 +108,33 @@ fn the_bundled_policy_plans_more_obstacles_than_its_slots_through_windows() {
     let crowded = scene.with_obstacles(&many).unwrap();
     assert!(rt.check(Some("default"), &crowded, &p).is_err());
 }
+
+#[test]
+fn keep_right_is_the_mirror_image_of_keep_left_on_held_out_moving_and_crowded_scenes() {
+    use pedplan::eval::{held_out_crowded_set, held_out_moving_set};
+    use pedplan::personality::WalkingSide;
+    let rt = bundled();
+    let ranges = rt.models()[0].card.weight_ranges;
+    let flip = |p: &Personality| match p.walking_side {
+        WalkingSide::Left => p.with_side(WalkingSide::Right),
+        WalkingSide::Right => p.with_side(WalkingSide::Left),
+    };
+    // Seeds of their own: many of these answers go through every step,
+    // the escape and the windows included.
+    for queries in [
+        held_out_moving_set(300, 5, &ranges),
+        held_out_crowded_set(300, 5, &ranges),
+    ] {
+        let mirrored: Vec<(Scene, Personality)> = queries
+            .iter()
+            .map(|(s, p)| (s.mirrored(), flip(p)))
+            .collect();
+        let (a, b) = (plan(&rt, &queries).unwrap(), plan(&rt, &mirrored).unwrap());
+        for (i, (u, v)) in a.iter().zip(&b).enumerate() {
+            assert!(
+                u.iter().zip(v).all(|(x, y)| *x == -*y),
+                "query {i}: {u:?} against the mirrored {v:?}"
+            );
+        }
+    }
+}
