@@ -61,22 +61,17 @@ fn keep_left_grid_path(scene: &Scene, p: &Personality) -> [f64; FREE_NODES] {
 
 #[cfg(test)]
 mod tests {
-    use rand::SeedableRng;
 
     use super::*;
     use crate::personality::Preset;
     use crate::polish::polish_collision;
-    use crate::polish::tests::random_moving_scene;
+    use crate::polish::tests::random_moving_scenes;
 
     #[test]
     fn a_collision_no_polish_leaves_is_left_by_a_path_of_the_grid() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let p = Preset::Default.personality();
         let (mut stuck, mut freed) = (0, 0);
-        for _ in 0..300 {
-            let Some((scene, u)) = random_moving_scene(&mut rng) else {
-                continue;
-            };
+        for (scene, u) in random_moving_scenes(5, 300) {
             let v = polish_collision(&scene, &p, &u);
             let w = escape_collision(&scene, &p, &v);
             if !collides(&scene, &p, &v) {
@@ -95,14 +90,10 @@ mod tests {
 
     #[test]
     fn a_keep_right_escape_is_the_mirror_image_of_the_keep_left_one() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let left = Preset::Default.personality();
         let right = left.with_side(WalkingSide::Right);
         let mut escaped = 0;
-        for _ in 0..300 {
-            let Some((scene, u)) = random_moving_scene(&mut rng) else {
-                continue;
-            };
+        for (scene, u) in random_moving_scenes(9, 300) {
             let w = escape_collision(&scene, &left, &u);
             let mirrored = escape_collision(&scene.mirrored(), &right, &u.map(|x| -x));
             assert_eq!(mirrored.map(|x| -x), w, "{scene:?} {u:?}");

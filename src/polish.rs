@@ -280,17 +280,22 @@ pub(crate) mod tests {
         Some((scene, std::array::from_fn(|_| rng.random_range(-4.0..4.0))))
     }
 
+    /// Of `n` draws of [`random_moving_scene`] from `seed`, the valid ones.
+    pub(crate) fn random_moving_scenes(
+        seed: u64,
+        n: usize,
+    ) -> impl Iterator<Item = (Scene, [f64; FREE_NODES])> {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n).filter_map(move |_| random_moving_scene(&mut rng))
+    }
+
     #[test]
     fn a_collision_the_steps_cannot_leave_is_left_from_a_push() {
-        use rand::SeedableRng;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let p = Preset::Default.personality();
         let every = every_node_moves();
         let (mut stuck, mut freed) = (0, 0);
-        for _ in 0..300 {
-            let Some((scene, u)) = random_moving_scene(&mut rng) else {
-                continue;
-            };
+        for (scene, u) in random_moving_scenes(11, 300) {
             if !collides(&scene, &p, &u) {
                 continue;
             }
@@ -319,13 +324,8 @@ pub(crate) mod tests {
 
     #[test]
     fn a_keep_right_query_is_polished_as_the_mirror_image_of_the_keep_left_one() {
-        use rand::SeedableRng;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut polished = 0;
-        for _ in 0..300 {
-            let Some((scene, u)) = random_moving_scene(&mut rng) else {
-                continue;
-            };
+        for (scene, u) in random_moving_scenes(5, 300) {
             let left = Preset::Default.personality();
             let right = left.with_side(WalkingSide::Right);
             let free = nodes_inside(&scene, &left, &u);

@@ -531,14 +531,10 @@ mod tests {
 
     #[test]
     fn a_push_behind_is_left_out_only_when_another_push_is_the_same_path() {
-        use crate::polish::tests::random_moving_scene;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        use crate::polish::tests::random_moving_scenes;
         let p = Preset::Default.personality();
         let (mut left_out, mut computed) = (0, 0);
-        for _ in 0..2000 {
-            let Some((scene, u)) = random_moving_scene(&mut rng) else {
-                continue;
-            };
+        for (scene, u) in random_moving_scenes(3, 2000) {
             let all = pushes(&scene, &p, &u);
             let Some(behind) = push_out(&scene, &p, &u, Sides::Behind) else {
                 continue;
