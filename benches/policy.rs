@@ -2,7 +2,8 @@
 //! best of the candidate paths by exact reward → reward breakdown) and a batch
 //! of 1 000, on the bundled model as it is served (four candidate paths and
 //! their repairs), each scene with four obstacles, still or (the `_moving`
-//! benchmarks) all four moving, timed to meet the walker. Results
+//! benchmarks) all four moving, timed to meet the walker; and batches of 100
+//! with eight obstacles, planned through windows. Results
 //! and command: docs/benchmarks.md, section "Policy inference".
 //!
 //! Run with `make bench` or `cargo bench --bench policy` (needs `make ort`).
@@ -20,7 +21,7 @@ use pedplan::policy::testing::random_candidate_graph;
 
 /// Candidate paths of the bundled model.
 const CANDIDATES: usize = 4;
-use pedplan::distribution::four_obstacle_scenes;
+use pedplan::distribution::{four_obstacle_scenes, obstacle_scenes};
 use pedplan::reward::evaluate;
 
 /// `n` queries with four obstacles each: still, or all moving (drawn as
@@ -105,6 +106,34 @@ fn bench_policy(c: &mut Criterion) {
         b.iter(|| rt.infer(None, black_box(&obs_batch), 1000).unwrap())
     });
     g.finish();
+    // A batch of 100 with eight obstacles each, past the network's four
+    // slots: planned through windows, for a card that takes them.
+    let card = &rt.models()[0].card;
+    if card.obstacle_windows && card.max_obstacles >= 8 {
+        let mut g = c.benchmark_group("policy");
+        g.throughput(Throughput::Elements(100));
+        g.sample_size(20);
+        for (name, moving) in [
+            ("plan_batch_100_eight", false),
+            ("plan_batch_100_eight_moving", true),
+        ] {
+            if moving && !motion {
+                continue;
+            }
+            let eight: Vec<PlanQuery> = obstacle_scenes(100, 8, 7, moving)
+                .into_iter()
+                .map(|(scene, personality)| PlanQuery::policy(scene, personality))
+                .collect();
+            g.bench_function(name, |b| {
+                b.iter_batched_ref(
+                    || eight.clone(),
+                    |qs| plan_batch(qs, Some(&rt), true).unwrap(),
+                    BatchSize::LargeInput,
+                )
+            });
+        }
+        g.finish();
+    }
 }
 
 criterion_group!(benches, bench_policy);
