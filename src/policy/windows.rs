@@ -29,6 +29,10 @@ use crate::scene::{Obstacle, Scene};
 /// Obstacles that cannot change the reward, and moving ones that never
 /// come near the walk (no slot shows them), are in no window.
 pub fn window_scenes(scene: &Scene, p: &Personality) -> Option<Vec<Scene>> {
+    // Fewer obstacles than slots cannot count past them: most queries.
+    if scene.obstacles().len() <= OBS_SLOTS {
+        return None;
+    }
     let rho_obstacle = weight_ratios(&p.weights)?[4];
     let mirrored = p.walking_side == WalkingSide::Right;
     let read = if mirrored { scene.mirrored() } else { *scene };
@@ -105,7 +109,8 @@ pub fn plan_windowed<E>(
     Ok(map_queries(queries.len(), parallel, |i| {
         let rows = &answers[spans[i].clone()];
         match rows {
-            [one] if spans[i].len() == 1 => *one,
+            // A query within the slots (windows come two or more).
+            [one] => *one,
             _ => fuse(&queries[i].0, &queries[i].1, rows.to_vec(), repair),
         }
     }))
