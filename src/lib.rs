@@ -36,6 +36,7 @@
 //! - [`cli`] — the command line: one subcommand, one library call.
 
 pub mod api;
+pub mod berth;
 pub mod candidates;
 pub mod cli;
 pub mod components;

@@ -255,6 +255,38 @@ pub fn push_out(
     pusher.push(u, &first, sides).0
 }
 
+/// `u` pushed on the nearest sides ([`Sides::Nearest`]) out of `grown`:
+/// obstacles of the scene that can change the reward for `p`, each
+/// listed as the caller wants it seen (a berth added to its radius);
+/// `None` when `u` enters none of them.
+pub fn push_out_of(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+    grown: &[Obstacle],
+) -> Option<[f64; FREE_NODES]> {
+    let n = grown.len().min(MAX_OBSTACLES);
+    let mut obstacles = [*grown.first()?; MAX_OBSTACLES];
+    obstacles[..n].copy_from_slice(&grown[..n]);
+    let pusher = Pusher {
+        scene,
+        obstacles,
+        n,
+        preferred: preferred_side(p),
+        moving: grown.iter().any(Obstacle::is_moving),
+    };
+    let first = pusher.hits(u);
+    pusher.push(u, &first, Sides::Nearest).0
+}
+
+/// The sign of `x` on `p`'s walking side.
+fn preferred_side(p: &Personality) -> f64 {
+    match p.walking_side {
+        WalkingSide::Left => -1.0,
+        WalkingSide::Right => 1.0,
+    }
+}
+
 /// A sample inside an obstacle: (obstacle, sample index, sample, centre).
 type Hit = (usize, usize, Point, Point);
 
@@ -272,10 +304,7 @@ impl<'a> Pusher<'a> {
     /// `None` when no obstacle can change the reward.
     fn new(scene: &'a Scene, p: &Personality) -> Option<Self> {
         let (obstacles, n) = crate::reward::counting_obstacle_array(scene, p.weights.obstacle);
-        let preferred = match p.walking_side {
-            WalkingSide::Left => -1.0,
-            WalkingSide::Right => 1.0,
-        };
+        let preferred = preferred_side(p);
         let moving = obstacles[..n].iter().any(Obstacle::is_moving);
         (n > 0).then_some(Pusher {
             scene,

@@ -18,7 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["scene", "personality"],
     &["path", "frame", "frozen"],
     &["reward", "sfm"],
-    &["optimizer", "repair", "polish", "escape"],
+    &["optimizer", "repair", "polish", "escape", "berth"],
     &["api"],
     &["plan", "candidates"],
     &["policy"],

@@ -41,43 +41,52 @@ pub fn optimum_paths(
 /// forward, and the answers made of its output ([`crate::policy::answer`]:
 /// mirroring, the candidates the card uses and their repairs, and where an
 /// obstacle moves the second look; with the card's `obstacle_windows`, a
-/// scene with more obstacles than slots through its windows).
+/// scene with more obstacles than slots through its windows; last, the
+/// berth from moving obstacles).
 pub fn graph_planner<'a>(
     graph: &'a crate::policy::graph::PolicyGraph,
     card: &'a crate::policy::card::ModelCard,
 ) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a {
+    use crate::policy::answer::keep_berths;
+    use crate::policy::windows::plan_windowed;
+    move |queries| {
+        let answers = plan_windowed(
+            queries,
+            card.obstacle_windows,
+            card.action.repair,
+            false,
+            |queries| graph_answers(graph, card, queries),
+        )?;
+        Ok(keep_berths(card, queries, answers, false))
+    }
+}
+
+/// The answers of `graph` with `card` to `queries` (each within the
+/// network's slots): encoded, forward, and made answers with the second
+/// look ([`crate::policy::answer::answers`]).
+fn graph_answers(
+    graph: &crate::policy::graph::PolicyGraph,
+    card: &crate::policy::card::ModelCard,
+    queries: &[(Scene, Personality)],
+) -> anyhow::Result<Vec<[f64; FREE_NODES]>> {
     use crate::policy::answer::answers;
     use crate::policy::observation::{Layout, encode_as};
-    use crate::policy::windows::plan_windowed;
-    let windows = card.obstacle_windows;
-    move |queries| {
-        plan_windowed(queries, windows, card.action.repair, false, |queries| {
-            let encoded = queries
-                .iter()
-                .map(|(s, p)| {
-                    encode_as(Layout::V4, s, p)
-                        .ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))
-                })
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            let out: Vec<f32> = encoded
-                .iter()
-                .flat_map(|e| graph.forward(e.features()))
-                .collect();
-            answers(
-                card,
-                Layout::V4,
-                queries,
-                &encoded,
-                &out,
-                false,
-                |obs, n| {
-                    let dim = obs.len() / n.max(1);
-                    Ok(obs
-                        .chunks_exact(dim)
-                        .flat_map(|o| graph.forward(o))
-                        .collect())
-                },
-            )
+    let encoded = queries
+        .iter()
+        .map(|(s, p)| {
+            encode_as(Layout::V4, s, p).ok_or_else(|| anyhow::anyhow!("shortest_path weight is 0"))
         })
-    }
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let out: Vec<f32> = encoded
+        .iter()
+        .flat_map(|e| graph.forward(e.features()))
+        .collect();
+    let forward = |obs: &[f32], n: usize| -> anyhow::Result<Vec<f32>> {
+        let dim = obs.len() / n.max(1);
+        Ok(obs
+            .chunks_exact(dim)
+            .flat_map(|o| graph.forward(o))
+            .collect())
+    };
+    answers(card, Layout::V4, queries, &encoded, &out, false, forward)
 }

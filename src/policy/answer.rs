@@ -6,6 +6,7 @@
 
 use rayon::prelude::*;
 
+use crate::berth::keep_berth;
 use crate::candidates::best_path;
 use crate::escape::escape_collision;
 use crate::frozen::frozen_along;
@@ -90,6 +91,25 @@ pub fn answers<E>(
         look_again(layout, action, queries, &mut answers, parallel, infer)?;
     }
     Ok(answers)
+}
+
+/// `answers` to `queries`, each with the berth kept from the moving
+/// obstacles ([`keep_berth`]) when `card` reads motion and repairs (on
+/// rayon's pool when `parallel` and the batch is large enough): the last
+/// step of a query's plan, after its windows are fused.
+pub fn keep_berths(
+    card: &ModelCard,
+    queries: &[(Scene, Personality)],
+    answers: Vec<[f64; FREE_NODES]>,
+    parallel: bool,
+) -> Vec<[f64; FREE_NODES]> {
+    if !(card.moving_obstacles && card.action.repair) {
+        return answers;
+    }
+    map_queries(queries.len(), parallel, |i| {
+        let (scene, p) = &queries[i];
+        keep_berth(scene, p, &answers[i])
+    })
 }
 
 /// How many of a query's candidates are scored: all of them, or the card's

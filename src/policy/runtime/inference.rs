@@ -15,7 +15,7 @@ use crate::error::ValidationError;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
-use crate::policy::answer::answers;
+use crate::policy::answer::{answers, keep_berths};
 use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
 use crate::policy::observation::{Layout, counting_obstacle_count, encode_as};
 use crate::policy::windows::plan_windowed;
@@ -132,13 +132,14 @@ impl PolicyRuntime {
         parallel: bool,
     ) -> Result<Vec<[f64; FREE_NODES]>, PolicyError> {
         let card = &entry.loaded.card;
-        plan_windowed(
+        let answers = plan_windowed(
             queries,
             card.obstacle_windows,
             card.action.repair,
             parallel,
             |queries| self.plan_encoded(entry, queries, parallel),
-        )
+        )?;
+        Ok(keep_berths(card, queries, answers, parallel))
     }
 
     /// Encodes, infers and scores `queries` (each within the network's
