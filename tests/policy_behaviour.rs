@@ -42,6 +42,41 @@ fn the_bundled_policy_passes_every_behaviour_check_of_the_evaluation() {
     assert!(failed.is_empty(), "failed: {failed:#?}");
 }
 
+/// docs/model.md §7.1, "A berth from what moves": in (m3)'s crossing the
+/// answer keeps a berth that grows with the danger (the reward alone would
+/// graze the cyclist at every danger), and none wider than `0.4·d²` m.
+#[test]
+fn the_bundled_policy_keeps_a_berth_from_a_crossing_obstacle_that_grows_with_danger() {
+    use pedplan::berth::berth_m;
+    use pedplan::eval::MovingScenes;
+    use pedplan::path::Path;
+    let rt = bundled();
+    let p = Personality::default();
+    let a = plan(&rt, &[(MovingScenes::scene_a(), p)]).unwrap()[0];
+    let scenes = MovingScenes::new(&a);
+    let dangers = [0.5, 0.6, 0.7, 0.8, 0.9, 1.0];
+    let queries: Vec<(Scene, Personality)> =
+        dangers.iter().map(|&d| (scenes.crossing(d), p)).collect();
+    let answers = plan(&rt, &queries).unwrap();
+    let clearance = |(scene, p): &(Scene, Personality), u: &[f64; FREE_NODES]| {
+        let path = Path::from_free_nodes(scene, u).unwrap();
+        pedplan::reward::evaluate(scene, p, &path)
+            .metrics
+            .min_clearance_m
+            .unwrap()
+    };
+    let c: Vec<f64> = queries
+        .iter()
+        .zip(&answers)
+        .map(|(q, u)| clearance(q, u))
+        .collect();
+    for (i, &d) in dangers.iter().enumerate() {
+        assert!(c[i] >= 0.25 * berth_m(d), "danger {d}: {c:?}");
+        assert!(c[i] <= berth_m(d) + 0.02, "danger {d}: {c:?}");
+        assert!(i == 0 || c[i] > c[i - 1], "{c:?}");
+    }
+}
+
 #[test]
 fn the_bundled_policy_serves_every_preset_and_keeps_right_by_mirroring() {
     let rt = bundled();
