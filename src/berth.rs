@@ -65,7 +65,8 @@ pub fn keep_berth(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> [f64
     }
     let floor = total_reward(scene, p, u) - berth_budget(p, &movers);
     // `u` pushed out to `share` of the berth, if that is within the budget
-    // (`u` itself where it keeps that share already).
+    // (`u` itself where it keeps that share already, or the walls leave no
+    // room to widen it).
     let widened = |share: f64| -> Option<[f64; FREE_NODES]> {
         let grown: Vec<Obstacle> = movers
             .iter()

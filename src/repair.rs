@@ -258,7 +258,8 @@ pub fn push_out(
 /// `u` pushed on the nearest sides ([`Sides::Nearest`]) out of `grown`:
 /// obstacles of the scene that can change the reward for `p`, each
 /// listed as the caller wants it seen (a berth added to its radius);
-/// `None` when `u` enters none of them.
+/// `None` when `u` enters none of them, or the walls hold every node that
+/// would move.
 pub fn push_out_of(
     scene: &Scene,
     p: &Personality,
