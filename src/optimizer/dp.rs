@@ -7,6 +7,7 @@
 //! `O(11·G²)` on one uniform grid, where a sliding-window maximum finds each
 //! stage's best predecessors.
 
+mod cache;
 mod time;
 
 use super::chain::Chain;
@@ -14,6 +15,7 @@ use super::rows::{ceil, floor};
 use crate::path::{FREE_NODES, NODE_COUNT, SAMPLES_PER_SEGMENT, SEGMENT_COUNT};
 use crate::reward::OUTSIDE_OBSTACLE_REWARD;
 use crate::scene::WALL_X_M;
+use cache::SegmentCache;
 
 /// Dynamic programming over the chain: the best path whose node `k` takes one
 /// of `cands[k]`. Buffers are kept between calls.
@@ -35,6 +37,9 @@ pub(super) struct Dp {
     walked: Vec<f64>,
     /// The next stage's labels.
     walked_next: Vec<f64>,
+    /// The last box search's segment table, for the next one's (see
+    /// [`SegmentCache`]).
+    cache: SegmentCache,
     /// Reward per metre walked by which a stage's choice of predecessor
     /// favours the prefixes that arrive later (0: the best prefix; read
     /// only when an obstacle moves, `time.rs`).
@@ -236,6 +241,7 @@ impl Dp {
         let gg = g * g;
         self.seg.clear();
         self.seg.resize(SEGMENT_COUNT * gg, 0.0);
+        self.cache.check(chain);
         // On one grid the middle stages share their R1–R5 terms: compute them
         // once, then add each stage's R6 terms (a constant away from the
         // obstacle's rows).
@@ -255,11 +261,24 @@ impl Dp {
                 self.grid_segment(chain, i, g, step, la);
                 continue;
             }
+            let (from_a, from_b) = (self.cache.slots(i, la), self.cache.slots(i + 1, lb));
             for (ia, &a) in la.iter().enumerate() {
                 for (ib, &b) in lb.iter().enumerate() {
-                    self.seg[i * gg + ia * g + ib] = chain.segment(i, a, b);
+                    let kept = (
+                        from_a.get(ia).copied().flatten(),
+                        from_b.get(ib).copied().flatten(),
+                    );
+                    self.seg[i * gg + ia * g + ib] = match kept {
+                        (Some(ja), Some(jb)) => self.cache.value(i, ja, jb),
+                        _ => chain.segment(i, a, b),
+                    };
                 }
             }
+        }
+        if uniform.is_none() {
+            self.cache.keep(chain, layers, &self.seg, g);
+        } else {
+            self.cache.clear();
         }
     }
 

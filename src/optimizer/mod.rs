@@ -39,7 +39,8 @@
 //!
 //! Rooms: `chain.rs` holds the chain form of the reward (`mover.rs` a moving
 //! obstacle's terms in it), `dp.rs` the dynamic programme over it (`dp/time.rs`
-//! its labels of time), `starts.rs` phase 2's heuristic starts and `search.rs`
+//! its labels of time, `dp/cache.rs` the box search's table kept from one
+//! programme to the next), `starts.rs` phase 2's heuristic starts and `search.rs`
 //! the polish and the CEM restarts; this file runs the four phases.
 
 mod chain;
