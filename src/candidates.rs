@@ -10,7 +10,7 @@
 
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
-use crate::polish::{nodes_inside, polish};
+use crate::polish::{collides, nodes_inside, out_of_still_collision, polish};
 use crate::repair::{pushes, repairs};
 use crate::reward::{counting_obstacles, ranking_reward, total_reward};
 use crate::scene::{Obstacle, Scene};
@@ -83,6 +83,31 @@ pub fn best_path(
     pick_exact(&paths, &fast, scene, personality)
 }
 
+/// `u`, the answer of [`best_path`] with repair in a scene where no
+/// obstacle that counts moves, or where it collides ([`collides`]) the
+/// best by the exact reward of it and the paths that may leave the
+/// collision ([`out_of_still_collision`]: `u` polished lightly and, if that
+/// still collides, its best clear push moved without colliding again).
+/// Where an obstacle that counts moves, `u` has had the moving scene's
+/// steps and is answered as it is.
+pub fn leave_still_collision(
+    u: [f64; FREE_NODES],
+    scene: &Scene,
+    personality: &Personality,
+) -> [f64; FREE_NODES] {
+    let moving = counting_obstacles(scene, personality.weights.obstacle).any(Obstacle::is_moving);
+    if moving || !collides(scene, personality, &u) {
+        return u;
+    }
+    let r = ranking_reward(scene, personality, &u);
+    let (mut paths, mut fast) = (vec![u], vec![r]);
+    for (v, rv) in out_of_still_collision(scene, personality, &u, r) {
+        paths.push(v);
+        fast.push(rv);
+    }
+    pick_exact(&paths, &fast, scene, personality)
+}
+
 /// Of `paths` ranked `fast`, the one the exact reward picks (see [`best_path`]).
 fn pick_exact(
     paths: &[[f64; FREE_NODES]],
@@ -124,6 +149,32 @@ fn first_best(values: &[f64]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_still_collision_the_repairs_keep_is_left_when_a_clear_path_scores_higher() {
+        let p = crate::personality::Preset::Default.personality();
+        let (mut kept, mut left) = (0, 0);
+        for (scene, u) in crate::polish::tests::random_still_scenes(23, 1500) {
+            // The best of the path and its repairs, as without the step.
+            let mut before = vec![u];
+            before.extend(repairs(&scene, &p, &u));
+            let reward = |v: &[f64; FREE_NODES]| total_reward(&scene, &p, v);
+            let old = before
+                .iter()
+                .copied()
+                .max_by(|a, b| reward(a).total_cmp(&reward(b)))
+                .unwrap();
+            if !collides(&scene, &p, &old) {
+                continue;
+            }
+            kept += 1;
+            let v = leave_still_collision(best_path(vec![u], &scene, &p, true), &scene, &p);
+            assert!(reward(&v) >= reward(&old));
+            left += usize::from(!collides(&scene, &p, &v) && reward(&v) > reward(&old));
+        }
+        assert!(kept > 100, "{kept} collisions kept by the repairs");
+        assert!(left * 2 > kept, "{left} of {kept} left");
+    }
 
     #[test]
     fn the_first_of_equal_values_is_the_best() {

@@ -7,7 +7,8 @@
 //! moves that raise the reward are kept, at three step sizes in turn, until
 //! none does. [`polish_collision`] does the same with every node free, from
 //! half-metre steps, for a path that still collides with a dangerous
-//! obstacle. It knows nothing of networks or candidates.
+//! obstacle; [`out_of_still_collision`] takes a lighter way out of a
+//! still scene's collision. It knows nothing of networks or candidates.
 
 use std::ops::Range;
 
@@ -53,9 +54,13 @@ fn for_each_sample_inside(
 ) {
     let (list, n) = counting_obstacle_array(scene, p.weights.obstacle);
     let nodes: [Point; NODE_COUNT] = *Path::from_free_nodes_unchecked(scene, u).nodes();
-    let timing = Timing::of(&nodes, scene.clock());
+    // Only a moving obstacle needs the samples' times.
+    let timing = list[..n]
+        .iter()
+        .any(|o| o.is_moving())
+        .then(|| Timing::of(&nodes, scene.clock()));
     for o in list[..n].iter().filter(|o| o.danger >= min_danger) {
-        for_each_inside(o, &nodes, Some(&timing), |j, _, _| f(j));
+        for_each_inside(o, &nodes, timing.as_ref(), |j, _, _| f(j));
     }
 }
 
@@ -112,6 +117,90 @@ pub fn polish_clear_of(
     p: &Personality,
     starts: Vec<[f64; FREE_NODES]>,
 ) -> Option<[f64; FREE_NODES]> {
+    let every = every_node_moves();
+    climb_clear_of(
+        scene,
+        p,
+        starts,
+        &every,
+        &COLLISION_STEPS_M,
+        COLLISION_SWEEPS,
+    )
+    .map(|(w, _)| w)
+}
+
+/// The step sizes of the climb clear of a still scene's collision, metres.
+const CLEAR_STEPS_M: [f64; 3] = [0.2, 0.05, 0.01];
+
+/// Paths that may leave the collision ([`collides`]) of `u`, ranked `r`, in
+/// a scene where no obstacle that counts moves, each with its ranking
+/// reward, for the caller to score beside its other paths:
+/// - `u` polished lightly: each free node at the ends of the segments
+///   that enter an obstacle alone, then all ten together, by ±0.1, ±0.03
+///   and ±0.01 m, one sweep each, every move that raises the ranking
+///   reward kept (if any does);
+/// - if that still collides, the best of its pushes ([`pushes`]) that
+///   collides with nothing, moved the same way around those nodes and
+///   their neighbours by ±0.2, ±0.05 and ±0.01 m ([`CLEAR_STEPS_M`]) with
+///   every move that would collide again refused.
+///
+/// The reward prefers a graze to the push out of it when the push costs a
+/// bend, a longer path or a boundary or centre line crossed; these find a
+/// way out that costs less.
+pub fn out_of_still_collision(
+    scene: &Scene,
+    p: &Personality,
+    u: &[f64; FREE_NODES],
+    r: f64,
+) -> Vec<([f64; FREE_NODES], f64)> {
+    let entered = nodes_inside(scene, p, u);
+    let (v, rv) = climb(scene, p, u, &single_moves(&entered), &STEPS_M, 1, |_| true);
+    let mut out = Vec::new();
+    if rv > r {
+        out.push((v, rv));
+    }
+    if !collides(scene, p, &v) {
+        return out;
+    }
+    let mut around: Vec<usize> = entered
+        .iter()
+        .flat_map(|&k| k.saturating_sub(1)..(k + 2).min(FREE_NODES))
+        .collect();
+    around.sort_unstable();
+    around.dedup();
+    let starts = pushes(scene, p, &v);
+    out.extend(climb_clear_of(
+        scene,
+        p,
+        starts,
+        &single_moves(&around),
+        &CLEAR_STEPS_M,
+        1,
+    ));
+    out
+}
+
+/// The moves of a light polish around the nodes `free`: each alone, then
+/// all ten together.
+fn single_moves(free: &[usize]) -> Vec<Range<usize>> {
+    free.iter()
+        .map(|&k| k..k + 1)
+        .chain(std::iter::once(0..FREE_NODES))
+        .collect()
+}
+
+/// Of `starts`, the first best by the ranking reward that collides with
+/// nothing, climbed by `moves` at `steps` (at most `sweeps` sweeps at each)
+/// without colliding again, with the ranking reward it reached; `None` when
+/// every start collides.
+fn climb_clear_of(
+    scene: &Scene,
+    p: &Personality,
+    starts: Vec<[f64; FREE_NODES]>,
+    moves: &[Range<usize>],
+    steps: &[f64],
+    sweeps: usize,
+) -> Option<([f64; FREE_NODES], f64)> {
     let clear = |w: &[f64; FREE_NODES]| !collides(scene, p, w);
     let mut start: Option<(f64, [f64; FREE_NODES])> = None;
     for w in starts.into_iter().filter(|w| clear(w)) {
@@ -121,18 +210,7 @@ pub fn polish_clear_of(
         }
     }
     let (_, w) = start?;
-    Some(
-        climb(
-            scene,
-            p,
-            &w,
-            &every_node_moves(),
-            &COLLISION_STEPS_M,
-            COLLISION_SWEEPS,
-            clear,
-        )
-        .0,
-    )
+    Some(climb(scene, p, &w, moves, steps, sweeps, clear))
 }
 
 /// The free nodes (`0..10` for `u_1..u_10`) at the ends of the segments of
@@ -320,6 +398,64 @@ pub(crate) mod tests {
             }
         }
         assert!(freed > 0, "{freed} of {stuck} freed");
+    }
+
+    /// Of `n` draws from `seed`, the valid still scenes with one to four
+    /// dangerous obstacles and a random path of free nodes through them.
+    pub(crate) fn random_still_scenes(
+        seed: u64,
+        n: usize,
+    ) -> impl Iterator<Item = (Scene, [f64; FREE_NODES])> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n).filter_map(move |_| {
+            let obstacles: Vec<Obstacle> = (0..rng.random_range(1..5))
+                .map(|_| {
+                    let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-8.0..6.0));
+                    let (r, d) = (rng.random_range(0.5..2.0), rng.random_range(0.3..1.0));
+                    Obstacle::new(x, y, r, d).unwrap()
+                })
+                .collect();
+            let (xs, xg) = (rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0));
+            let u = std::array::from_fn(|_| rng.random_range(-4.0..4.0));
+            Some((Scene::new(xs, xg, &obstacles).ok()?, u))
+        })
+    }
+
+    #[test]
+    fn a_still_collision_is_left_for_more_reward_or_clear_as_a_mirror_image() {
+        let left = Preset::Default.personality();
+        let right = left.with_side(WalkingSide::Right);
+        let (mut colliding, mut cleared) = (0, 0);
+        for (scene, u) in random_still_scenes(17, 400) {
+            if !collides(&scene, &left, &u) {
+                continue;
+            }
+            colliding += 1;
+            let r = ranking_reward(&scene, &left, &u);
+            let out = out_of_still_collision(&scene, &left, &u, r);
+            for (v, rv) in &out {
+                // Each comes with its own ranking, and gains or is clear.
+                assert_eq!(rv.to_bits(), ranking_reward(&scene, &left, v).to_bits());
+                assert!(*rv > r || !collides(&scene, &left, v));
+            }
+            let gained = |v: &[f64; FREE_NODES]| {
+                !collides(&scene, &left, v)
+                    && total_reward(&scene, &left, v) > total_reward(&scene, &left, &u)
+            };
+            cleared += usize::from(out.iter().any(|(v, _)| gained(v)));
+            // A keep-right query gets the mirror images, bit for bit.
+            let (mirror, mu) = (scene.mirrored(), u.map(|x| -x));
+            let mirrored = out_of_still_collision(&mirror, &right, &mu, r);
+            let bits = |o: &[([f64; FREE_NODES], f64)], sign: f64| -> Vec<_> {
+                o.iter()
+                    .map(|(v, rv)| (v.map(|x| (sign * x).to_bits()), rv.to_bits()))
+                    .collect()
+            };
+            assert_eq!(bits(&out, -1.0), bits(&mirrored, 1.0));
+        }
+        assert!(colliding > 200, "{colliding} colliding paths");
+        assert!(cleared * 2 > colliding, "{cleared} of {colliding} cleared");
     }
 
     #[test]

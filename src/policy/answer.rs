@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use crate::berth::keep_berth;
-use crate::candidates::best_path;
+use crate::candidates::{best_path, leave_still_collision};
 use crate::escape::escape_collision;
 use crate::frozen::frozen_along;
 use crate::path::FREE_NODES;
@@ -45,8 +45,11 @@ pub fn map_queries<T: Send>(
 /// The best of the `K` candidates in `rows` (the graph's output for one
 /// query, each candidate 10 wide, in the encoded frame), decoded: see
 /// [`best_path`], which scores them (and with `repair` the repairs of the
-/// best) with the exact reward. One candidate without repair is decoded and
-/// answered as it is.
+/// best) with the exact reward; with `repair`, a still scene's answer that
+/// collides is then left where a clear path scores higher
+/// ([`leave_still_collision`]; the fused answer of a query planned through
+/// windows gets the stronger collision polish instead). One candidate
+/// without repair is decoded and answered as it is.
 pub fn best_candidate(
     e: &Encoded,
     rows: &[f32],
@@ -61,7 +64,12 @@ pub fn best_candidate(
         .chunks_exact(FREE_NODES)
         .map(|row| decode(e, row))
         .collect();
-    best_path(paths, scene, personality, repair)
+    let best = best_path(paths, scene, personality, repair);
+    if repair {
+        leave_still_collision(best, scene, personality)
+    } else {
+        best
+    }
 }
 
 /// The answers to `queries` made of the network's output `out` for their
