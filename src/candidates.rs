@@ -83,13 +83,12 @@ pub fn best_path(
     pick_exact(&paths, &fast, scene, personality)
 }
 
-/// `u`, the answer of [`best_path`] with repair in a scene where no
-/// obstacle that counts moves, or where it collides ([`collides`]) the
-/// best by the exact reward of it and the paths that may leave the
-/// collision ([`out_of_still_collision`]: `u` polished lightly and, if that
-/// still collides, its best clear push moved without colliding again).
-/// Where an obstacle that counts moves, `u` has had the moving scene's
-/// steps and is answered as it is.
+/// The answer `u` of [`best_path`] with repair, kept unless nothing that
+/// counts moves and `u` collides ([`collides`]); then the best by the exact
+/// reward of `u` and the paths that may leave the collision
+/// ([`out_of_still_collision`]: `u` polished lightly and, if that still
+/// collides, its best clear push moved without colliding again). A moving
+/// scene's `u` has had the moving scene's steps already.
 pub fn leave_still_collision(
     u: [f64; FREE_NODES],
     scene: &Scene,

@@ -162,10 +162,7 @@ pub fn out_of_still_collision(
     if !collides(scene, p, &v) {
         return out;
     }
-    let mut around: Vec<usize> = entered
-        .iter()
-        .flat_map(|&k| k.saturating_sub(1)..(k + 2).min(FREE_NODES))
-        .collect();
+    let mut around: Vec<usize> = entered.iter().flat_map(|&k| with_neighbours(k)).collect();
     around.sort_unstable();
     around.dedup();
     let starts = pushes(scene, p, &v);
@@ -233,13 +230,15 @@ pub fn nodes_inside(scene: &Scene, p: &Personality, u: &[f64; FREE_NODES]) -> Ve
 /// stretch of the path leaves sideways as a whole).
 fn moves(free: &[usize]) -> Vec<Range<usize>> {
     let alone = free.iter().map(|&k| k..k + 1);
-    let with_neighbours = free
-        .iter()
-        .map(|&k| k.saturating_sub(1)..(k + 2).min(FREE_NODES));
     alone
-        .chain(with_neighbours)
+        .chain(free.iter().map(|&k| with_neighbours(k)))
         .chain(std::iter::once(0..FREE_NODES))
         .collect()
+}
+
+/// Free node `k` with its two neighbours (one at the ends).
+fn with_neighbours(k: usize) -> Range<usize> {
+    k.saturating_sub(1)..(k + 2).min(FREE_NODES)
 }
 
 /// [`moves`] around all ten free nodes.
