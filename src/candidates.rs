@@ -8,6 +8,7 @@
 //! inference: it knows paths, scenes, personalities and the reward, and
 //! nothing of the network that proposed the candidates.
 
+use crate::optimizer::climb_still;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::polish::{collides, nodes_inside, out_of_still_collision, polish};
@@ -107,6 +108,45 @@ pub fn leave_still_collision(
     pick_exact(&paths, &fast, scene, personality)
 }
 
+/// The step sizes of the climb of a still scene's answer, metres.
+pub const CLIMB_STEPS_M: [f64; 2] = [0.3, 0.1];
+/// The climb never takes an answer nearer to an obstacle than it passes
+/// it, unless it stays this far clear of it, metres.
+pub const CLIMB_BERTH_M: f64 = 1.0;
+
+/// The answer `u` (of [`best_path`] with repair, windows fused), kept where
+/// an obstacle that counts moves; else the better by the exact reward of
+/// `u` and `u` climbed ([`climb_still`]: one sweep over the free nodes at
+/// each of [`CLIMB_STEPS_M`], a node at a time, keeping the berth of
+/// [`CLIMB_BERTH_M`]). The network lands near a good path, seldom on its
+/// best: a bend a node too sharp, a stretch a little long.
+pub fn climb_still_answer(
+    u: [f64; FREE_NODES],
+    scene: &Scene,
+    personality: &Personality,
+) -> [f64; FREE_NODES] {
+    let moving = counting_obstacles(scene, personality.weights.obstacle).any(Obstacle::is_moving);
+    if moving {
+        return u;
+    }
+    let (v, gain) = climb_still(scene, personality, &u, &CLIMB_STEPS_M, CLIMB_BERTH_M);
+    if v == u {
+        return u;
+    }
+    // The chain's reward is the exact reward to about 1e-15 relative: a
+    // climb that gained much more than that gained exactly too.
+    if gain > CLEAR_GAIN {
+        return v;
+    }
+    let fast = [u, v].map(|w| ranking_reward(scene, personality, &w));
+    pick_exact(&[u, v], &fast, scene, personality)
+}
+
+/// A climb's gain past which its path is the better by the exact reward
+/// without scoring both again: the two differ by rounding, about 1e-15 of
+/// rewards that stay below 10⁴ in size.
+const CLEAR_GAIN: f64 = 1e-9;
+
 /// Of `paths` ranked `fast`, the one the exact reward picks (see [`best_path`]).
 fn pick_exact(
     paths: &[[f64; FREE_NODES]],
@@ -173,6 +213,30 @@ mod tests {
         }
         assert!(kept > 100, "{kept} collisions kept by the repairs");
         assert!(left * 2 > kept, "{left} of {kept} left");
+    }
+
+    #[test]
+    fn a_still_answer_is_climbed_to_more_exact_reward_and_a_moving_one_is_kept() {
+        let p = crate::personality::Preset::Default.personality();
+        let mut gained = 0;
+        let scenes: Vec<_> = crate::polish::tests::random_still_scenes(41, 200).collect();
+        for (scene, u) in &scenes {
+            // The answer of the candidate and its repairs, then climbed.
+            let before = leave_still_collision(best_path(vec![*u], scene, &p, true), scene, &p);
+            let after = climb_still_answer(before, scene, &p);
+            let reward = |v: &[f64; FREE_NODES]| total_reward(scene, &p, v);
+            assert!(reward(&after) >= reward(&before));
+            gained += usize::from(reward(&after) > reward(&before));
+        }
+        assert!(
+            gained * 2 > scenes.len(),
+            "{gained} of {} gained",
+            scenes.len()
+        );
+        let moving = Obstacle::moving(-1.0, 0.0, 1.0, 0.9, 1.0, 0.0).unwrap();
+        let scene = Scene::new(-1.0, -1.0, &[moving]).unwrap();
+        let u = [-1.0, -1.3, -2.0, -2.5, -2.5, -2.5, -2.0, -1.3, -1.0, -1.0];
+        assert_eq!(climb_still_answer(u, &scene, &p), u);
     }
 
     #[test]

@@ -47,7 +47,7 @@ pub fn graph_planner<'a>(
     graph: &'a crate::policy::graph::PolicyGraph,
     card: &'a crate::policy::card::ModelCard,
 ) -> impl Fn(&[(Scene, Personality)]) -> anyhow::Result<Vec<[f64; FREE_NODES]>> + 'a {
-    use crate::policy::answer::keep_berths;
+    use crate::policy::answer::finish_answers;
     use crate::policy::windows::plan_windowed;
     move |queries| {
         let answers = plan_windowed(
@@ -57,7 +57,7 @@ pub fn graph_planner<'a>(
             false,
             |queries| graph_answers(graph, card, queries),
         )?;
-        Ok(keep_berths(card, queries, answers, false))
+        Ok(finish_answers(card, queries, answers, false))
     }
 }
 

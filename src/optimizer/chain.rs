@@ -16,7 +16,7 @@ use crate::reward::{
     BOUNDARY_X_M, DIRECTION_CHANGE_DEG, OUTSIDE_OBSTACLE_REWARD, counting_obstacles,
     segment_heaviside_counts,
 };
-use crate::scene::{Obstacle, Scene};
+use crate::scene::{MAX_OBSTACLES, Obstacle, Scene};
 
 use super::mover::Mover;
 use super::rows::{ceil, delta_sum, floor, rows_inside};
@@ -36,6 +36,21 @@ pub(super) struct ChainObstacle {
     pub(super) rows: [Option<(usize, usize)>; SEGMENT_COUNT],
 }
 
+/// The still obstacles that can reach one segment, as indices into
+/// [`Chain::obstacles`] (held in place: a chain is built for every query
+/// the policy climbs).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Near {
+    len: usize,
+    k: [usize; MAX_OBSTACLES],
+}
+
+impl Near {
+    pub(super) fn as_slice(&self) -> &[usize] {
+        &self.k[..self.len]
+    }
+}
+
 /// The reward of docs/model.md §4 as a chain of segment and turn terms, weighted.
 pub(super) struct Chain {
     pub(super) start_x: f64,
@@ -52,7 +67,7 @@ pub(super) struct Chain {
     pub(super) movers: Vec<Mover>,
     /// Per segment, the still obstacles (indices into `obstacles`) that can
     /// reach it; every other still obstacle adds a constant there.
-    pub(super) near: [Vec<usize>; SEGMENT_COUNT],
+    pub(super) near: [Near; SEGMENT_COUNT],
     /// Per segment, the weighted R6 terms of the still obstacles that cannot
     /// reach it.
     pub(super) far_constant: [f64; SEGMENT_COUNT],
@@ -99,17 +114,23 @@ impl Chain {
     /// The chain of `scene`'s reward for `p`.
     pub(super) fn new(scene: &Scene, p: &Personality) -> Self {
         let w = p.weights;
-        let (still, moving): (Vec<&Obstacle>, Vec<&Obstacle>) =
-            counting_obstacles(scene, w.obstacle).partition(|o| !o.is_moving());
-        let obstacles: Vec<ChainObstacle> = still.into_iter().map(ChainObstacle::new).collect();
-        let movers = moving
-            .into_iter()
-            .map(|o| Mover::new(o, scene.clock()))
-            .collect();
-        let near: [Vec<usize>; SEGMENT_COUNT] = std::array::from_fn(|i| {
-            (0..obstacles.len())
-                .filter(|&k| obstacles[k].rows[i].is_some())
-                .collect()
+        let (mut obstacles, mut movers) = (Vec::new(), Vec::new());
+        for o in counting_obstacles(scene, w.obstacle) {
+            if o.is_moving() {
+                movers.push(Mover::new(o, scene.clock()));
+            } else {
+                obstacles.push(ChainObstacle::new(o));
+            }
+        }
+        let near: [Near; SEGMENT_COUNT] = std::array::from_fn(|i| {
+            let mut near = Near::default();
+            for (k, o) in obstacles.iter().enumerate() {
+                if o.rows[i].is_some() {
+                    near.k[near.len] = k;
+                    near.len += 1;
+                }
+            }
+            near
         });
         let far_constant = std::array::from_fn(|i| {
             let far: f64 = obstacles
@@ -190,8 +211,8 @@ impl Chain {
     /// obstacle at `y = o_y` of radius `r` in `y`.
     fn obstacle_rows(i: usize, oy: f64, r: f64) -> Option<(usize, usize)> {
         let (y0, n) = (node_y(i), SAMPLES_PER_SEGMENT as f64);
-        let first = (((oy - r - y0) / NODE_SPACING_M * n).floor() - 1.0).max(0.0);
-        let last = (((oy + r - y0) / NODE_SPACING_M * n).ceil() + 1.0).min(n - 1.0);
+        let first = (floor((oy - r - y0) / NODE_SPACING_M * n) - 1.0).max(0.0);
+        let last = (ceil((oy + r - y0) / NODE_SPACING_M * n) + 1.0).min(n - 1.0);
         (first <= last).then_some((first as usize, last as usize))
     }
 
@@ -202,7 +223,7 @@ impl Chain {
     #[inline]
     fn segment_obstacle(&self, i: usize, a: f64, b: f64) -> f64 {
         let mut total = 0.0;
-        for &k in &self.near[i] {
+        for &k in self.near[i].as_slice() {
             total += Self::one_obstacle(i, a, b, &self.obstacles[k]);
         }
         self.far_constant[i] + self.w.obstacle * total
@@ -352,7 +373,7 @@ impl Chain {
         }
     }
 
-    fn nodes(&self, u: &[f64; FREE_NODES]) -> [f64; NODE_COUNT] {
+    pub(super) fn nodes(&self, u: &[f64; FREE_NODES]) -> [f64; NODE_COUNT] {
         std::array::from_fn(|k| match k {
             0 => self.start_x,
             k if k == NODE_COUNT - 1 => self.goal_x,

@@ -157,7 +157,7 @@ impl Dp {
         let n = SAMPLES_PER_SEGMENT as f64;
         let gg = g * g;
         let w6 = chain.w.obstacle;
-        let near = &chain.near[i];
+        let near = chain.near[i].as_slice();
         let outside: f64 = chain.far_constant[i]
             + w6 * near
                 .iter()

@@ -45,6 +45,7 @@
 
 mod chain;
 mod dp;
+mod local;
 mod mover;
 mod rows;
 mod search;
@@ -59,6 +60,7 @@ use crate::reward::{ranking_reward, total_reward};
 use crate::scene::{Scene, WALL_X_M};
 use chain::Chain;
 use dp::Dp;
+pub use local::climb_still;
 use search::{cem, polish};
 use starts::heuristic_starts;
 

@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use crate::berth::keep_berth;
-use crate::candidates::{best_path, leave_still_collision};
+use crate::candidates::{best_path, climb_still_answer, leave_still_collision};
 use crate::escape::escape_collision;
 use crate::frozen::frozen_along;
 use crate::path::FREE_NODES;
@@ -101,22 +101,32 @@ pub fn answers<E>(
     Ok(answers)
 }
 
-/// `answers` to `queries`, each with the berth kept from the moving
-/// obstacles ([`keep_berth`]) when `card` reads motion and repairs (on
-/// rayon's pool when `parallel` and the batch is large enough): the last
-/// step of a query's plan, after its windows are fused.
-pub fn keep_berths(
+/// `answers` to `queries` after the last step of a query's plan (after its
+/// windows are fused), for a card that repairs: where an obstacle that can
+/// change the reward moves, the berth kept from the moving obstacles
+/// ([`keep_berth`], when `card` reads motion); elsewhere the answer
+/// climbed ([`climb_still_answer`]). On rayon's pool when `parallel` and
+/// the batch is large enough.
+pub fn finish_answers(
     card: &ModelCard,
     queries: &[(Scene, Personality)],
     answers: Vec<[f64; FREE_NODES]>,
     parallel: bool,
 ) -> Vec<[f64; FREE_NODES]> {
-    if !(card.moving_obstacles && card.action.repair) {
+    if !card.action.repair {
         return answers;
     }
     map_queries(queries.len(), parallel, |i| {
         let (scene, p) = &queries[i];
-        keep_berth(scene, p, &answers[i])
+        if moving_obstacle_counts(scene, p) {
+            if card.moving_obstacles {
+                keep_berth(scene, p, &answers[i])
+            } else {
+                answers[i]
+            }
+        } else {
+            climb_still_answer(answers[i], scene, p)
+        }
     })
 }
 

@@ -15,7 +15,7 @@ use crate::error::ValidationError;
 use crate::path::FREE_NODES;
 use crate::personality::Personality;
 use crate::plan::{PolicyError, PolicyPlanner};
-use crate::policy::answer::{answers, keep_berths};
+use crate::policy::answer::{answers, finish_answers};
 use crate::policy::card::{INPUT_NAME, OUTPUT_NAME};
 use crate::policy::observation::{Layout, counting_obstacle_count, encode_as};
 use crate::policy::windows::plan_windowed;
@@ -139,7 +139,7 @@ impl PolicyRuntime {
             parallel,
             |queries| self.plan_encoded(entry, queries, parallel),
         )?;
-        Ok(keep_berths(card, queries, answers, parallel))
+        Ok(finish_answers(card, queries, answers, parallel))
     }
 
     /// Encodes, infers and scores `queries` (each within the network's
