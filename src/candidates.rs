@@ -50,7 +50,7 @@ pub fn best_path(
         return pick_exact(&paths, &fast, scene, personality);
     }
     let best = first_best(&fast);
-    let moving = counting_obstacles(scene, personality.weights.obstacle).any(Obstacle::is_moving);
+    let moving = moves(scene, personality);
     let mut extra = repairs(scene, personality, &paths[best]);
     // Where an obstacle that counts moves, the other candidates are pushed
     // out too: a moving obstacle is passed ahead of it or behind it, and
@@ -95,8 +95,7 @@ pub fn leave_still_collision(
     scene: &Scene,
     personality: &Personality,
 ) -> [f64; FREE_NODES] {
-    let moving = counting_obstacles(scene, personality.weights.obstacle).any(Obstacle::is_moving);
-    if moving || !collides(scene, personality, &u) {
+    if moves(scene, personality) || !collides(scene, personality, &u) {
         return u;
     }
     let r = ranking_reward(scene, personality, &u);
@@ -125,8 +124,7 @@ pub fn climb_still_answer(
     scene: &Scene,
     personality: &Personality,
 ) -> [f64; FREE_NODES] {
-    let moving = counting_obstacles(scene, personality.weights.obstacle).any(Obstacle::is_moving);
-    if moving {
+    if moves(scene, personality) {
         return u;
     }
     let (v, gain) = climb_still(scene, personality, &u, &CLIMB_STEPS_M, CLIMB_BERTH_M);
@@ -146,6 +144,11 @@ pub fn climb_still_answer(
 /// without scoring both again: the two differ by rounding, about 1e-15 of
 /// rewards that stay below 10⁴ in size.
 const CLEAR_GAIN: f64 = 1e-9;
+
+/// Whether an obstacle that can change the reward for `personality` moves.
+fn moves(scene: &Scene, personality: &Personality) -> bool {
+    counting_obstacles(scene, personality.weights.obstacle).any(Obstacle::is_moving)
+}
 
 /// Of `paths` ranked `fast`, the one the exact reward picks (see [`best_path`]).
 fn pick_exact(

@@ -41,7 +41,9 @@
 //! obstacle's terms in it), `dp.rs` the dynamic programme over it (`dp/time.rs`
 //! its labels of time, `dp/cache.rs` the box search's table kept from one
 //! programme to the next), `starts.rs` phase 2's heuristic starts and `search.rs`
-//! the polish and the CEM restarts; this file runs the four phases.
+//! the polish and the CEM restarts; this file runs the four phases. `local.rs`
+//! is not a phase: it climbs a still scene's policy answer on the chain, a node
+//! at a time (the policy planner's last step, docs/model.md §7.1).
 
 mod chain;
 mod dp;
